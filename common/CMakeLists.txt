@@ -1,0 +1,11 @@
+add_library(dca_common
+  config.cpp
+  constraint.cpp
+  design_point.cpp
+  logging.cpp
+  random.cpp
+  statistics.cpp
+  surrogate.cpp
+)
+target_include_directories(dca_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(dca_common PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog)

@@ -1,0 +1,38 @@
+// One game: the job that asks for it and the outcome that answers it. Runners (surrogate,
+// rcssserver) turn jobs into outcomes; the outcome of a job depends only on the job.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "common/design_point.h"
+
+namespace dca {
+
+enum class Side { kLeft, kRight };
+
+struct MatchJob {
+  int64_t test = 0;    // index of the test this game belongs to
+  int opponent = 0;    // index into the config's opponent pool
+  int game_index = 0;  // g: 0-based index of the game against this opponent
+  uint64_t seed = 0;   // from (run seed, opponent, g): the same for every candidate
+  Side side = Side::kLeft;  // the side of the optimised team
+  DesignPoint design;
+};
+
+// Goals are from the optimised team's side.
+struct GameOutcome {
+  int goals_for = 0;
+  int goals_against = 0;
+  double duration_s = 0.0;
+};
+
+// Plays games. Implementations must be safe to call from one thread at a time per instance.
+class MatchRunner {
+ public:
+  virtual ~MatchRunner() = default;
+  // Throws std::runtime_error when the game could not be played.
+  virtual GameOutcome Play(const MatchJob& job) = 0;
+};
+
+}  // namespace dca

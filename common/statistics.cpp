@@ -1,0 +1,103 @@
+#include "common/statistics.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace dca {
+
+void RunningStats::Add(double x) {
+  ++count_;
+  const double delta = x - mean_;
+  mean_ += delta / static_cast<double>(count_);
+  m2_ += delta * (x - mean_);
+}
+
+void RunningStats::Merge(const RunningStats& other) {
+  if (other.count_ == 0) {
+    return;
+  }
+  if (count_ == 0) {
+    *this = other;
+    return;
+  }
+  const double n_a = static_cast<double>(count_);
+  const double n_b = static_cast<double>(other.count_);
+  const double n = n_a + n_b;
+  const double delta = other.mean_ - mean_;
+  mean_ += delta * n_b / n;
+  m2_ += other.m2_ + delta * delta * n_a * n_b / n;
+  count_ += other.count_;
+}
+
+double RunningStats::variance() const {
+  return count_ < 2 ? 0.0 : m2_ / static_cast<double>(count_ - 1);
+}
+
+double RunningStats::stddev() const { return std::sqrt(variance()); }
+
+double RunningStats::std_error() const {
+  return count_ < 2 ? 0.0 : stddev() / std::sqrt(static_cast<double>(count_));
+}
+
+int PointsFor(int goals_for, int goals_against) {
+  if (goals_for > goals_against) {
+    return 3;
+  }
+  return goals_for == goals_against ? 1 : 0;
+}
+
+void OpponentResult::AddGame(int goals_for, int goals_against) {
+  goal_diff.Add(goals_for - goals_against);
+  const int p = PointsFor(goals_for, goals_against);
+  points.Add(p);
+  wins += p == 3;
+  draws += p == 1;
+  losses += p == 0;
+}
+
+void OpponentResult::Merge(const OpponentResult& other) {
+  goal_diff.Merge(other.goal_diff);
+  points.Merge(other.points);
+  wins += other.wins;
+  draws += other.draws;
+  losses += other.losses;
+}
+
+Fitness PoolFitness(const std::vector<OpponentResult>& results,
+                    const std::vector<double>& weights) {
+  if (results.size() != weights.size() || results.empty()) {
+    throw std::invalid_argument("PoolFitness: " + std::to_string(results.size()) +
+                                " results for " + std::to_string(weights.size()) + " weights");
+  }
+  double weight_sum = 0.0, mean = 0.0, variance = 0.0, points = 0.0;
+  Fitness fitness;
+  for (size_t o = 0; o < results.size(); ++o) {
+    const double w = weights[o];
+    if (w < 0.0) {
+      throw std::invalid_argument("PoolFitness: negative weight for opponent " +
+                                  std::to_string(o));
+    }
+    fitness.games += results[o].games();
+    if (w == 0.0) {
+      continue;
+    }
+    if (results[o].games() == 0) {
+      throw std::invalid_argument("PoolFitness: no game against opponent " + std::to_string(o));
+    }
+    const double se = results[o].goal_diff.std_error();
+    weight_sum += w;
+    mean += w * results[o].goal_diff.mean();
+    variance += w * w * se * se;
+    points += w * results[o].points.mean();
+  }
+  if (weight_sum == 0.0) {
+    throw std::invalid_argument("PoolFitness: all opponent weights are zero");
+  }
+  fitness.goal_diff = mean / weight_sum;
+  fitness.std_error = std::sqrt(variance) / weight_sum;
+  fitness.points = points / weight_sum;
+  return fitness;
+}
+
+}  // namespace dca

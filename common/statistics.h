@@ -1,0 +1,67 @@
+// Fitness statistics: Welford running moments, per-opponent results and the weighted pool of
+// DESIGN.md: f = sum(w m) / sum(w), se = sqrt(sum(w^2 se^2)) / sum(w).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace dca {
+
+// Numerically stable running mean and variance (Welford 1962).
+class RunningStats {
+ public:
+  void Add(double x);
+  // Combines two independent samples (Chan et al.), so shards can be aggregated in any order.
+  void Merge(const RunningStats& other);
+
+  int64_t count() const { return count_; }
+  double mean() const { return mean_; }
+  // Sample variance (n - 1 in the denominator); 0 with fewer than two values.
+  double variance() const;
+  double stddev() const;
+  // Standard error of the mean: stddev / sqrt(n); 0 with fewer than two values.
+  double std_error() const;
+
+ private:
+  int64_t count_ = 0;
+  double mean_ = 0.0;
+  double m2_ = 0.0;
+};
+
+// Points of one game from the optimised team's side: win 3, draw 1, loss 0.
+int PointsFor(int goals_for, int goals_against);
+
+// All games of one design point against one opponent.
+struct OpponentResult {
+  RunningStats goal_diff;
+  RunningStats points;
+  int64_t wins = 0;
+  int64_t draws = 0;
+  int64_t losses = 0;
+
+  void AddGame(int goals_for, int goals_against);
+  void Merge(const OpponentResult& other);
+  int64_t games() const { return goal_diff.count(); }
+};
+
+// The fitness of one test: what the search compares.
+struct Fitness {
+  double goal_diff = 0.0;  // weighted mean goal difference
+  double std_error = 0.0;  // its standard error
+  double points = 0.0;     // weighted mean points per game, the tie-breaker
+  int64_t games = 0;       // games played, all opponents together
+
+  // Higher goal difference wins; equal goal differences are decided by points.
+  bool BetterThan(const Fitness& other) const {
+    if (goal_diff != other.goal_diff) {
+      return goal_diff > other.goal_diff;
+    }
+    return points > other.points;
+  }
+};
+
+// Pools per-opponent results with weights. Throws std::invalid_argument if the sizes differ,
+// a weight is negative, all weights are zero, or an opponent with positive weight has no game.
+Fitness PoolFitness(const std::vector<OpponentResult>& results, const std::vector<double>& weights);
+
+}  // namespace dca

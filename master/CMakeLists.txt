@@ -1,0 +1,16 @@
+# Everything of the master but main(), so tests link the same code the binary runs.
+add_library(dca_master_lib
+  cli/commands.cpp
+  evaluation/local_evaluator.cpp
+  evaluation/table_evaluator.cpp
+  query/formats.cpp
+  run.cpp
+  search/dca_search.cpp
+  search/phase1.cpp
+  search/phase2.cpp
+  store/run_store.cpp
+)
+target_link_libraries(dca_master_lib PUBLIC dca_common SQLite::SQLite3 CLI11::CLI11)
+
+add_executable(dca-master main.cpp)
+target_link_libraries(dca-master PRIVATE dca_master_lib)

@@ -1,0 +1,46 @@
+// What the search decides, as records: every test it evaluated and every constraint it
+// induced. The store persists them; the query commands print them.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "common/constraint.h"
+#include "common/design_point.h"
+#include "common/statistics.h"
+
+namespace dca {
+
+// Phase 1 is hill climbing (test 0 is the initial design point); phase 2 is annealing
+// (its first test is the re-evaluation of the phase-1 best).
+struct TestRecord {
+  int index = 0;
+  int phase = 1;
+  DesignPoint design;
+  Fitness fitness;
+  std::optional<double> temperature;  // phase 2 annealing tests only
+  std::optional<double> acceptance;   // P of accepting the candidate
+  std::string mark;                   // "*", "a", "r" in phase 2; "*" for a new phase-1 best
+  std::string note;                   // why it was evaluated, e.g. "insert 11 at rank 4"
+};
+
+// rho(constraint.before) < rho(constraint.after), induced by comparing two tests.
+struct InducedConstraint {
+  Constraint constraint;
+  int test_better = 0;  // the test whose order the constraint keeps
+  int test_worse = 0;
+  double difference = 0.0;  // f(better) - f(worse), > 0
+  double threshold = 0.0;   // k * max(se_better, se_worse) that it exceeded
+  bool added = true;        // false if the set already had it (or its reverse)
+};
+
+// Receives the search's records as they happen.
+class SearchObserver {
+ public:
+  virtual ~SearchObserver() = default;
+  virtual void OnTest(const TestRecord& test) = 0;
+  virtual void OnConstraint(const InducedConstraint& constraint) = 0;
+  virtual void OnFinished(const TestRecord& best) = 0;
+};
+
+}  // namespace dca

@@ -1,0 +1,19 @@
+include(GoogleTest)
+
+add_executable(dca_unit_tests
+  unit/config_test.cpp
+  unit/constraint_test.cpp
+  unit/design_point_test.cpp
+  unit/phase1_test.cpp
+  unit/phase2_test.cpp
+  unit/query_test.cpp
+  unit/statistics_test.cpp
+  unit/store_test.cpp
+  unit/surrogate_test.cpp
+)
+target_link_libraries(dca_unit_tests PRIVATE dca_master_lib GTest::gtest_main)
+target_compile_definitions(dca_unit_tests PRIVATE
+  DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(dca_unit_tests DISCOVERY_TIMEOUT 60)
+
+add_subdirectory(cli)
