@@ -52,11 +52,11 @@ struct Interaction {
 
 // The statistical game model of DESIGN.md (see common/surrogate.h).
 struct SurrogateConfig {
-  int player_types = 18;                // heterogeneous types drawn per game
-  int chances = 16;                     // scoring chances per side per game
+  int player_types = 18;  // heterogeneous types drawn per game
+  int chances = 16;       // scoring chances per side per game
   std::map<Element, double> role_weights;
   std::vector<Interaction> interactions;
-  double game_seconds = 0.0;            // simulated wall time of one game
+  double game_seconds = 0.0;  // simulated wall time of one game
 };
 
 struct Phase1Config {
@@ -72,6 +72,9 @@ struct Phase2Config {
   int tests = 10;
   double t_start = 0.10;
   double t_step = 0.01;
+  // Largest insertion shift of a proposal at t_start; it shrinks as T falls. ParseConfig
+  // resolves the config's 0 ("n - 1", n = number of elements) so this holds 1..n-1.
+  int max_shift_at_start = 0;
 };
 
 struct Config {
@@ -80,8 +83,8 @@ struct Config {
   std::vector<Element> elements;
   DesignPoint initial;
   std::vector<OpponentConfig> opponents;
-  std::string evaluation_kind;                  // "surrogate" or "table"
-  std::filesystem::path table_file;             // for "table", resolved against the config's folder
+  std::string evaluation_kind;       // "surrogate" or "table"
+  std::filesystem::path table_file;  // for "table", resolved against the config's folder
   bool alternate_sides = true;
   SurrogateConfig surrogate;
   Phase1Config phase1;

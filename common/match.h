@@ -12,10 +12,10 @@ namespace dca {
 enum class Side { kLeft, kRight };
 
 struct MatchJob {
-  int64_t test = 0;    // index of the test this game belongs to
-  int opponent = 0;    // index into the config's opponent pool
-  int game_index = 0;  // g: 0-based index of the game against this opponent
-  uint64_t seed = 0;   // from (run seed, opponent, g): the same for every candidate
+  int64_t test = 0;         // index of the test this game belongs to
+  int opponent = 0;         // index into the config's opponent pool
+  int game_index = 0;       // g: 0-based index of the game against this opponent
+  uint64_t seed = 0;        // from (run seed, opponent, g): the same for every candidate
   Side side = Side::kLeft;  // the side of the optimised team
   DesignPoint design;
 };
@@ -34,5 +34,13 @@ class MatchRunner {
   // Throws std::runtime_error when the game could not be played.
   virtual GameOutcome Play(const MatchJob& job) = 0;
 };
+
+}  // namespace dca
+
+namespace dca {
+
+// The seed of game g against opponent o: the same for every candidate (common random numbers),
+// so all candidates meet the same heterogeneous player types. Fits rcssserver's int seed.
+uint64_t GameSeed(uint64_t run_seed, int opponent, int game_index);
 
 }  // namespace dca

@@ -25,7 +25,9 @@ uint64_t Rng::NextU64() {
   return z ^ (z >> 31);
 }
 
-double Rng::NextDouble() { return static_cast<double>(NextU64() >> 11) * 0x1.0p-53; }
+double Rng::NextDouble() {
+  return static_cast<double>(NextU64() >> 11) * 0x1.0p-53;
+}
 
 uint64_t Rng::NextBelow(uint64_t n) {
   // Rejection keeps the result exactly uniform.
@@ -47,6 +49,18 @@ int Rng::Binomial(int trials, double p) {
 
 double UniformDraw(Stream stream, std::initializer_list<uint64_t> inputs) {
   return Rng(HashSeed(stream, inputs)).NextDouble();
+}
+
+}  // namespace dca
+
+#include "common/match.h"
+
+namespace dca {
+
+uint64_t GameSeed(uint64_t run_seed, int opponent, int game_index) {
+  return HashSeed(Stream::kGameSeed,
+                  {run_seed, static_cast<uint64_t>(opponent), static_cast<uint64_t>(game_index)}) &
+         0x7fffffffULL;
 }
 
 }  // namespace dca

@@ -34,7 +34,9 @@ double RunningStats::variance() const {
   return count_ < 2 ? 0.0 : m2_ / static_cast<double>(count_ - 1);
 }
 
-double RunningStats::stddev() const { return std::sqrt(variance()); }
+double RunningStats::stddev() const {
+  return std::sqrt(variance());
+}
 
 double RunningStats::std_error() const {
   return count_ < 2 ? 0.0 : stddev() / std::sqrt(static_cast<double>(count_));
@@ -67,16 +69,15 @@ void OpponentResult::Merge(const OpponentResult& other) {
 Fitness PoolFitness(const std::vector<OpponentResult>& results,
                     const std::vector<double>& weights) {
   if (results.size() != weights.size() || results.empty()) {
-    throw std::invalid_argument("PoolFitness: " + std::to_string(results.size()) +
-                                " results for " + std::to_string(weights.size()) + " weights");
+    throw std::invalid_argument("PoolFitness: " + std::to_string(results.size()) + " results for " +
+                                std::to_string(weights.size()) + " weights");
   }
   double weight_sum = 0.0, mean = 0.0, variance = 0.0, points = 0.0;
   Fitness fitness;
   for (size_t o = 0; o < results.size(); ++o) {
     const double w = weights[o];
     if (w < 0.0) {
-      throw std::invalid_argument("PoolFitness: negative weight for opponent " +
-                                  std::to_string(o));
+      throw std::invalid_argument("PoolFitness: negative weight for opponent " + std::to_string(o));
     }
     fitness.games += results[o].games();
     if (w == 0.0) {

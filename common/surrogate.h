@@ -55,10 +55,10 @@ class SurrogateModel {
   std::vector<OpponentConfig> opponents_;
   std::vector<Element> elements_;
   std::map<Element, int> element_index_;
-  std::vector<double> weight_;                 // by element index
-  std::vector<std::vector<double>> coupling_;  // by element index pair, symmetric
-  double normaliser_ = 1.0;                    // Z
-  std::vector<double> mean_quality_;           // E[q_r], r = 0..n-1
+  std::vector<double> weight_;                     // by element index
+  std::vector<std::vector<double>> coupling_;      // by element index pair, symmetric
+  double normaliser_ = 1.0;                        // Z
+  std::vector<double> mean_quality_;               // E[q_r], r = 0..n-1
   std::vector<std::vector<double>> mean_product_;  // E[q_r q_s]
 };
 

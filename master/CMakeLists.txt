@@ -6,8 +6,10 @@ add_library(dca_master_lib
   query/formats.cpp
   run.cpp
   search/dca_search.cpp
+  search/ledger.cpp
   search/phase1.cpp
   search/phase2.cpp
+  search/propose.cpp
   store/run_store.cpp
 )
 target_link_libraries(dca_master_lib PUBLIC dca_common SQLite::SQLite3 CLI11::CLI11)

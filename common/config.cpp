@@ -1,0 +1,801 @@
+#include "common/config.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <iterator>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <string_view>
+#include <utility>
+
+#include "common/surrogate.h"
+
+namespace dca {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr int kIntMax = std::numeric_limits<int>::max();
+constexpr size_t kMaxNameLength = 64;
+
+// ---------------------------------------------------------------------------------------------
+// Paths and messages
+
+std::string KeyPath(const std::string& parent, std::string_view key) {
+  return parent.empty() ? std::string(key) : parent + "." + std::string(key);
+}
+
+std::string IndexPath(const std::string& parent, size_t index) {
+  return parent + "[" + std::to_string(index) + "]";
+}
+
+// The root has no key of its own; errors about it still need a non-empty path to read well.
+std::string DisplayPath(const std::string& path) {
+  return path.empty() ? "(root)" : path;
+}
+
+[[noreturn]] void Fail(const std::string& path, const std::string& message) {
+  throw ConfigError(path, message);
+}
+
+// Short and always recognisably real ("1.0", not "1"), so messages about numbers that were
+// written as 0.1 or 1 read naturally.
+std::string FormatNumber(double x) {
+  std::ostringstream out;
+  out << x;
+  std::string text = out.str();
+  if (text.find_first_of(".en") == std::string::npos) {  // 'e' exponent, 'n' inf and nan
+    text += ".0";
+  }
+  return text;
+}
+
+std::string Join(const std::vector<std::string>& items) {
+  std::string out;
+  for (const std::string& item : items) {
+    out += (out.empty() ? "" : ", ") + item;
+  }
+  return out;
+}
+
+std::string ElementList(const std::vector<Element>& elements) {
+  std::vector<std::string> items;
+  for (Element e : elements) {
+    items.push_back(std::to_string(e));
+  }
+  return Join(items);
+}
+
+[[noreturn]] void FailType(const std::string& path, std::string_view expected, const json& got) {
+  Fail(path, "expected " + std::string(expected) + ", got " + got.type_name());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scalars
+
+std::string ReadString(const json& value, const std::string& path) {
+  if (!value.is_string()) {
+    FailType(path, "a string", value);
+  }
+  return value.get<std::string>();
+}
+
+bool ReadBool(const json& value, const std::string& path) {
+  if (!value.is_boolean()) {
+    FailType(path, "a boolean (true or false)", value);
+  }
+  return value.get<bool>();
+}
+
+enum class Sign { kAny, kNonNegative, kPositive };
+
+double ReadNumber(const json& value, const std::string& path, Sign sign = Sign::kAny) {
+  if (!value.is_number()) {
+    FailType(path, "a number", value);
+  }
+  const double x = value.get<double>();
+  if (!std::isfinite(x)) {
+    Fail(path, "must be a finite number");
+  }
+  if (sign == Sign::kNonNegative && x < 0.0) {
+    Fail(path, "must be >= 0, got " + FormatNumber(x));
+  }
+  if (sign == Sign::kPositive && x <= 0.0) {
+    Fail(path, "must be > 0, got " + FormatNumber(x));
+  }
+  return x;
+}
+
+// A field with a lower bound only reads best as ">= min" (or "<= max" when `x` overflowed);
+// the rest as "between min and max".
+std::string RangeText(int64_t min, int64_t max, int64_t x) {
+  if (min != std::numeric_limits<int>::min() && max == kIntMax) {
+    return x < min ? "must be >= " + std::to_string(min) : "must be <= " + std::to_string(max);
+  }
+  return "must be between " + std::to_string(min) + " and " + std::to_string(max);
+}
+
+// JSON integers only: 2.0 or 2.5 for a count is a mistake worth reporting, not rounding.
+// Values that do not fit int64 arrive as unsigned and are compared before any conversion.
+int64_t ReadInteger(const json& value, const std::string& path, int64_t min, int64_t max) {
+  if (value.is_number_float()) {
+    Fail(path, "expected an integer, got " + FormatNumber(value.get<double>()));
+  }
+  if (!value.is_number_integer()) {
+    FailType(path, "an integer", value);
+  }
+  if (value.is_number_unsigned() &&
+      value.get<uint64_t>() > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+    Fail(path, RangeText(min, max, max) + ", got " + std::to_string(value.get<uint64_t>()));
+  }
+  const int64_t x = value.get<int64_t>();
+  if (x < min || x > max) {
+    Fail(path, RangeText(min, max, x) + ", got " + std::to_string(x));
+  }
+  return x;
+}
+
+int ReadInt(const json& value, const std::string& path, int min, int max = kIntMax) {
+  return static_cast<int>(ReadInteger(value, path, min, max));
+}
+
+uint64_t ReadUnsigned64(const json& value, const std::string& path) {
+  if (value.is_number_unsigned()) {
+    return value.get<uint64_t>();
+  }
+  if (value.is_number_integer()) {  // signed: only from a document built in code, or < 0
+    const int64_t x = value.get<int64_t>();
+    if (x < 0) {
+      Fail(path, "must be >= 0, got " + std::to_string(x));
+    }
+    return static_cast<uint64_t>(x);
+  }
+  if (value.is_number_float()) {
+    Fail(path, "expected an unsigned integer, got " + FormatNumber(value.get<double>()));
+  }
+  FailType(path, "an unsigned integer", value);
+}
+
+bool IsNameCharacter(char c, std::string_view extra) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+         extra.find(c) != std::string_view::npos;
+}
+
+// Names end up in file names, database rows and log lines, hence the small alphabet.
+std::string ReadName(const json& value, const std::string& path, std::string_view extra) {
+  const std::string name = ReadString(value, path);
+  const bool valid =
+      !name.empty() && name.size() <= kMaxNameLength &&
+      std::all_of(name.begin(), name.end(), [extra](char c) { return IsNameCharacter(c, extra); });
+  if (!valid) {
+    Fail(path, "must be 1.." + std::to_string(kMaxNameLength) + " characters of [A-Za-z0-9" +
+                   std::string(extra) + "], got \"" + name + "\"");
+  }
+  return name;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Objects
+
+// One object of the config. Checks the type and rejects every key it does not know, so a
+// misspelt "initial_game" fails loudly instead of silently keeping the default.
+class Section {
+ public:
+  Section(const json& value, std::string path, std::initializer_list<std::string_view> keys)
+      : value_(value), path_(std::move(path)) {
+    if (!value_.is_object()) {
+      FailType(DisplayPath(path_), "an object", value_);
+    }
+    for (const auto& item : value_.items()) {
+      if (std::find(keys.begin(), keys.end(), item.key()) == keys.end()) {
+        std::vector<std::string> names(keys.begin(), keys.end());
+        Fail(PathOf(item.key()), "unknown key (expected one of: " + Join(names) + ")");
+      }
+    }
+  }
+
+  std::string PathOf(std::string_view key) const { return KeyPath(path_, key); }
+
+  // Null when the key is absent.
+  const json* Find(std::string_view key) const {
+    auto it = value_.find(std::string(key));
+    return it == value_.end() ? nullptr : &*it;
+  }
+
+  // `expected` describes the value for the error when the key is missing.
+  const json& Get(std::string_view key, std::string_view expected) const {
+    const json* value = Find(key);
+    if (value == nullptr) {
+      Fail(PathOf(key), "missing; expected " + std::string(expected));
+    }
+    return *value;
+  }
+
+  int IntOr(std::string_view key, int fallback, int min, int max = kIntMax) const {
+    const json* value = Find(key);
+    return value ? ReadInt(*value, PathOf(key), min, max) : fallback;
+  }
+
+  double NumberOr(std::string_view key, double fallback, Sign sign) const {
+    const json* value = Find(key);
+    return value ? ReadNumber(*value, PathOf(key), sign) : fallback;
+  }
+
+  bool BoolOr(std::string_view key, bool fallback) const {
+    const json* value = Find(key);
+    return value ? ReadBool(*value, PathOf(key)) : fallback;
+  }
+
+ private:
+  const json& value_;
+  std::string path_;
+};
+
+const json& ArrayAt(const json& value, const std::string& path) {
+  if (!value.is_array()) {
+    FailType(path, "an array", value);
+  }
+  return value;
+}
+
+std::vector<Element> ReadElementArray(const json& value, const std::string& path) {
+  std::vector<Element> out;
+  const json& array = ArrayAt(value, path);
+  for (size_t i = 0; i < array.size(); ++i) {
+    out.push_back(ReadInt(array[i], IndexPath(path, i), std::numeric_limits<int>::min()));
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sections
+
+const std::vector<Element> kPaperElements = {2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
+
+void ParseRun(const json& value, Config* config) {
+  const Section run(value, "run", {"name", "seed"});
+  config->name = ReadName(run.Get("name", "a string (the run's name)"), run.PathOf("name"), "_.-");
+  const json* seed = run.Find("seed");
+  config->seed = seed ? ReadUnsigned64(*seed, run.PathOf("seed")) : 1;
+}
+
+void ParseDesign(const json& value, Config* config) {
+  const Section design(value, "design", {"elements", "initial"});
+  config->elements = kPaperElements;
+  if (const json* elements = design.Find("elements")) {
+    const std::string path = design.PathOf("elements");
+    config->elements = ReadElementArray(*elements, path);
+    std::set<Element> seen;
+    for (size_t i = 0; i < config->elements.size(); ++i) {
+      if (!seen.insert(config->elements[i]).second) {
+        Fail(IndexPath(path, i),
+             "element " + std::to_string(config->elements[i]) + " appears twice; must be distinct");
+      }
+    }
+    if (config->elements.size() < 2) {
+      Fail(path, "must hold at least 2 elements, got " + std::to_string(config->elements.size()));
+    }
+  }
+
+  const std::string path = design.PathOf("initial");
+  const json& initial = design.Get("initial", "an array of integers (a permutation of elements)");
+  config->initial = DesignPoint(ReadElementArray(initial, path));
+  try {
+    config->initial.Validate(config->elements);
+  } catch (const std::invalid_argument& e) {
+    Fail(path, std::string("must be a permutation of design.elements (") +
+                   ElementList(config->elements) + "): " + e.what());
+  }
+}
+
+// Returns the table path as the user wrote it: that, not the resolved one, goes into
+// `effective`, so moving an experiment folder does not change its identity.
+std::string ParseEvaluation(const json& value, const std::filesystem::path& base_dir,
+                            Config* config) {
+  const Section evaluation(value, "evaluation", {"kind", "table", "alternate_sides"});
+  const std::string kind_path = evaluation.PathOf("kind");
+  config->evaluation_kind =
+      ReadString(evaluation.Get("kind", "\"surrogate\" or \"table\""), kind_path);
+  if (config->evaluation_kind != "surrogate" && config->evaluation_kind != "table") {
+    Fail(kind_path, "expected \"surrogate\" or \"table\", got \"" + config->evaluation_kind + "\"");
+  }
+  config->alternate_sides = evaluation.BoolOr("alternate_sides", true);
+
+  const std::string table_path = evaluation.PathOf("table");
+  const json* table = evaluation.Find("table");
+  if (config->evaluation_kind != "table") {
+    if (table != nullptr) {
+      Fail(table_path, "only allowed when evaluation.kind is \"table\"");
+    }
+    return "";
+  }
+  if (table == nullptr) {
+    Fail(table_path, "missing; expected a file name (required when evaluation.kind is \"table\")");
+  }
+  const std::string written = ReadString(*table, table_path);
+  if (written.empty()) {
+    Fail(table_path, "expected a file name, got an empty string");
+  }
+  const std::filesystem::path resolved =
+      std::filesystem::absolute(base_dir / std::filesystem::path(written)).lexically_normal();
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(resolved, error)) {
+    Fail(table_path, "file " + resolved.string() + " does not exist or is not a regular file");
+  }
+  config->table_file = resolved;
+  return written;
+}
+
+GoalLine ParseGoalLine(const json& value, const std::string& path) {
+  const json& array = ArrayAt(value, path);
+  if (array.size() != 2) {
+    Fail(path, "expected two numbers [at_weakest, at_strongest], got " +
+                   std::to_string(array.size()) + " values");
+  }
+  return {ReadNumber(array[0], IndexPath(path, 0)), ReadNumber(array[1], IndexPath(path, 1))};
+}
+
+SurrogateOpponent ParseOpponentSurrogate(const json& value, const std::string& path) {
+  const Section surrogate(value, path, {"goals_for", "goals_against"});
+  constexpr std::string_view kLine = "two numbers [at_weakest, at_strongest]";
+  SurrogateOpponent out;
+  out.goals_for = ParseGoalLine(surrogate.Get("goals_for", kLine), surrogate.PathOf("goals_for"));
+  out.goals_against =
+      ParseGoalLine(surrogate.Get("goals_against", kLine), surrogate.PathOf("goals_against"));
+  return out;
+}
+
+OpponentConfig ParseOpponent(const json& value, const std::string& path, bool needs_surrogate) {
+  const Section opponent(value, path, {"name", "weight", "surrogate"});
+  OpponentConfig out;
+  out.name = ReadName(opponent.Get("name", "a string (the opponent's name)"),
+                      opponent.PathOf("name"), "_.+-");
+  out.weight = opponent.NumberOr("weight", 1.0, Sign::kNonNegative);
+  if (const json* surrogate = opponent.Find("surrogate")) {
+    out.surrogate = ParseOpponentSurrogate(*surrogate, opponent.PathOf("surrogate"));
+  } else if (needs_surrogate) {
+    Fail(opponent.PathOf("surrogate"),
+         "missing; expected {\"goals_for\": [a, b], \"goals_against\": [a, b]} (required when "
+         "evaluation.kind is \"surrogate\")");
+  }
+  return out;
+}
+
+void ParseOpponents(const json& value, Config* config) {
+  const std::string path = "opponents";
+  const json& array = ArrayAt(value, path);
+  if (array.empty()) {
+    Fail(path, "must hold at least one opponent");
+  }
+  const bool needs_surrogate = config->evaluation_kind == "surrogate";
+  std::set<std::string> names;
+  for (size_t i = 0; i < array.size(); ++i) {
+    const std::string item_path = IndexPath(path, i);
+    OpponentConfig opponent = ParseOpponent(array[i], item_path, needs_surrogate);
+    if (!names.insert(opponent.name).second) {
+      Fail(KeyPath(item_path, "name"),
+           "opponent name \"" + opponent.name + "\" appears twice; names must be unique");
+    }
+    config->opponents.push_back(std::move(opponent));
+  }
+  const bool any_positive = std::any_of(config->opponents.begin(), config->opponents.end(),
+                                        [](const OpponentConfig& o) { return o.weight > 0.0; });
+  if (!any_positive) {
+    Fail(path, "at least one opponent needs a weight > 0 (the fitness is a weighted mean)");
+  }
+}
+
+// Keys of role_weights are element numbers spelt exactly as std::to_string prints them, so
+// that "02" or " 2" cannot sneak in as a second weight for element 2.
+std::map<Element, double> ParseRoleWeights(const json& value, const std::string& path,
+                                           const std::vector<Element>& elements) {
+  if (!value.is_object()) {
+    FailType(path, "an object {\"<element>\": weight, ...}", value);
+  }
+  std::map<std::string, Element> by_key;
+  for (Element e : elements) {
+    by_key[std::to_string(e)] = e;
+  }
+  std::map<Element, double> weights;
+  for (const auto& item : value.items()) {
+    auto it = by_key.find(item.key());
+    if (it == by_key.end()) {
+      Fail(KeyPath(path, item.key()),
+           "unknown key (expected one of the design elements: " + ElementList(elements) + ")");
+    }
+    weights[it->second] = ReadNumber(item.value(), KeyPath(path, item.key()), Sign::kNonNegative);
+  }
+  for (Element e : elements) {
+    if (!weights.contains(e)) {
+      Fail(path, "missing a weight for element " + std::to_string(e) +
+                     " (every element of design.elements needs exactly one)");
+    }
+  }
+  return weights;
+}
+
+bool IsPaperElements(const std::vector<Element>& elements) {
+  std::vector<Element> sorted = elements;
+  std::sort(sorted.begin(), sorted.end());
+  return sorted == kPaperElements;
+}
+
+std::map<Element, double> DefaultWeightsFor(const std::vector<Element>& elements,
+                                            const std::string& kind, const std::string& path) {
+  if (IsPaperElements(elements)) {
+    return DefaultRoleWeights();
+  }
+  if (kind == "surrogate") {
+    Fail(path, "missing; expected one weight >= 0 per element (" + ElementList(elements) +
+                   "); required when design.elements are not 2..11 and evaluation.kind is "
+                   "\"surrogate\"");
+  }
+  // A table evaluation never plays the model, so any well-formed landscape will do.
+  std::map<Element, double> weights;
+  for (Element e : elements) {
+    weights[e] = 1.0;
+  }
+  return weights;
+}
+
+Element ReadMember(const json& value, const std::string& path,
+                   const std::vector<Element>& elements) {
+  const Element e = ReadInt(value, path, std::numeric_limits<int>::min());
+  if (std::find(elements.begin(), elements.end(), e) == elements.end()) {
+    Fail(path, "must be one of design.elements (" + ElementList(elements) + "), got " +
+                   std::to_string(e));
+  }
+  return e;
+}
+
+std::vector<Interaction> ParseInteractions(const json& value, const std::string& path,
+                                           const std::vector<Element>& elements) {
+  const json& array = ArrayAt(value, path);
+  std::vector<Interaction> out;
+  std::map<std::pair<Element, Element>, size_t> seen;
+  for (size_t i = 0; i < array.size(); ++i) {
+    const std::string item_path = IndexPath(path, i);
+    const Section item(array[i], item_path, {"a", "b", "weight"});
+    Interaction interaction;
+    interaction.a = ReadMember(item.Get("a", "a design element"), item.PathOf("a"), elements);
+    interaction.b = ReadMember(item.Get("b", "a design element"), item.PathOf("b"), elements);
+    if (interaction.a == interaction.b) {
+      Fail(item.PathOf("b"), "must differ from a (" + std::to_string(interaction.a) + ")");
+    }
+    interaction.weight = ReadNumber(item.Get("weight", "a number"), item.PathOf("weight"));
+    // The model would add up repeated pairs; one weight per pair keeps the landscape readable
+    // and gives each landscape a single spelling.
+    const auto key = std::minmax(interaction.a, interaction.b);
+    const auto [it, inserted] = seen.emplace(key, i);
+    if (!inserted) {
+      Fail(item_path, "pair (" + std::to_string(interaction.a) + ", " +
+                          std::to_string(interaction.b) + ") is already given at " +
+                          IndexPath(path, it->second) + "; give each pair once");
+    }
+    out.push_back(interaction);
+  }
+  return out;
+}
+
+SurrogateConfig ParseSurrogate(const json& value, const Config& config) {
+  const Section surrogate(
+      value, "surrogate",
+      {"player_types", "chances", "role_weights", "interactions", "game_seconds"});
+  const auto n = static_cast<int>(config.elements.size());
+  SurrogateConfig out;
+  out.player_types = surrogate.IntOr("player_types", 18, n);
+  out.chances = surrogate.IntOr("chances", 16, 1);
+  out.game_seconds = surrogate.NumberOr("game_seconds", 0.0, Sign::kNonNegative);
+
+  const std::string weights_path = surrogate.PathOf("role_weights");
+  const json* weights = surrogate.Find("role_weights");
+  out.role_weights = weights
+                         ? ParseRoleWeights(*weights, weights_path, config.elements)
+                         : DefaultWeightsFor(config.elements, config.evaluation_kind, weights_path);
+  if (const json* interactions = surrogate.Find("interactions")) {
+    out.interactions =
+        ParseInteractions(*interactions, surrogate.PathOf("interactions"), config.elements);
+  }
+  return out;
+}
+
+// Goals are Binomial(chances, p) with mean on the goal line, so the line must stay a valid mean
+// over every strength the model can produce. Lines are linear: the two ends suffice.
+void CheckGoalLine(const GoalLine& line, const StrengthRange& range, int chances,
+                   const std::string& path) {
+  const double slack = 1e-9 * std::max(1, chances);  // the ends are computed, not written
+  for (double strength : {range.lo, range.hi}) {
+    const double goals = line.At(strength);
+    if (goals < -slack || goals > chances + slack) {
+      Fail(path, "gives " + FormatNumber(goals) + " expected goals at strength " +
+                     FormatNumber(strength) + "; must stay within [0, " + std::to_string(chances) +
+                     "] (chances)");
+    }
+  }
+}
+
+void CheckGoalLines(const Config& config) {
+  const StrengthRange range = SurrogateStrengthRange(config.surrogate);
+  for (size_t i = 0; i < config.opponents.size(); ++i) {
+    const std::string path = KeyPath(IndexPath("opponents", i), "surrogate");
+    const SurrogateOpponent& lines = config.opponents[i].surrogate;
+    CheckGoalLine(lines.goals_for, range, config.surrogate.chances, KeyPath(path, "goals_for"));
+    CheckGoalLine(lines.goals_against, range, config.surrogate.chances,
+                  KeyPath(path, "goals_against"));
+  }
+}
+
+Phase1Config ParsePhase1(const json& value) {
+  const Section phase1(value, "search.phase1", {"initial_games", "games", "threshold_se"});
+  Phase1Config out;
+  out.initial_games = phase1.IntOr("initial_games", 2000, 2);
+  out.games = phase1.IntOr("games", 1000, 2);
+  out.threshold_se = phase1.NumberOr("threshold_se", 1.0, Sign::kNonNegative);
+  return out;
+}
+
+// A near-zero last temperature would make exp(-delta / T) underflow to a silent "reject all",
+// so a difference that is only rounding (0.1 - 10 * 0.01) counts as zero.
+void CheckLastTemperature(const Phase2Config& phase2, const std::string& path) {
+  if (phase2.tests < 1) {
+    return;
+  }
+  double last = phase2.t_start - (phase2.tests - 1) * phase2.t_step;
+  if (std::abs(last) <= 1e-9 * phase2.t_start) {
+    last = 0.0;
+  }
+  if (last <= 0.0) {
+    Fail(path, "with t_start " + FormatNumber(phase2.t_start) + " and " +
+                   std::to_string(phase2.tests) + " tests the last temperature would be " +
+                   FormatNumber(last) + "; must stay > 0");
+  }
+}
+
+int ParseMaxShift(const Section& phase2, int n) {
+  const json* value = phase2.Find("max_shift_at_start");
+  const int largest = n - 1;
+  if (value == nullptr) {
+    return largest;
+  }
+  const std::string path = phase2.PathOf("max_shift_at_start");
+  const int shift = ReadInt(*value, path, std::numeric_limits<int>::min());
+  if (shift < 0 || shift > largest) {
+    Fail(path, "must be 0 (meaning n - 1 = " + std::to_string(largest) + ") or between 1 and " +
+                   std::to_string(largest) + ", got " + std::to_string(shift));
+  }
+  return shift == 0 ? largest : shift;
+}
+
+Phase2Config ParsePhase2(const json& value, int n) {
+  const Section phase2(
+      value, "search.phase2",
+      {"enabled", "reevaluate_games", "games", "tests", "t_start", "t_step", "max_shift_at_start"});
+  Phase2Config out;
+  out.enabled = phase2.BoolOr("enabled", true);
+  out.reevaluate_games = phase2.IntOr("reevaluate_games", 16000, 2);
+  out.games = phase2.IntOr("games", 16000, 2);
+  out.tests = phase2.IntOr("tests", 10, 0);
+  out.t_start = phase2.NumberOr("t_start", 0.10, Sign::kPositive);
+  out.t_step = phase2.NumberOr("t_step", 0.01, Sign::kPositive);
+  out.max_shift_at_start = ParseMaxShift(phase2, n);
+  CheckLastTemperature(out, phase2.PathOf("t_step"));
+  return out;
+}
+
+void ParseSearch(const json& value, Config* config) {
+  const Section search(value, "search", {"phase1", "phase2"});
+  const json empty = json::object();
+  const json* phase1 = search.Find("phase1");
+  const json* phase2 = search.Find("phase2");
+  config->phase1 = ParsePhase1(phase1 ? *phase1 : empty);
+  config->phase2 = ParsePhase2(phase2 ? *phase2 : empty, static_cast<int>(config->elements.size()));
+}
+
+std::string ParseLogging(const json& value) {
+  const Section logging(value, "logging", {"level"});
+  const json* level = logging.Find("level");
+  if (level == nullptr) {
+    return "info";
+  }
+  const std::string path = logging.PathOf("level");
+  const std::string text = ReadString(*level, path);
+  constexpr std::string_view kLevels[] = {"trace", "debug", "info", "warn", "error"};
+  if (std::find(std::begin(kLevels), std::end(kLevels), text) == std::end(kLevels)) {
+    Fail(path, "expected one of trace, debug, info, warn, error, got \"" + text + "\"");
+  }
+  return text;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The effective configuration: rebuilt from the parsed values rather than copied from the
+// input, so that 1 and 1.0, or an omitted key and its default, give the same JSON (and hash).
+
+json GoalLineJson(const GoalLine& line) {
+  return json::array({line.at_weakest, line.at_strongest});
+}
+
+json OpponentsJson(const std::vector<OpponentConfig>& opponents) {
+  json out = json::array();
+  for (const OpponentConfig& o : opponents) {
+    out.push_back({{"name", o.name},
+                   {"weight", o.weight},
+                   {"surrogate",
+                    {{"goals_for", GoalLineJson(o.surrogate.goals_for)},
+                     {"goals_against", GoalLineJson(o.surrogate.goals_against)}}}});
+  }
+  return out;
+}
+
+json SurrogateJson(const SurrogateConfig& surrogate) {
+  json weights = json::object();
+  for (const auto& [element, weight] : surrogate.role_weights) {
+    weights[std::to_string(element)] = weight;
+  }
+  json interactions = json::array();
+  for (const Interaction& i : surrogate.interactions) {
+    interactions.push_back({{"a", i.a}, {"b", i.b}, {"weight", i.weight}});
+  }
+  return {{"player_types", surrogate.player_types},
+          {"chances", surrogate.chances},
+          {"role_weights", weights},
+          {"interactions", interactions},
+          {"game_seconds", surrogate.game_seconds}};
+}
+
+json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2) {
+  return {{"phase1",
+           {{"initial_games", phase1.initial_games},
+            {"games", phase1.games},
+            {"threshold_se", phase1.threshold_se}}},
+          {"phase2",
+           {{"enabled", phase2.enabled},
+            {"reevaluate_games", phase2.reevaluate_games},
+            {"games", phase2.games},
+            {"tests", phase2.tests},
+            {"t_start", phase2.t_start},
+            {"t_step", phase2.t_step},
+            {"max_shift_at_start", phase2.max_shift_at_start}}}};
+}
+
+json EffectiveJson(const Config& config, const std::string& table_as_written) {
+  json evaluation = {{"kind", config.evaluation_kind}, {"alternate_sides", config.alternate_sides}};
+  if (config.evaluation_kind == "table") {
+    evaluation["table"] = table_as_written;
+  }
+  return {{"run", {{"name", config.name}, {"seed", config.seed}}},
+          {"design", {{"elements", config.elements}, {"initial", config.initial.order()}}},
+          {"opponents", OpponentsJson(config.opponents)},
+          {"evaluation", evaluation},
+          {"surrogate", SurrogateJson(config.surrogate)},
+          {"search", SearchJson(config.phase1, config.phase2)},
+          {"logging", {{"level", config.log_level}}}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Duplicate keys
+
+// nlohmann keeps the last of two equal keys without a word. A config that says "games" twice
+// is almost certainly a mistake, so LoadConfig rejects it and names where it happened. The
+// parser reports events in document order; the stack mirrors the nesting to build the path.
+class DuplicateKeyCheck {
+ public:
+  void OnEvent(json::parse_event_t event, const json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start: {
+        Frame frame;
+        frame.path = NextValuePath();
+        frame.is_array = event == json::parse_event_t::array_start;
+        frames_.push_back(std::move(frame));
+        break;
+      }
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        frames_.pop_back();
+        break;
+      case json::parse_event_t::key:
+        OnKey(parsed.get<std::string>());
+        break;
+      case json::parse_event_t::value:
+        NextValuePath();
+        break;
+    }
+  }
+
+ private:
+  struct Frame {
+    std::string path;
+    bool is_array = false;
+    size_t next_index = 0;
+    std::string key;
+    std::set<std::string> keys;
+  };
+
+  // The path of the value that starts now; advances the enclosing array's index.
+  std::string NextValuePath() {
+    if (frames_.empty()) {
+      return "";
+    }
+    Frame& parent = frames_.back();
+    return parent.is_array ? IndexPath(parent.path, parent.next_index++)
+                           : KeyPath(parent.path, parent.key);
+  }
+
+  void OnKey(const std::string& key) {
+    Frame& object = frames_.back();
+    if (!object.keys.insert(key).second) {
+      Fail(KeyPath(object.path, key), "duplicate key; each key may appear only once per object");
+    }
+    object.key = key;
+  }
+
+  std::vector<Frame> frames_;
+};
+
+}  // namespace
+
+std::vector<double> Config::OpponentWeights() const {
+  std::vector<double> weights;
+  for (const OpponentConfig& o : opponents) {
+    weights.push_back(o.weight);
+  }
+  return weights;
+}
+
+Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& base_dir) {
+  const Section root(
+      document, "", {"run", "design", "opponents", "evaluation", "surrogate", "search", "logging"});
+  const json empty = json::object();
+  const json* surrogate = root.Find("surrogate");
+  const json* search = root.Find("search");
+  const json* logging = root.Find("logging");
+
+  // Order matters: opponents and the surrogate depend on the kind, the surrogate and the
+  // search on the elements.
+  Config config;
+  ParseRun(root.Get("run", "an object {\"name\": ...}"), &config);
+  ParseDesign(root.Get("design", "an object {\"initial\": [...]}"), &config);
+  const std::string table =
+      ParseEvaluation(root.Get("evaluation", "an object {\"kind\": \"surrogate\" or \"table\"}"),
+                      base_dir, &config);
+  ParseOpponents(root.Get("opponents", "a non-empty array of opponents"), &config);
+  config.surrogate = ParseSurrogate(surrogate ? *surrogate : empty, config);
+  if (config.evaluation_kind == "surrogate") {
+    CheckGoalLines(config);
+  }
+  ParseSearch(search ? *search : empty, &config);
+  config.log_level = ParseLogging(logging ? *logging : empty);
+  config.effective = EffectiveJson(config, table);
+  return config;
+}
+
+Config LoadConfig(const std::filesystem::path& file) {
+  std::error_code error;
+  if (std::filesystem::is_directory(file, error)) {
+    Fail(file.string(), "cannot read the config file: it is a directory");
+  }
+  std::ifstream in(file, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in && !in.eof()) {
+    Fail(file.string(), "cannot read the config file (missing or not readable)");
+  }
+
+  DuplicateKeyCheck duplicates;
+  json document;
+  try {
+    document = json::parse(text, [&duplicates](int, json::parse_event_t event, json& parsed) {
+      duplicates.OnEvent(event, parsed);
+      return true;
+    });
+  } catch (const json::parse_error& e) {
+    Fail("(file)", "invalid JSON in " + file.string() + " at byte " + std::to_string(e.byte) +
+                       ": " + e.what());
+  }
+  return ParseConfig(document, file.parent_path());
+}
+
+}  // namespace dca

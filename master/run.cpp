@@ -1,0 +1,188 @@
+#include "master/run.h"
+
+#include <chrono>
+#include <memory>
+#include <stdexcept>
+
+#include <spdlog/spdlog.h>
+
+#include "common/surrogate.h"
+#include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/table_evaluator.h"
+#include "master/search/dca_search.h"
+
+namespace dca {
+
+namespace {
+
+// Answers the tests the database already holds from it, so a resumed search replays its own
+// history; asks the real evaluator for the rest.
+class ReplayingEvaluator : public Evaluator {
+ public:
+  ReplayingEvaluator(std::vector<TestRecord> stored, Evaluator& live)
+      : stored_(std::move(stored)), live_(live) {}
+
+  Fitness Evaluate(const EvaluationRequest& request) override {
+    if (request.test < static_cast<int>(stored_.size())) {
+      const TestRecord& stored = stored_[request.test];
+      if (stored.design != request.design) {
+        throw std::runtime_error("the database's test " + std::to_string(request.test) +
+                                 " evaluated " + stored.design.ToString() +
+                                 " but the search now asks for " + request.design.ToString() +
+                                 "; it was written by a different version of dca");
+      }
+      ++replayed_;
+      return stored.fitness;
+    }
+    return live_.Evaluate(request);
+  }
+  int replayed() const { return replayed_; }
+
+ private:
+  std::vector<TestRecord> stored_;
+  Evaluator& live_;
+  int replayed_ = 0;
+};
+
+// Writes records to the store (skipping those a resumed run already stored) and logs a line
+// per test with the best so far.
+class StoringObserver : public SearchObserver {
+ public:
+  StoringObserver(RunStore& store, size_t stored_tests, size_t stored_constraints)
+      : store_(store), stored_tests_(stored_tests), stored_constraints_(stored_constraints) {}
+
+  void OnTest(const TestRecord& test) override {
+    const bool replayed = tests_seen_++ < stored_tests_;
+    if (!replayed) {
+      store_.SaveTest(test);
+    }
+    games_ += test.fitness.games;
+    if (!best_ || test.fitness.BetterThan(best_->fitness)) {
+      best_ = test;
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    spdlog::log(replayed ? spdlog::level::debug : spdlog::level::info,
+                "test {:>3} phase {} [{}] {:+.5f} ± {:.5f} ({} games){}{} | best {:+.5f} (test "
+                "{}) | {} games, {:.0f} games/s",
+                test.index, test.phase, test.design.ToString(), test.fitness.goal_diff,
+                test.fitness.std_error, test.fitness.games,
+                test.temperature ? fmt::format(" T={:.2f} P={:.5f}", *test.temperature,
+                                               test.acceptance.value_or(1.0))
+                                 : "",
+                test.mark.empty() ? "" : " " + test.mark, best_->fitness.goal_diff, best_->index,
+                games_, static_cast<double>(games_) / std::max(seconds, 1e-9));
+  }
+
+  void OnConstraint(const InducedConstraint& c) override {
+    if (constraints_seen_++ >= stored_constraints_) {
+      store_.SaveConstraint(c);
+    }
+    if (c.added) {
+      spdlog::info("constraint rho({}) < rho({}) from tests {} and {} (difference {:.5f} > {:.5f})",
+                   c.constraint.before, c.constraint.after, c.test_better, c.test_worse,
+                   c.difference, c.threshold);
+    }
+  }
+
+  void OnFinished(const TestRecord& best) override {
+    store_.SetState("finished");
+    spdlog::info("finished: best {} with {:+.5f} ± {:.5f} (test {})", best.design.ToString(),
+                 best.fitness.goal_diff, best.fitness.std_error, best.index);
+  }
+
+ private:
+  RunStore& store_;
+  size_t stored_tests_, stored_constraints_;
+  size_t tests_seen_ = 0, constraints_seen_ = 0;
+  int64_t games_ = 0;
+  std::optional<TestRecord> best_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace
+
+std::vector<std::string> DifferingPaths(const nlohmann::json& a, const nlohmann::json& b,
+                                        const std::string& path) {
+  if (a.is_object() && b.is_object()) {
+    std::vector<std::string> differing;
+    for (const auto& [key, value] : a.items()) {
+      const std::string child = path.empty() ? key : path + "." + key;
+      if (!b.contains(key)) {
+        differing.push_back(child);
+        continue;
+      }
+      for (std::string& d : DifferingPaths(value, b[key], child)) {
+        differing.push_back(std::move(d));
+      }
+    }
+    for (const auto& [key, value] : b.items()) {
+      if (!a.contains(key)) {
+        differing.push_back(path.empty() ? key : path + "." + key);
+      }
+    }
+    return differing;
+  }
+  if (a.is_array() && b.is_array() && a.size() == b.size()) {
+    std::vector<std::string> differing;
+    for (size_t i = 0; i < a.size(); ++i) {
+      for (std::string& d : DifferingPaths(a[i], b[i], path + "[" + std::to_string(i) + "]")) {
+        differing.push_back(std::move(d));
+      }
+    }
+    return differing;
+  }
+  if (a == b) {
+    return {};
+  }
+  return {path.empty() ? "(whole config)" : path};
+}
+
+RunSummary RunSearch(const Config& config, RunStore& store) {
+  if (std::optional<nlohmann::json> stored = store.StoredConfig()) {
+    const std::vector<std::string> differing = DifferingPaths(*stored, config.effective);
+    if (!differing.empty()) {
+      std::string list;
+      for (const std::string& path : differing) {
+        list += "\n  " + path;
+      }
+      throw std::runtime_error(
+          "the database holds a run of a different config; these values differ:" + list +
+          "\nrun the same config to resume, or use another --db for a new run");
+    }
+  } else {
+    store.SaveConfig(config.effective);
+  }
+
+  const std::vector<TestRecord> stored_tests = store.LoadTests();
+  const std::vector<InducedConstraint> stored_constraints = store.LoadConstraints();
+  RunSummary summary;
+  if (store.State() == "finished") {
+    summary.already_finished = true;
+    spdlog::info("this run is already finished ({} tests); nothing to do", stored_tests.size());
+  }
+  if (!stored_tests.empty() && !summary.already_finished) {
+    spdlog::info("resuming: replaying {} stored tests", stored_tests.size());
+  }
+  store.SetState(summary.already_finished ? "finished" : "running");
+
+  std::unique_ptr<SurrogateModel> model;
+  std::unique_ptr<MatchRunner> runner;
+  std::unique_ptr<Evaluator> live;
+  if (config.evaluation_kind == "table") {
+    live = std::make_unique<TableEvaluator>(config.table_file);
+  } else {
+    model = std::make_unique<SurrogateModel>(config.surrogate, config.opponents);
+    runner = std::make_unique<SurrogateRunner>(*model);
+    live = std::make_unique<LocalEvaluator>(config, *runner);
+  }
+
+  ReplayingEvaluator evaluator(stored_tests, *live);
+  StoringObserver observer(store, stored_tests.size(), stored_constraints.size());
+  summary.best = RunDcaSearch(config, evaluator, observer);
+  summary.replayed_tests = evaluator.replayed();
+  summary.tests = static_cast<int>(store.LoadTests().size());
+  return summary;
+}
+
+}  // namespace dca

@@ -1,0 +1,682 @@
+#include "master/store/run_store.h"
+
+#include <sqlite3.h>
+
+#include <array>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <utility>
+
+namespace dca {
+namespace sqlite {
+
+// Every message names the file, so a user with several runs knows which one failed.
+[[noreturn]] static void Throw(const std::filesystem::path& path, std::string_view what) {
+  throw StoreError(path.string() + ": " + std::string(what));
+}
+
+// One open database handle. Not thread-safe; the store has a single user at a time.
+class Connection {
+ public:
+  Connection(const std::filesystem::path& path, bool read_only, bool immutable) : path_(path) {
+    int flags = read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
+    std::string name = path.string();
+    if (immutable) {
+      flags |= SQLITE_OPEN_URI;
+      name = ImmutableUri(path);
+    }
+    const int rc = sqlite3_open_v2(name.c_str(), &db_, flags, nullptr);
+    if (rc != SQLITE_OK) {
+      // Even a failed open may allocate a handle that carries the message.
+      const std::string message = db_ != nullptr ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+      sqlite3_close_v2(db_);
+      db_ = nullptr;
+      Throw(path_, "cannot open: " + message);
+    }
+    sqlite3_extended_result_codes(db_, 1);
+  }
+
+  ~Connection() {
+    if (restore_rollback_journal_) {
+      // Fails with SQLITE_BUSY while another connection (a query) has the file open; then the
+      // file simply stays in WAL mode, which is just as valid. Do not wait long for that.
+      sqlite3_busy_timeout(db_, 100);
+      sqlite3_exec(db_, "PRAGMA journal_mode=DELETE", nullptr, nullptr, nullptr);
+    }
+    sqlite3_close_v2(db_);
+  }
+
+  Connection(const Connection&) = delete;
+  Connection& operator=(const Connection&) = delete;
+
+  [[noreturn]] void Fail(std::string_view what) const {
+    Throw(path_, std::string(what) + ": " + sqlite3_errmsg(db_));
+  }
+
+  void Exec(const char* sql) {
+    if (sqlite3_exec(db_, sql, nullptr, nullptr, nullptr) != SQLITE_OK) {
+      Fail(sql);
+    }
+  }
+
+  sqlite3* handle() const { return db_; }
+  const std::filesystem::path& path() const { return path_; }
+  void RestoreRollbackJournalOnClose() { restore_rollback_journal_ = true; }
+
+ private:
+  // "file:/dir/run.db?immutable=1" with everything but unreserved characters percent-encoded,
+  // so '?', '#' and '%' in a path cannot be mistaken for URI syntax.
+  static std::string ImmutableUri(const std::filesystem::path& path) {
+    std::string uri = "file:";
+    for (unsigned char c : std::filesystem::absolute(path).string()) {
+      const bool plain = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') ||
+                         (c >= '0' && c <= '9') || c == '/' || c == '.' || c == '-' || c == '_' ||
+                         c == '~';
+      if (plain) {
+        uri += static_cast<char>(c);
+      } else {
+        char hex[4];
+        std::snprintf(hex, sizeof hex, "%%%02X", c);
+        uri += hex;
+      }
+    }
+    return uri + "?immutable=1";
+  }
+
+  std::filesystem::path path_;
+  sqlite3* db_ = nullptr;
+  bool restore_rollback_journal_ = false;
+};
+
+// One prepared statement. Bind parameters are 1-based, columns 0-based, as in SQLite.
+class Statement {
+ public:
+  Statement(Connection& connection, const char* sql) : connection_(connection), sql_(sql) {
+    if (sqlite3_prepare_v2(connection_.handle(), sql, -1, &stmt_, nullptr) != SQLITE_OK) {
+      connection_.Fail(std::string("cannot prepare '") + sql + "'");
+    }
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  Statement& Bind(int index, int64_t value) {
+    Check(sqlite3_bind_int64(stmt_, index, value));
+    return *this;
+  }
+  Statement& Bind(int index, int value) { return Bind(index, static_cast<int64_t>(value)); }
+  // SQLite stores NaN as NULL, which would come back as something else; callers reject NaN.
+  Statement& Bind(int index, double value) {
+    Check(sqlite3_bind_double(stmt_, index, value));
+    return *this;
+  }
+  Statement& Bind(int index, const std::optional<double>& value) {
+    Check(value ? sqlite3_bind_double(stmt_, index, *value) : sqlite3_bind_null(stmt_, index));
+    return *this;
+  }
+  Statement& Bind(int index, std::string_view value) {
+    Check(sqlite3_bind_text64(stmt_, index, value.data(), value.size(), SQLITE_TRANSIENT,
+                              SQLITE_UTF8));
+    return *this;
+  }
+  Statement& Bind(int index, const char* value) { return Bind(index, std::string_view(value)); }
+  Statement& Bind(int index, const std::string& value) {
+    return Bind(index, std::string_view(value));
+  }
+
+  // Returns true with a row to read, false when the statement is done.
+  bool Step() {
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) {
+      return true;
+    }
+    if (rc == SQLITE_DONE) {
+      return false;
+    }
+    connection_.Fail("'" + std::string(sql_) + "' failed");
+  }
+  // Runs a statement that returns no rows.
+  void Run() {
+    while (Step()) {
+    }
+  }
+  // Makes the statement ready to run again with new bindings.
+  void Reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
+
+  bool IsNull(int column) const { return sqlite3_column_type(stmt_, column) == SQLITE_NULL; }
+  int64_t Int(int column) const { return sqlite3_column_int64(stmt_, column); }
+  double Real(int column) const { return sqlite3_column_double(stmt_, column); }
+  std::optional<double> OptionalReal(int column) const {
+    if (IsNull(column)) {
+      return std::nullopt;
+    }
+    return Real(column);
+  }
+  std::string Text(int column) const {
+    const auto* text = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, column));
+    if (text == nullptr) {
+      return {};
+    }
+    return std::string(text, static_cast<size_t>(sqlite3_column_bytes(stmt_, column)));
+  }
+
+ private:
+  void Check(int rc) {
+    if (rc != SQLITE_OK) {
+      connection_.Fail("cannot bind a parameter of '" + std::string(sql_) + "'");
+    }
+  }
+
+  Connection& connection_;
+  const char* sql_;
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+// BEGIN IMMEDIATE takes the write lock up front, so a transaction that reads before it writes
+// cannot fail half-way with SQLITE_BUSY; busy_timeout makes it wait for the lock instead.
+// Rolls back unless Commit() is reached.
+class Transaction {
+ public:
+  explicit Transaction(Connection& connection) : connection_(connection) {
+    connection_.Exec("BEGIN IMMEDIATE");
+  }
+  ~Transaction() {
+    if (!committed_) {
+      sqlite3_exec(connection_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
+    }
+  }
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+
+  void Commit() {
+    connection_.Exec("COMMIT");
+    committed_ = true;
+  }
+
+ private:
+  Connection& connection_;
+  bool committed_ = false;
+};
+
+static int64_t PragmaInt(Connection& connection, const char* pragma) {
+  Statement statement(connection, pragma);
+  if (!statement.Step()) {
+    connection.Fail(std::string("'") + pragma + "' returned nothing");
+  }
+  return statement.Int(0);
+}
+
+}  // namespace sqlite
+
+namespace {
+
+using sqlite::Connection;
+using sqlite::Statement;
+using sqlite::Transaction;
+
+constexpr int kBusyTimeoutMs = 5000;
+
+// The schema of version 1; docs/schema.md explains every column.
+constexpr const char* kCreateSchema = R"sql(
+CREATE TABLE meta (
+  key TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+);
+CREATE TABLE tests (
+  test INTEGER PRIMARY KEY,
+  phase INTEGER NOT NULL,
+  assignment TEXT NOT NULL,
+  games INTEGER NOT NULL,
+  goal_diff REAL NOT NULL,
+  std_error REAL NOT NULL,
+  points REAL NOT NULL,
+  temperature REAL,
+  acceptance REAL,
+  mark TEXT NOT NULL,
+  note TEXT NOT NULL,
+  recorded_at TEXT NOT NULL
+);
+CREATE TABLE constraints (
+  id INTEGER PRIMARY KEY,
+  before INTEGER NOT NULL,
+  after INTEGER NOT NULL,
+  test_better INTEGER NOT NULL,
+  test_worse INTEGER NOT NULL,
+  difference REAL NOT NULL,
+  threshold REAL NOT NULL,
+  added INTEGER NOT NULL
+);
+CREATE TABLE events (
+  id INTEGER PRIMARY KEY,
+  at TEXT NOT NULL,
+  level TEXT NOT NULL,
+  message TEXT NOT NULL
+);
+)sql";
+
+// ISO-8601 UTC with milliseconds, e.g. "2019-07-02T08:15:30.125Z": sorts as text.
+std::string NowUtc() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t seconds = std::chrono::system_clock::to_time_t(now);
+  const auto millis =
+      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm utc{};
+  gmtime_r(&seconds, &utc);
+  char text[32];
+  const size_t length = std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%S", &utc);
+  std::snprintf(text + length, sizeof text - length, ".%03dZ", static_cast<int>(millis));
+  return text;
+}
+
+uint32_t BigEndian32(const unsigned char* bytes) {
+  return (uint32_t{bytes[0]} << 24) | (uint32_t{bytes[1]} << 16) | (uint32_t{bytes[2]} << 8) |
+         uint32_t{bytes[3]};
+}
+
+// What the file is before SQLite touches it. Reading the header ourselves means a file that
+// is not ours is refused without SQLite ever opening it, so nothing (no -wal or -shm file, no
+// hot-journal rollback, no checkpoint) can change it.
+struct FileHeader {
+  bool exists = false;
+  bool empty = true;  // no file, or a zero-byte one (SQLite treats it as a new database)
+  bool wal = false;   // file format 2: the file was last opened in WAL mode
+};
+
+FileHeader InspectFile(const std::filesystem::path& path) {
+  FileHeader header;
+  std::error_code error;
+  const auto status = std::filesystem::status(path, error);
+  if (!std::filesystem::exists(status)) {
+    return header;
+  }
+  header.exists = true;
+  if (!std::filesystem::is_regular_file(status)) {
+    sqlite::Throw(path, "not a dca database (not a regular file)");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    sqlite::Throw(path, "cannot read the file");
+  }
+  std::array<unsigned char, 100> bytes{};
+  in.read(reinterpret_cast<char*>(bytes.data()), bytes.size());
+  const auto length = in.gcount();
+  if (length == 0) {
+    return header;
+  }
+  header.empty = false;
+  static constexpr char kMagic[] = "SQLite format 3";  // 16 bytes with its terminating NUL
+  if (length < static_cast<std::streamsize>(bytes.size()) ||
+      !std::equal(kMagic, kMagic + sizeof kMagic, bytes.begin())) {
+    sqlite::Throw(path, "not a dca database (not an SQLite file)");
+  }
+  const uint32_t application_id = BigEndian32(&bytes[68]);
+  if (application_id != RunStore::kApplicationId) {
+    char hex[16];
+    std::snprintf(hex, sizeof hex, "0x%08X", application_id);
+    sqlite::Throw(path, std::string("not a dca database (an SQLite file with application_id ") +
+                            hex + ", dca uses 0x44434131)");
+  }
+  header.wal = bytes[18] == 2 && bytes[19] == 2;
+  return header;
+}
+
+bool SideFileExists(const std::filesystem::path& path, const char* suffix) {
+  std::error_code error;
+  return std::filesystem::exists(path.string() + suffix, error);
+}
+
+// Creates the schema unless a concurrent creator got there first. Runs in the rollback
+// journal mode a new connection starts in, so the application_id reaches the main file at
+// once and InspectFile can recognise the file from its first commit on.
+void CreateSchemaIfMissing(Connection& db) {
+  Transaction transaction(db);
+  if (sqlite::PragmaInt(db, "PRAGMA user_version") != 0) {
+    return;
+  }
+  db.Exec(kCreateSchema);
+  const std::string now = NowUtc();
+  Statement insert(db, "INSERT INTO meta(key, value) VALUES (?1, ?2)");
+  for (const auto& [key, value] : {std::pair<const char*, std::string>{"state", "running"},
+                                   {"created_at", now},
+                                   {"updated_at", now}}) {
+    insert.Bind(1, key).Bind(2, value).Run();
+    insert.Reset();
+  }
+  db.Exec(("PRAGMA application_id = " + std::to_string(RunStore::kApplicationId)).c_str());
+  db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
+  transaction.Commit();
+}
+
+std::optional<std::string> GetMeta(Connection& db, const char* key) {
+  Statement select(db, "SELECT value FROM meta WHERE key = ?1");
+  select.Bind(1, key);
+  if (!select.Step()) {
+    return std::nullopt;
+  }
+  return select.Text(0);
+}
+
+void PutMeta(Connection& db, const char* key, std::string_view value) {
+  Statement upsert(db,
+                   "INSERT INTO meta(key, value) VALUES (?1, ?2) "
+                   "ON CONFLICT(key) DO UPDATE SET value = excluded.value");
+  upsert.Bind(1, key).Bind(2, value).Run();
+}
+
+void Touch(Connection& db) {
+  PutMeta(db, "updated_at", NowUtc());
+}
+
+void RejectNaN(const std::filesystem::path& path, const std::string& what, double value) {
+  if (std::isnan(value)) {
+    sqlite::Throw(path, what + " is NaN, which SQLite cannot store");
+  }
+}
+
+DesignPoint ParseAssignment(const std::filesystem::path& path, int test, const std::string& text) {
+  std::vector<Element> order;
+  const char* begin = text.data();
+  const char* const end = text.data() + text.size();
+  while (begin != end) {
+    if (*begin == ' ') {
+      ++begin;
+      continue;
+    }
+    Element element = 0;
+    const auto [next, ec] = std::from_chars(begin, end, element);
+    if (ec != std::errc() || (next != end && *next != ' ')) {
+      sqlite::Throw(path, "test " + std::to_string(test) + ": malformed assignment '" + text + "'");
+    }
+    order.push_back(element);
+    begin = next;
+  }
+  return DesignPoint(std::move(order));
+}
+
+constexpr const char* kSelectTests =
+    "SELECT test, phase, assignment, games, goal_diff, std_error, points, temperature, "
+    "acceptance, mark, note FROM tests";
+
+TestRecord ReadTest(const std::filesystem::path& path, const Statement& row) {
+  TestRecord test;
+  test.index = static_cast<int>(row.Int(0));
+  test.phase = static_cast<int>(row.Int(1));
+  test.design = ParseAssignment(path, test.index, row.Text(2));
+  test.fitness.games = row.Int(3);
+  test.fitness.goal_diff = row.Real(4);
+  test.fitness.std_error = row.Real(5);
+  test.fitness.points = row.Real(6);
+  test.temperature = row.OptionalReal(7);
+  test.acceptance = row.OptionalReal(8);
+  test.mark = row.Text(9);
+  test.note = row.Text(10);
+  return test;
+}
+
+// The fields in which two records of the same test differ, for the conflict message.
+std::string DifferingFields(const TestRecord& a, const TestRecord& b) {
+  std::string fields;
+  auto check = [&fields](bool same, const char* name) {
+    if (!same) {
+      fields += fields.empty() ? "" : ", ";
+      fields += name;
+    }
+  };
+  check(a.phase == b.phase, "phase");
+  check(a.design == b.design, "assignment");
+  check(a.fitness.games == b.fitness.games, "games");
+  check(a.fitness.goal_diff == b.fitness.goal_diff, "goal_diff");
+  check(a.fitness.std_error == b.fitness.std_error, "std_error");
+  check(a.fitness.points == b.fitness.points, "points");
+  check(a.temperature == b.temperature, "temperature");
+  check(a.acceptance == b.acceptance, "acceptance");
+  check(a.mark == b.mark, "mark");
+  check(a.note == b.note, "note");
+  return fields;
+}
+
+}  // namespace
+
+std::string Fnv1a64Hex(std::string_view text) {
+  uint64_t hash = 0xcbf29ce484222325ULL;  // FNV-1a 64 offset basis
+  for (unsigned char c : text) {
+    hash ^= c;
+    hash *= 0x100000001b3ULL;  // FNV-1a 64 prime
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash));
+  return hex;
+}
+
+RunStore::RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db)
+    : path_(std::move(path)), mode_(mode), db_(std::move(db)) {}
+
+RunStore::RunStore(RunStore&&) noexcept = default;
+RunStore& RunStore::operator=(RunStore&&) noexcept = default;
+RunStore::~RunStore() = default;
+
+RunStore RunStore::Open(const std::filesystem::path& path, Mode mode) {
+  const bool read_only = mode == Mode::kReadOnly;
+  const FileHeader header = InspectFile(path);
+  if (read_only && !header.exists) {
+    sqlite::Throw(path, "no such file (a query needs the database of an existing run)");
+  }
+  if (read_only && header.empty) {
+    sqlite::Throw(path, "not a dca database (the file is empty)");
+  }
+  // A WAL-mode file without its -wal and -shm files has no writer and nothing outside the
+  // main file; a read-only connection would still create both, so open it immutable instead.
+  const bool immutable =
+      read_only && header.wal && !SideFileExists(path, "-wal") && !SideFileExists(path, "-shm");
+  auto db = std::make_unique<Connection>(path, read_only, immutable);
+  if (sqlite3_busy_timeout(db->handle(), kBusyTimeoutMs) != SQLITE_OK) {
+    db->Fail("cannot set busy_timeout");
+  }
+
+  // The header on disk may be older than the one in the WAL; ask SQLite for the current one.
+  const int64_t application_id = sqlite::PragmaInt(*db, "PRAGMA application_id");
+  const int64_t version = sqlite::PragmaInt(*db, "PRAGMA user_version");
+  if (!header.empty && application_id != kApplicationId) {
+    sqlite::Throw(path, "not a dca database (application_id changed while opening)");
+  }
+  if (version > kSchemaVersion) {
+    sqlite::Throw(path, "was written by a newer dca (schema " + std::to_string(version) +
+                            ", this build reads up to " + std::to_string(kSchemaVersion) + ")");
+  }
+  if (read_only) {
+    if (version < kSchemaVersion) {
+      sqlite::Throw(path, "not a dca database (no schema)");
+    }
+    return RunStore(path, mode, std::move(db));
+  }
+
+  CreateSchemaIfMissing(*db);
+  // WAL lets queries read while the master writes; NORMAL is durable across a crash of the
+  // process (the master's failure mode), and loses at most the last commits on power loss.
+  {
+    Statement journal(*db, "PRAGMA journal_mode=WAL");
+    if (!journal.Step() || journal.Text(0) != "wal") {
+      sqlite::Throw(path, "cannot switch to WAL journal mode");
+    }
+  }
+  db->Exec("PRAGMA synchronous=NORMAL");
+  db->RestoreRollbackJournalOnClose();
+  return RunStore(path, mode, std::move(db));
+}
+
+void RunStore::RequireWritable(const char* what) const {
+  if (mode_ != Mode::kReadWrite) {
+    sqlite::Throw(path_, std::string("cannot ") + what + ": the store is open read-only");
+  }
+}
+
+std::optional<nlohmann::json> RunStore::StoredConfig() const {
+  const std::optional<std::string> text = GetMeta(*db_, "config");
+  if (!text) {
+    return std::nullopt;
+  }
+  try {
+    return nlohmann::json::parse(*text);
+  } catch (const nlohmann::json::exception& e) {
+    sqlite::Throw(path_, std::string("the stored config is not valid JSON: ") + e.what());
+  }
+}
+
+void RunStore::SaveConfig(const nlohmann::json& effective) {
+  RequireWritable("save the config");
+  Transaction transaction(*db_);
+  if (std::optional<nlohmann::json> stored = StoredConfig()) {
+    if (*stored == effective) {
+      return;
+    }
+    // A JSON patch from the stored config to the new one names every path that differs.
+    std::string paths;
+    for (const nlohmann::json& operation : nlohmann::json::diff(*stored, effective)) {
+      paths += paths.empty() ? "" : ", ";
+      paths += operation.at("path").get<std::string>();
+    }
+    sqlite::Throw(path_, "the config differs from the one this run was started with (at " + paths +
+                             "); use a new database file for a new experiment");
+  }
+  const std::string text = effective.dump();
+  PutMeta(*db_, "config", text);
+  PutMeta(*db_, "config_hash", Fnv1a64Hex(text));
+  Touch(*db_);
+  transaction.Commit();
+}
+
+void RunStore::SaveTest(const TestRecord& test) {
+  RequireWritable("save a test");
+  const std::string name = "test " + std::to_string(test.index);
+  RejectNaN(path_, name + " goal_diff", test.fitness.goal_diff);
+  RejectNaN(path_, name + " std_error", test.fitness.std_error);
+  RejectNaN(path_, name + " points", test.fitness.points);
+  RejectNaN(path_, name + " temperature", test.temperature.value_or(0.0));
+  RejectNaN(path_, name + " acceptance", test.acceptance.value_or(0.0));
+
+  Transaction transaction(*db_);
+  {
+    Statement select(*db_, (std::string(kSelectTests) + " WHERE test = ?1").c_str());
+    select.Bind(1, test.index);
+    if (select.Step()) {
+      const std::string differing = DifferingFields(ReadTest(path_, select), test);
+      if (differing.empty()) {
+        return;  // a replayed test: already stored as it is
+      }
+      sqlite::Throw(path_, name + " is stored already with a different " + differing);
+    }
+  }
+  Statement insert(*db_,
+                   "INSERT INTO tests(test, phase, assignment, games, goal_diff, std_error, "
+                   "points, temperature, acceptance, mark, note, recorded_at) "
+                   "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
+  const std::string now = NowUtc();
+  insert.Bind(1, test.index)
+      .Bind(2, test.phase)
+      .Bind(3, test.design.ToString())
+      .Bind(4, test.fitness.games)
+      .Bind(5, test.fitness.goal_diff)
+      .Bind(6, test.fitness.std_error)
+      .Bind(7, test.fitness.points)
+      .Bind(8, test.temperature)
+      .Bind(9, test.acceptance)
+      .Bind(10, test.mark)
+      .Bind(11, test.note)
+      .Bind(12, now)
+      .Run();
+  PutMeta(*db_, "updated_at", now);
+  transaction.Commit();
+}
+
+void RunStore::SaveConstraint(const InducedConstraint& constraint) {
+  RequireWritable("save a constraint");
+  RejectNaN(path_, "constraint difference", constraint.difference);
+  RejectNaN(path_, "constraint threshold", constraint.threshold);
+  Transaction transaction(*db_);
+  Statement insert(*db_,
+                   "INSERT INTO constraints(before, after, test_better, test_worse, difference, "
+                   "threshold, added) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)");
+  insert.Bind(1, constraint.constraint.before)
+      .Bind(2, constraint.constraint.after)
+      .Bind(3, constraint.test_better)
+      .Bind(4, constraint.test_worse)
+      .Bind(5, constraint.difference)
+      .Bind(6, constraint.threshold)
+      .Bind(7, constraint.added ? 1 : 0)
+      .Run();
+  Touch(*db_);
+  transaction.Commit();
+}
+
+void RunStore::SetState(const std::string& state) {
+  if (state != "running" && state != "finished") {
+    throw std::invalid_argument("run state: expected 'running' or 'finished', got '" + state + "'");
+  }
+  RequireWritable("set the state");
+  Transaction transaction(*db_);
+  PutMeta(*db_, "state", state);
+  Touch(*db_);
+  transaction.Commit();
+}
+
+std::string RunStore::State() const {
+  std::optional<std::string> state = GetMeta(*db_, "state");
+  if (!state) {
+    sqlite::Throw(path_, "meta has no state");
+  }
+  return *state;
+}
+
+void RunStore::LogEvent(std::string_view level, std::string_view message) {
+  RequireWritable("log an event");
+  Transaction transaction(*db_);
+  Statement insert(*db_, "INSERT INTO events(at, level, message) VALUES (?1, ?2, ?3)");
+  insert.Bind(1, NowUtc()).Bind(2, level).Bind(3, message).Run();
+  transaction.Commit();
+}
+
+std::vector<TestRecord> RunStore::LoadTests() const {
+  Statement select(*db_, (std::string(kSelectTests) + " ORDER BY test").c_str());
+  std::vector<TestRecord> tests;
+  while (select.Step()) {
+    tests.push_back(ReadTest(path_, select));
+  }
+  return tests;
+}
+
+std::vector<InducedConstraint> RunStore::LoadConstraints() const {
+  Statement select(*db_,
+                   "SELECT before, after, test_better, test_worse, difference, threshold, added "
+                   "FROM constraints ORDER BY id");
+  std::vector<InducedConstraint> constraints;
+  while (select.Step()) {
+    InducedConstraint constraint;
+    constraint.constraint.before = static_cast<Element>(select.Int(0));
+    constraint.constraint.after = static_cast<Element>(select.Int(1));
+    constraint.test_better = static_cast<int>(select.Int(2));
+    constraint.test_worse = static_cast<int>(select.Int(3));
+    constraint.difference = select.Real(4);
+    constraint.threshold = select.Real(5);
+    constraint.added = select.Int(6) != 0;
+    constraints.push_back(constraint);
+  }
+  return constraints;
+}
+
+std::vector<StoredEvent> RunStore::LoadEvents() const {
+  Statement select(*db_, "SELECT id, at, level, message FROM events ORDER BY id");
+  std::vector<StoredEvent> events;
+  while (select.Step()) {
+    events.push_back({select.Int(0), select.Text(1), select.Text(2), select.Text(3)});
+  }
+  return events;
+}
+
+}  // namespace dca

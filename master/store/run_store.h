@@ -1,0 +1,107 @@
+// The run store: one SQLite file per run holding the effective config, every test, every
+// induced constraint and an event log, so a run can stop at any moment and resume. The master
+// is the only writer; query commands open the same file read-only while the run goes on.
+// docs/schema.md documents the file format.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "master/search/records.h"
+
+namespace dca {
+
+namespace sqlite {
+class Connection;  // the RAII connection of run_store.cpp
+}  // namespace sqlite
+
+// Any failure of the store: the file cannot be opened, is not a dca database, was written by
+// a newer dca, conflicts with what is being saved, or SQLite reported an error. what() names
+// the file.
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// One line of the run's event log.
+struct StoredEvent {
+  int64_t id = 0;
+  std::string at;  // ISO-8601 UTC
+  std::string level;
+  std::string message;
+};
+
+// FNV-1a 64 of `text` as 16 lowercase hex digits: the config_hash the store keeps next to the
+// config text, so two runs can be compared without parsing their configs.
+std::string Fnv1a64Hex(std::string_view text);
+
+class RunStore {
+ public:
+  enum class Mode {
+    kReadWrite,  // creates the file and its schema if missing; the master's mode
+    kReadOnly,   // queries: the file must exist and is never created or modified
+  };
+
+  static constexpr int kSchemaVersion = 1;                // PRAGMA user_version
+  static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
+
+  // Opens (or, in kReadWrite, creates) the store at `path`. Throws StoreError, leaving the file
+  // untouched, if it is not a dca database or was written by a newer schema version.
+  static RunStore Open(const std::filesystem::path& path, Mode mode);
+
+  RunStore(RunStore&&) noexcept;
+  RunStore& operator=(RunStore&&) noexcept;
+  RunStore(const RunStore&) = delete;
+  RunStore& operator=(const RunStore&) = delete;
+  // Closing a read-write store switches the file back to a rollback journal if no other
+  // connection has it open, so a stopped run is one self-contained file that read-only opens
+  // need no side files for (best effort, never throws).
+  ~RunStore();
+
+  const std::filesystem::path& path() const { return path_; }
+  Mode mode() const { return mode_; }
+
+  // The effective config saved by SaveConfig, if any.
+  std::optional<nlohmann::json> StoredConfig() const;
+  // Stores the config's JSON text and its hash. If a config is stored already, does nothing
+  // when it is equal and throws StoreError naming the differing JSON paths when it is not:
+  // a run is resumed only with the config it was started with.
+  void SaveConfig(const nlohmann::json& effective);
+
+  // Inserts a test. Saving a test index again with identical content is a no-op (a resumed
+  // search replays its tests); with different content it throws StoreError.
+  void SaveTest(const TestRecord& test);
+  // Appends an induced constraint; its id is the order of saving.
+  void SaveConstraint(const InducedConstraint& constraint);
+
+  // "running" or "finished"; anything else throws std::invalid_argument.
+  void SetState(const std::string& state);
+  std::string State() const;
+
+  // Appends to the event log; `level` is free text such as "info", "warn", "error".
+  void LogEvent(std::string_view level, std::string_view message);
+
+  std::vector<TestRecord> LoadTests() const;               // ordered by test index
+  std::vector<InducedConstraint> LoadConstraints() const;  // ordered by id (saving order)
+  std::vector<StoredEvent> LoadEvents() const;             // ordered by id
+
+ private:
+  RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db);
+
+  // Throws StoreError in kReadOnly mode, naming what was attempted.
+  void RequireWritable(const char* what) const;
+
+  std::filesystem::path path_;
+  Mode mode_ = Mode::kReadOnly;
+  std::unique_ptr<sqlite::Connection> db_;
+};
+
+}  // namespace dca

@@ -1,0 +1,186 @@
+// dca-master as a user runs it: the paper replay, the demo, config errors and queries.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/process.h"
+
+namespace dca {
+namespace {
+
+using testing::CommandResult;
+using testing::ReadFile;
+using testing::RunCommand;
+using testing::TempDir;
+using testing::WriteFile;
+
+const std::string kMaster = DCA_MASTER_BINARY;
+const std::string kSource = DCA_SOURCE_DIR;
+
+CommandResult Master(const std::string& args) {
+  return RunCommand(kMaster + " " + args);
+}
+
+std::vector<std::vector<std::string>> ParseCsv(const std::string& text) {
+  // Enough for dca's CSV: fields with commas or quotes are quoted, quotes doubled.
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream lines(text);
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::vector<std::string> row;
+    std::string field;
+    bool quoted = false;
+    for (size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (quoted) {
+        if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+          field += '"';
+          ++i;
+        } else if (c == '"') {
+          quoted = false;
+        } else {
+          field += c;
+        }
+      } else if (c == '"') {
+        quoted = true;
+      } else if (c == ',') {
+        row.push_back(field);
+        field.clear();
+      } else {
+        field += c;
+      }
+    }
+    row.push_back(field);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(Cli, PaperReplayAsksForThePapersTestsAndInducesItsConstraints) {
+  TempDir dir;
+  const std::string db = dir.File("paper.db");
+  const CommandResult run =
+      Master("run --config " + kSource + "/configs/paper-replay.json --db " + db);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("best 2 3 5 4 8 10 11 9 6 7"), std::string::npos) << run.out;
+
+  std::ifstream in(kSource + "/configs/paper_tables.json");
+  const nlohmann::json paper = nlohmann::json::parse(in);
+
+  const CommandResult tests = Master("tests --db " + db + " --format csv");
+  ASSERT_EQ(tests.exit_code, 0) << tests.err;
+  const auto rows = ParseCsv(tests.out);
+  ASSERT_EQ(rows.size(), 1 + paper["phase1"]["tests"].size());
+  const std::vector<std::string>& header = rows[0];
+  const std::vector<std::string> required = {"test",        "phase",      "assignment",
+                                             "games",       "goal_diff",  "std_error",
+                                             "temperature", "acceptance", "mark"};
+  for (const std::string& column : required) {
+    EXPECT_NE(std::find(header.begin(), header.end(), column), header.end()) << column;
+  }
+  auto column = [&](const std::string& name) {
+    return std::find(header.begin(), header.end(), name) - header.begin();
+  };
+  for (size_t i = 0; i < paper["phase1"]["tests"].size(); ++i) {
+    const nlohmann::json& expected = paper["phase1"]["tests"][i];
+    std::string assignment;
+    for (const auto& e : expected["assignment"]) {
+      assignment += (assignment.empty() ? "" : " ") + std::to_string(e.get<int>());
+    }
+    EXPECT_EQ(rows[i + 1][column("test")], std::to_string(expected["test"].get<int>()));
+    EXPECT_EQ(rows[i + 1][column("assignment")], assignment);
+    EXPECT_EQ(std::stod(rows[i + 1][column("goal_diff")]), expected["goal_diff"].get<double>());
+  }
+
+  const CommandResult constraints = Master("constraints --db " + db + " --format csv");
+  ASSERT_EQ(constraints.exit_code, 0) << constraints.err;
+  const auto crows = ParseCsv(constraints.out);
+  ASSERT_EQ(crows.size(), 13u) << constraints.out;
+  EXPECT_EQ(crows[0][0], "before");
+  EXPECT_EQ(crows[0][1], "after");
+  EXPECT_EQ(crows[0][2], "test_a");
+  EXPECT_EQ(crows[0][3], "test_b");
+  for (size_t i = 0; i < 12; ++i) {
+    EXPECT_EQ(crows[i + 1][0],
+              std::to_string(paper["phase1"]["induced_constraints"][i][0].get<int>()));
+    EXPECT_EQ(crows[i + 1][1],
+              std::to_string(paper["phase1"]["induced_constraints"][i][1].get<int>()));
+  }
+
+  const CommandResult dot = Master("constraints --db " + db + " --format dot");
+  ASSERT_EQ(dot.exit_code, 0);
+  EXPECT_NE(dot.out.find("digraph"), std::string::npos);
+  // 5 -> 4 -> 10 would make 5 -> 10 redundant; rho(2) < rho(3) stays.
+  EXPECT_NE(dot.out.find("2 -> 3"), std::string::npos) << dot.out;
+}
+
+TEST(Cli, ASecondRunOfAFinishedRunChangesNothing) {
+  TempDir dir;
+  const std::string db = dir.File("paper.db");
+  const std::string config = kSource + "/configs/paper-replay.json";
+  ASSERT_EQ(Master("run --config " + config + " --db " + db).exit_code, 0);
+  const std::string before = Master("tests --db " + db + " --format csv").out;
+  const CommandResult again = Master("run --config " + config + " --db " + db);
+  EXPECT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.out.find("already finished"), std::string::npos) << again.out;
+  EXPECT_EQ(Master("tests --db " + db + " --format csv").out, before);
+}
+
+TEST(Cli, ConfigErrorsExitWithCode2AndWriteNothing) {
+  TempDir dir;
+  const std::string config = dir.File("bad.json");
+  const std::string db = dir.File("run.db");
+  WriteFile(config, R"({"run": {"name": "x"}, "design": {"initial": [2,3,4,5,6,7,8,9,10,11]},
+    "opponents": [{"name": "A", "surrogate": {"goals_for": [0, 1], "goals_against": [5, 1]}}],
+    "evaluation": {"kind": "surrogate"},
+    "search": {"phase2": {"t_step": -0.01}}})");
+  const CommandResult run = Master("run --config " + config + " --db " + db);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("search.phase2.t_step"), std::string::npos) << run.err;
+  EXPECT_FALSE(std::filesystem::exists(db));
+}
+
+TEST(Cli, UnknownFormatIsAUsageError) {
+  TempDir dir;
+  const std::string db = dir.File("paper.db");
+  ASSERT_EQ(Master("run --config " + kSource + "/configs/paper-replay.json --db " + db).exit_code,
+            0);
+  const CommandResult bad = Master("tests --db " + db + " --format xml");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--format"), std::string::npos) << bad.err;
+  EXPECT_EQ(Master("tests --db " + dir.File("missing.db")).exit_code, 1);
+  EXPECT_FALSE(std::filesystem::exists(dir.File("missing.db")));
+}
+
+TEST(Cli, TruthOfADesignPointAndTheOptimum) {
+  const std::string config = kSource + "/configs/demo.json";
+  const CommandResult truth =
+      Master("truth --config " + config + " --design \"5 4 2 3 7 6 8 10 11 9\"");
+  ASSERT_EQ(truth.exit_code, 0) << truth.err;
+  EXPECT_NE(truth.out.find("true fitness"), std::string::npos);
+  const CommandResult optimum = Master("truth --config " + config + " --optimum");
+  ASSERT_EQ(optimum.exit_code, 0) << optimum.err;
+  EXPECT_NE(optimum.out.find("design point"), std::string::npos);
+  const CommandResult bad = Master("truth --config " + config + " --design \"5 4 2\"");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--design"), std::string::npos);
+}
+
+TEST(Cli, DemoRunsEndToEnd) {
+  TempDir dir;
+  const std::string db = dir.File("demo.db");
+  const CommandResult run = Master("run --config " + kSource + "/configs/demo.json --db " + db);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const CommandResult tests = Master("tests --db " + db + " --format markdown");
+  ASSERT_EQ(tests.exit_code, 0);
+  EXPECT_NE(tests.out.find("| Test"), std::string::npos) << tests.out;
+  const auto rows = ParseCsv(Master("tests --db " + db + " --format csv").out);
+  EXPECT_GT(rows.size(), 30u);
+  EXPECT_NE(run.err.find("finished: best"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dca

@@ -1,0 +1,55 @@
+// Test helpers: an observer that records what the search did, and evaluators from functions.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <vector>
+
+#include "master/evaluation/evaluator.h"
+#include "master/search/records.h"
+
+namespace dca::testing {
+
+inline std::filesystem::path SourcePath(const std::string& relative) {
+  return std::filesystem::path(DCA_SOURCE_DIR) / relative;
+}
+
+class RecordingObserver : public SearchObserver {
+ public:
+  void OnTest(const TestRecord& test) override { tests.push_back(test); }
+  void OnConstraint(const InducedConstraint& c) override { constraints.push_back(c); }
+  void OnFinished(const TestRecord& test) override { best = test; }
+
+  std::vector<Constraint> AddedConstraints() const {
+    std::vector<Constraint> added;
+    for (const InducedConstraint& c : constraints) {
+      if (c.added) {
+        added.push_back(c.constraint);
+      }
+    }
+    return added;
+  }
+
+  std::vector<TestRecord> tests;
+  std::vector<InducedConstraint> constraints;
+  TestRecord best;
+};
+
+// Answers every request with value(design) and a fixed standard error; counts requests.
+class FunctionEvaluator : public Evaluator {
+ public:
+  FunctionEvaluator(std::function<double(const DesignPoint&)> value, double std_error)
+      : value_(std::move(value)), std_error_(std_error) {}
+  Fitness Evaluate(const EvaluationRequest& request) override {
+    ++requests[request.design];
+    return {value_(request.design), std_error_, 0.0, request.games};
+  }
+  std::map<DesignPoint, int> requests;
+
+ private:
+  std::function<double(const DesignPoint&)> value_;
+  double std_error_;
+};
+
+}  // namespace dca::testing

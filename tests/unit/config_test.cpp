@@ -1,0 +1,558 @@
+#include "common/config.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "common/surrogate.h"
+
+namespace dca {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::vector<Element> kPaperElements = {2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
+
+// The smallest valid config: everything else takes its default.
+json Minimal() {
+  return json::parse(R"({
+    "run": {"name": "demo"},
+    "design": {"initial": [11, 2, 3, 10, 9, 6, 4, 5, 7, 8]},
+    "opponents": [
+      {"name": "helios", "surrogate": {"goals_for": [0.5, 2.0], "goals_against": [4.0, 1.0]}}
+    ],
+    "evaluation": {"kind": "surrogate"}
+  })");
+}
+
+// `document` with the value at `pointer` (e.g. "/search/phase2/t_step") set, creating parents.
+json With(json document, const std::string& pointer, json value) {
+  document[json::json_pointer(pointer)] = std::move(value);
+  return document;
+}
+
+json Without(json document, const std::string& pointer) {
+  const json::json_pointer p(pointer);
+  document[p.parent_pointer()].erase(p.back());
+  return document;
+}
+
+json TableConfig() {
+  json document = Minimal();
+  document["evaluation"] = {{"kind", "table"}, {"table", "results.csv"}};
+  document["opponents"] = json::array({{{"name", "helios"}}});
+  return document;
+}
+
+// Parses `document` and returns the error it must raise; a success is a test failure.
+ConfigError ErrorOf(const json& document, const fs::path& base_dir = {}) {
+  try {
+    ParseConfig(document, base_dir);
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no ConfigError for " << document.dump();
+  return ConfigError("(none)", "(none)");
+}
+
+bool Mentions(const ConfigError& error, const std::string& fragment) {
+  return std::string(error.what()).find(fragment) != std::string::npos;
+}
+
+void ExpectError(const json& document, const std::string& path, const std::string& fragment) {
+  const ConfigError error = ErrorOf(document);
+  EXPECT_EQ(error.path(), path) << error.what();
+  EXPECT_TRUE(Mentions(error, fragment)) << "'" << error.what() << "' lacks '" << fragment << "'";
+}
+
+// A fresh directory per test for config and table files.
+class ConfigFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("dca_config_test_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path Write(const std::string& name, const std::string& text) {
+    const fs::path file = dir_ / name;
+    fs::create_directories(file.parent_path());
+    std::ofstream(file) << text;
+    return file;
+  }
+
+  ConfigError LoadError(const fs::path& file) {
+    try {
+      LoadConfig(file);
+    } catch (const ConfigError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "no ConfigError for " << file;
+    return ConfigError("(none)", "(none)");
+  }
+
+  fs::path dir_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Defaults and the effective config
+
+TEST(ConfigTest, MinimalConfigGetsEveryDefault) {
+  const Config config = ParseConfig(Minimal(), {});
+  EXPECT_EQ(config.name, "demo");
+  EXPECT_EQ(config.seed, 1u);
+  EXPECT_EQ(config.elements, kPaperElements);
+  EXPECT_EQ(config.initial.ToString(), "11 2 3 10 9 6 4 5 7 8");
+  ASSERT_EQ(config.opponents.size(), 1u);
+  EXPECT_EQ(config.opponents[0].name, "helios");
+  EXPECT_EQ(config.opponents[0].weight, 1.0);
+  EXPECT_EQ(config.opponents[0].surrogate.goals_for.at_weakest, 0.5);
+  EXPECT_EQ(config.opponents[0].surrogate.goals_against.at_strongest, 1.0);
+  EXPECT_EQ(config.evaluation_kind, "surrogate");
+  EXPECT_TRUE(config.table_file.empty());
+  EXPECT_TRUE(config.alternate_sides);
+
+  EXPECT_EQ(config.surrogate.player_types, 18);
+  EXPECT_EQ(config.surrogate.chances, 16);
+  EXPECT_EQ(config.surrogate.role_weights, DefaultRoleWeights());
+  EXPECT_TRUE(config.surrogate.interactions.empty());
+  EXPECT_EQ(config.surrogate.game_seconds, 0.0);
+
+  EXPECT_EQ(config.phase1.initial_games, 2000);
+  EXPECT_EQ(config.phase1.games, 1000);
+  EXPECT_EQ(config.phase1.threshold_se, 1.0);
+  EXPECT_TRUE(config.phase2.enabled);
+  EXPECT_EQ(config.phase2.reevaluate_games, 16000);
+  EXPECT_EQ(config.phase2.games, 16000);
+  EXPECT_EQ(config.phase2.tests, 10);
+  EXPECT_DOUBLE_EQ(config.phase2.t_start, 0.1);
+  EXPECT_DOUBLE_EQ(config.phase2.t_step, 0.01);
+  EXPECT_EQ(config.phase2.max_shift_at_start, 9);  // 0 means n - 1
+  EXPECT_EQ(config.log_level, "info");
+}
+
+TEST(ConfigTest, EffectiveOfMinimalEqualsFullySpelledOut) {
+  json weights = json::object();
+  for (const auto& [element, weight] : DefaultRoleWeights()) {
+    weights[std::to_string(element)] = weight;
+  }
+  // Integers where the defaults are reals (1 for 1.0) and the resolved max shift: the same
+  // meaning, hence the same effective config.
+  const json full = {
+      {"run", {{"name", "demo"}, {"seed", 1}}},
+      {"design", {{"elements", kPaperElements}, {"initial", {11, 2, 3, 10, 9, 6, 4, 5, 7, 8}}}},
+      {"opponents",
+       {{{"name", "helios"},
+         {"weight", 1},
+         {"surrogate", {{"goals_for", {0.5, 2}}, {"goals_against", {4, 1}}}}}}},
+      {"evaluation", {{"kind", "surrogate"}, {"alternate_sides", true}}},
+      {"surrogate",
+       {{"player_types", 18},
+        {"chances", 16},
+        {"role_weights", weights},
+        {"interactions", json::array()},
+        {"game_seconds", 0}}},
+      {"search",
+       {{"phase1", {{"initial_games", 2000}, {"games", 1000}, {"threshold_se", 1}}},
+        {"phase2",
+         {{"enabled", true},
+          {"reevaluate_games", 16000},
+          {"games", 16000},
+          {"tests", 10},
+          {"t_start", 0.1},
+          {"t_step", 0.01},
+          {"max_shift_at_start", 9}}}}},
+      {"logging", {{"level", "info"}}}};
+
+  const json minimal = ParseConfig(Minimal(), {}).effective;
+  EXPECT_EQ(ParseConfig(full, {}).effective.dump(), minimal.dump());
+  EXPECT_EQ(ParseConfig(With(Minimal(), "/search/phase2/max_shift_at_start", 0), {}).effective,
+            minimal);
+}
+
+TEST(ConfigTest, EffectiveHasEveryKeyAndParsesToItself) {
+  const json effective = ParseConfig(Minimal(), {}).effective;
+  for (const char* key :
+       {"run", "design", "opponents", "evaluation", "surrogate", "search", "logging"}) {
+    EXPECT_TRUE(effective.contains(key)) << key;
+  }
+  EXPECT_EQ(effective["run"]["seed"], 1);
+  EXPECT_EQ(effective["search"]["phase2"]["max_shift_at_start"], 9);
+  EXPECT_EQ(effective["surrogate"]["role_weights"].size(), 10u);
+  EXPECT_EQ(ParseConfig(effective, {}).effective, effective);
+}
+
+TEST(ConfigTest, DifferentMeaningGivesDifferentEffective) {
+  EXPECT_NE(ParseConfig(With(Minimal(), "/run/seed", 2), {}).effective,
+            ParseConfig(Minimal(), {}).effective);
+}
+
+TEST(ConfigTest, OpponentWeightsKeepOrder) {
+  json document = Minimal();
+  const json lines = document["opponents"][0]["surrogate"];
+  document["opponents"] = {{{"name", "a"}, {"weight", 2}, {"surrogate", lines}},
+                           {{"name", "b"}, {"weight", 0}, {"surrogate", lines}},
+                           {{"name", "c"}, {"surrogate", lines}}};
+  EXPECT_EQ(ParseConfig(document, {}).OpponentWeights(), (std::vector<double>{2.0, 0.0, 1.0}));
+}
+
+TEST(ConfigTest, LargeSeedIsKept) {
+  const uint64_t seed = 18446744073709551615u;
+  EXPECT_EQ(ParseConfig(With(Minimal(), "/run/seed", seed), {}).seed, seed);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Unknown keys, types, ranges, missing keys
+
+TEST(ConfigTest, RootMustBeAnObject) {
+  ExpectError(json::array(), "(root)", "expected an object, got array");
+}
+
+TEST(ConfigTest, UnknownTopLevelKey) {
+  ExpectError(With(Minimal(), "/foo", 1), "foo",
+              "unknown key (expected one of: run, design, opponents, evaluation, surrogate, "
+              "search, logging)");
+}
+
+TEST(ConfigTest, UnknownNestedKey) {
+  ExpectError(With(Minimal(), "/search/phase2/t_stpe", 0.01), "search.phase2.t_stpe",
+              "unknown key (expected one of: enabled, reevaluate_games, games, tests, t_start, "
+              "t_step, max_shift_at_start)");
+  ExpectError(With(Minimal(), "/opponents/0/wieght", 1), "opponents[0].wieght", "weight");
+  ExpectError(With(Minimal(), "/opponents/0/surrogate/goals", 1), "opponents[0].surrogate.goals",
+              "goals_for, goals_against");
+}
+
+TEST(ConfigTest, WrongType) {
+  ExpectError(With(Minimal(), "/opponents/0/name", 5), "opponents[0].name",
+              "expected a string, got number");
+  ExpectError(With(Minimal(), "/evaluation/alternate_sides", "yes"), "evaluation.alternate_sides",
+              "expected a boolean (true or false), got string");
+  ExpectError(With(Minimal(), "/search", json::array()), "search", "expected an object, got array");
+  ExpectError(With(Minimal(), "/opponents", json::object()), "opponents",
+              "expected an array, got object");
+  ExpectError(With(Minimal(), "/search/phase1/threshold_se", "1"), "search.phase1.threshold_se",
+              "expected a number, got string");
+}
+
+TEST(ConfigTest, IntegerFieldsRejectReals) {
+  ExpectError(With(Minimal(), "/search/phase1/games", 2.5), "search.phase1.games",
+              "expected an integer, got 2.5");
+  ExpectError(With(Minimal(), "/search/phase1/games", 2.0), "search.phase1.games",
+              "expected an integer, got 2.0");
+  ExpectError(With(Minimal(), "/run/seed", 1.5), "run.seed", "expected an unsigned integer");
+}
+
+TEST(ConfigTest, IntegerOverflowIsAnError) {
+  ExpectError(With(Minimal(), "/search/phase2/games", 3000000000u), "search.phase2.games",
+              "must be <= 2147483647, got 3000000000");
+  ExpectError(With(Minimal(), "/search/phase2/games", 18446744073709551615u), "search.phase2.games",
+              "must be <= 2147483647");
+  ExpectError(With(Minimal(), "/design/initial/0", 4294967307u), "design.initial[0]",
+              "must be between -2147483648 and 2147483647");
+}
+
+TEST(ConfigTest, OutOfRange) {
+  ExpectError(With(Minimal(), "/search/phase2/t_step", 0), "search.phase2.t_step", "must be > 0");
+  ExpectError(With(Minimal(), "/search/phase2/t_start", -0.1), "search.phase2.t_start",
+              "must be > 0, got -0.1");
+  ExpectError(With(Minimal(), "/opponents/0/weight", -1), "opponents[0].weight", "must be >= 0");
+  ExpectError(With(Minimal(), "/search/phase1/initial_games", 1), "search.phase1.initial_games",
+              "must be >= 2, got 1");
+  ExpectError(With(Minimal(), "/search/phase2/tests", -1), "search.phase2.tests", "must be >= 0");
+  ExpectError(With(Minimal(), "/run/seed", -3), "run.seed", "must be >= 0, got -3");
+  ExpectError(With(Minimal(), "/surrogate/chances", 0), "surrogate.chances", "must be >= 1");
+  ExpectError(With(Minimal(), "/surrogate/player_types", 9), "surrogate.player_types",
+              "must be >= 10, got 9");
+  ExpectError(With(Minimal(), "/surrogate/game_seconds", -1), "surrogate.game_seconds",
+              "must be >= 0");
+}
+
+TEST(ConfigTest, MaxShiftAtStart) {
+  EXPECT_EQ(ParseConfig(With(Minimal(), "/search/phase2/max_shift_at_start", 3), {})
+                .phase2.max_shift_at_start,
+            3);
+  ExpectError(With(Minimal(), "/search/phase2/max_shift_at_start", 10),
+              "search.phase2.max_shift_at_start",
+              "must be 0 (meaning n - 1 = 9) or between 1 and 9, got 10");
+  ExpectError(With(Minimal(), "/search/phase2/max_shift_at_start", -1),
+              "search.phase2.max_shift_at_start", "between 1 and 9");
+}
+
+TEST(ConfigTest, MissingRequired) {
+  ExpectError(Without(Minimal(), "/run/name"), "run.name", "missing; expected a string");
+  ExpectError(Without(Minimal(), "/design"), "design", "missing; expected an object");
+  ExpectError(Without(Minimal(), "/design/initial"), "design.initial",
+              "missing; expected an array of integers");
+  ExpectError(Without(Minimal(), "/evaluation/kind"), "evaluation.kind",
+              "missing; expected \"surrogate\" or \"table\"");
+  ExpectError(Without(Minimal(), "/opponents/0/surrogate/goals_against"),
+              "opponents[0].surrogate.goals_against", "missing; expected two numbers");
+}
+
+TEST(ConfigTest, NamesUseASmallAlphabet) {
+  ExpectError(With(Minimal(), "/run/name", "my run"), "run.name",
+              "must be 1..64 characters of [A-Za-z0-9_.-], got \"my run\"");
+  ExpectError(With(Minimal(), "/run/name", ""), "run.name", "must be 1..64 characters");
+  ExpectError(With(Minimal(), "/run/name", std::string(65, 'a')), "run.name",
+              "must be 1..64 characters");
+  ExpectError(With(Minimal(), "/opponents/0/name", "a/b"), "opponents[0].name", "[A-Za-z0-9_.+-]");
+  EXPECT_EQ(
+      ParseConfig(With(Minimal(), "/opponents/0/name", "Cyrus2D+v1.0_x-y"), {}).opponents[0].name,
+      "Cyrus2D+v1.0_x-y");
+}
+
+TEST(ConfigTest, EvaluationKindMustBeKnown) {
+  ExpectError(With(Minimal(), "/evaluation/kind", "rcss"), "evaluation.kind",
+              "expected \"surrogate\" or \"table\", got \"rcss\"");
+}
+
+TEST(ConfigTest, BadLogLevel) {
+  ExpectError(With(Minimal(), "/logging/level", "verbose"), "logging.level",
+              "expected one of trace, debug, info, warn, error, got \"verbose\"");
+  EXPECT_EQ(ParseConfig(With(Minimal(), "/logging/level", "debug"), {}).log_level, "debug");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Design points
+
+TEST(ConfigTest, InitialMustBeAPermutationOfElements) {
+  ExpectError(With(Minimal(), "/design/initial", {11, 2, 3, 10, 9, 6, 4, 5, 7, 7}),
+              "design.initial", "must be a permutation of design.elements");
+  ExpectError(With(Minimal(), "/design/initial", {11, 2, 3, 10, 9, 6, 4, 5, 7, 7}),
+              "design.initial", "appears twice");
+  ExpectError(With(Minimal(), "/design/initial", {2, 3}), "design.initial",
+              "has 2 elements, expected 10");
+  ExpectError(With(Minimal(), "/design/initial", {11, 2, 3, 10, 9, 6, 4, 5, 7, 1}),
+              "design.initial", "unknown element 1");
+}
+
+TEST(ConfigTest, ElementsMustBeDistinctAndAtLeastTwo) {
+  json document = With(Minimal(), "/design/elements", {1, 2, 1});
+  ExpectError(document, "design.elements[2]", "element 1 appears twice; must be distinct");
+  document = With(With(Minimal(), "/design/elements", {1}), "/design/initial", {1});
+  ExpectError(document, "design.elements", "must hold at least 2 elements, got 1");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Opponents
+
+TEST(ConfigTest, DuplicateOpponentName) {
+  json document = Minimal();
+  document["opponents"].push_back(document["opponents"][0]);
+  ExpectError(document, "opponents[1].name", "\"helios\" appears twice; names must be unique");
+}
+
+TEST(ConfigTest, OpponentsMustNotBeEmpty) {
+  ExpectError(With(Minimal(), "/opponents", json::array()), "opponents",
+              "must hold at least one opponent");
+}
+
+TEST(ConfigTest, AllWeightsZero) {
+  json document = Minimal();
+  document["opponents"].push_back(document["opponents"][0]);
+  document["opponents"][1]["name"] = "cyrus";
+  document["opponents"][0]["weight"] = 0;
+  document["opponents"][1]["weight"] = 0.0;
+  ExpectError(document, "opponents", "at least one opponent needs a weight > 0");
+}
+
+TEST(ConfigTest, SurrogateLinesRequiredOnlyForSurrogateKind) {
+  ExpectError(Without(Minimal(), "/opponents/0/surrogate"), "opponents[0].surrogate",
+              "required when evaluation.kind is \"surrogate\"");
+}
+
+TEST(ConfigTest, GoalLineShape) {
+  ExpectError(With(Minimal(), "/opponents/0/surrogate/goals_for", {1, 2, 3}),
+              "opponents[0].surrogate.goals_for",
+              "expected two numbers [at_weakest, at_strongest], got 3 values");
+  ExpectError(With(Minimal(), "/opponents/0/surrogate/goals_for/1", "2"),
+              "opponents[0].surrogate.goals_for[1]", "expected a number, got string");
+}
+
+TEST(ConfigTest, GoalLineOutOfRange) {
+  ExpectError(With(Minimal(), "/opponents/0/surrogate/goals_against", {1, -0.4}),
+              "opponents[0].surrogate.goals_against",
+              "gives -0.4 expected goals at strength 1.0; must stay within [0, 16] (chances)");
+  ExpectError(With(Minimal(), "/opponents/0/surrogate/goals_for", {0.5, 17}),
+              "opponents[0].surrogate.goals_for", "must stay within [0, 16] (chances)");
+  // The bound follows chances.
+  EXPECT_NO_THROW(ParseConfig(With(With(Minimal(), "/opponents/0/surrogate/goals_for", {0.5, 17}),
+                                   "/surrogate/chances", 20),
+                              {}));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The surrogate section
+
+TEST(ConfigTest, RoleWeightsMissingAnElement) {
+  json weights = json::object();
+  for (Element e : kPaperElements) {
+    weights[std::to_string(e)] = 0.5;
+  }
+  weights.erase("7");
+  ExpectError(With(Minimal(), "/surrogate/role_weights", weights), "surrogate.role_weights",
+              "missing a weight for element 7");
+}
+
+TEST(ConfigTest, RoleWeightsExtraKey) {
+  json weights = json::object();
+  for (Element e : kPaperElements) {
+    weights[std::to_string(e)] = 0.5;
+  }
+  weights["12"] = 0.5;
+  ExpectError(With(Minimal(), "/surrogate/role_weights", weights), "surrogate.role_weights.12",
+              "unknown key (expected one of the design elements: 2, 3, 4");
+  weights.erase("12");
+  weights.erase("2");
+  weights["02"] = 0.5;  // not the canonical spelling of element 2
+  ExpectError(With(Minimal(), "/surrogate/role_weights", weights), "surrogate.role_weights.02",
+              "unknown key");
+}
+
+TEST(ConfigTest, RoleWeightsMustBeNonNegative) {
+  json weights = json::object();
+  for (Element e : kPaperElements) {
+    weights[std::to_string(e)] = 0.5;
+  }
+  weights["3"] = -0.1;
+  ExpectError(With(Minimal(), "/surrogate/role_weights", weights), "surrogate.role_weights.3",
+              "must be >= 0");
+}
+
+TEST(ConfigTest, RoleWeightsOfOtherElements) {
+  json document = With(Minimal(), "/design/elements", {1, 2, 3});
+  document["design"]["initial"] = {3, 1, 2};
+  ExpectError(document, "surrogate.role_weights", "required when design.elements are not 2..11");
+
+  document["surrogate"]["role_weights"] = {{"1", 0.1}, {"2", 0.2}, {"3", 0.3}};
+  const Config config = ParseConfig(document, {});
+  EXPECT_EQ(config.surrogate.role_weights,
+            (std::map<Element, double>{{1, 0.1}, {2, 0.2}, {3, 0.3}}));
+  EXPECT_EQ(config.phase2.max_shift_at_start, 2);
+}
+
+TEST(ConfigTest, Interactions) {
+  const json one = {{"a", 2}, {"b", 3}, {"weight", -0.2}};
+  const Config config = ParseConfig(With(Minimal(), "/surrogate/interactions", {one}), {});
+  ASSERT_EQ(config.surrogate.interactions.size(), 1u);
+  EXPECT_EQ(config.surrogate.interactions[0].a, 2);
+  EXPECT_EQ(config.surrogate.interactions[0].b, 3);
+  EXPECT_EQ(config.surrogate.interactions[0].weight, -0.2);
+
+  ExpectError(With(Minimal(), "/surrogate/interactions", {{{"a", 2}, {"b", 2}, {"weight", 1}}}),
+              "surrogate.interactions[0].b", "must differ from a (2)");
+  ExpectError(With(Minimal(), "/surrogate/interactions", {{{"a", 2}, {"b", 12}, {"weight", 1}}}),
+              "surrogate.interactions[0].b", "must be one of design.elements");
+  ExpectError(With(Minimal(), "/surrogate/interactions", {{{"a", 2}, {"b", 3}}}),
+              "surrogate.interactions[0].weight", "missing; expected a number");
+  ExpectError(
+      With(Minimal(), "/surrogate/interactions", {one, {{"a", 3}, {"b", 2}, {"weight", 0.1}}}),
+      "surrogate.interactions[1]", "pair (3, 2) is already given at surrogate.interactions[0]");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Phase 2 temperatures
+
+TEST(ConfigTest, TemperatureStepTooLarge) {
+  ExpectError(With(Minimal(), "/search/phase2/tests", 12), "search.phase2.t_step",
+              "with t_start 0.1 and 12 tests the last temperature would be -0.01; must stay > 0");
+  // 0.1 - 10 * 0.01 is zero up to rounding, and zero is not a temperature.
+  ExpectError(With(Minimal(), "/search/phase2/tests", 11), "search.phase2.t_step",
+              "the last temperature would be 0.0; must stay > 0");
+  EXPECT_NO_THROW(ParseConfig(With(Minimal(), "/search/phase2/tests", 0), {}));
+  EXPECT_NO_THROW(ParseConfig(With(Minimal(), "/search/phase2/tests", 1), {}));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Table evaluation and files
+
+TEST_F(ConfigFileTest, TableFileMissing) {
+  const ConfigError error = ErrorOf(TableConfig(), dir_);
+  EXPECT_EQ(error.path(), "evaluation.table");
+  EXPECT_TRUE(Mentions(error, (dir_ / "results.csv").string())) << error.what();
+  EXPECT_TRUE(Mentions(error, "does not exist")) << error.what();
+}
+
+TEST_F(ConfigFileTest, TableIsResolvedButKeptAsWrittenInEffective) {
+  Write("results.csv", "design,opponent,goals_for,goals_against\n");
+  const Config config = ParseConfig(TableConfig(), dir_);
+  EXPECT_EQ(config.evaluation_kind, "table");
+  EXPECT_EQ(config.table_file, (dir_ / "results.csv").lexically_normal());
+  EXPECT_EQ(config.effective["evaluation"]["table"], "results.csv");
+  // Without lines, the opponent's surrogate is zeros and the role weights the defaults.
+  EXPECT_EQ(config.opponents[0].surrogate.goals_for.at_strongest, 0.0);
+  EXPECT_EQ(config.surrogate.role_weights, DefaultRoleWeights());
+}
+
+TEST_F(ConfigFileTest, TableRequiredIffKindIsTable) {
+  ExpectError(Without(TableConfig(), "/evaluation/table"), "evaluation.table",
+              "missing; expected a file name");
+  ExpectError(With(Minimal(), "/evaluation/table", "results.csv"), "evaluation.table",
+              "only allowed when evaluation.kind is \"table\"");
+}
+
+TEST_F(ConfigFileTest, TableKindFillsRoleWeightsOfOtherElements) {
+  Write("results.csv", "");
+  json document = With(TableConfig(), "/design/elements", {1, 2, 3});
+  document["design"]["initial"] = {1, 2, 3};
+  const Config config = ParseConfig(document, dir_);
+  EXPECT_EQ(config.surrogate.role_weights,
+            (std::map<Element, double>{{1, 1.0}, {2, 1.0}, {3, 1.0}}));
+}
+
+TEST_F(ConfigFileTest, LoadConfigResolvesAgainstTheFilesFolder) {
+  Write("sub/results.csv", "");
+  json document = TableConfig();
+  document["evaluation"]["table"] = "results.csv";
+  const fs::path file = Write("sub/experiment.json", document.dump(2));
+  const Config config = LoadConfig(file);
+  EXPECT_EQ(config.table_file, (dir_ / "sub" / "results.csv").lexically_normal());
+}
+
+TEST_F(ConfigFileTest, InvalidJsonSyntax) {
+  const fs::path file = Write("broken.json", "{\"run\": {\"name\": \"demo\",}}");
+  const ConfigError error = LoadError(file);
+  EXPECT_EQ(error.path(), "(file)");
+  EXPECT_TRUE(Mentions(error, "invalid JSON in " + file.string() + " at byte ")) << error.what();
+  EXPECT_TRUE(Mentions(error, "parse error")) << error.what();
+}
+
+TEST_F(ConfigFileTest, EmptyFileIsInvalidJson) {
+  EXPECT_EQ(LoadError(Write("empty.json", "")).path(), "(file)");
+}
+
+TEST_F(ConfigFileTest, UnreadableFile) {
+  const fs::path file = dir_ / "absent.json";
+  const ConfigError error = LoadError(file);
+  EXPECT_EQ(error.path(), file.string());
+  EXPECT_TRUE(Mentions(error, "cannot read the config file")) << error.what();
+  EXPECT_EQ(LoadError(dir_).path(), dir_.string());
+}
+
+TEST_F(ConfigFileTest, DuplicateKeysAreRejected) {
+  ConfigError error = LoadError(Write(
+      "a.json", R"({"run": {"name": "a"}, "search": {"phase1": {"games": 10, "games": 20}}})"));
+  EXPECT_EQ(error.path(), "search.phase1.games");
+  EXPECT_TRUE(Mentions(error, "duplicate key")) << error.what();
+
+  error = LoadError(Write("b.json", R"({"opponents": [{"name": "a"}, [1, 2], {"name": "b",
+      "weight": 1, "weight": 2}]})"));
+  EXPECT_EQ(error.path(), "opponents[2].weight");
+}
+
+TEST_F(ConfigFileTest, LoadConfigParsesAValidFile) {
+  const Config config = LoadConfig(Write("ok.json", Minimal().dump()));
+  EXPECT_EQ(config.effective, ParseConfig(Minimal(), {}).effective);
+}
+
+}  // namespace
+}  // namespace dca
