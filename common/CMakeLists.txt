@@ -6,6 +6,9 @@ add_library(dca_common
   random.cpp
   statistics.cpp
   surrogate.cpp
+  transport/curve.cpp
+  wire/messages.cpp
 )
 target_include_directories(dca_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(dca_common PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(dca_common PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog cppzmq
+  PkgConfig::ZMQ Threads::Threads)

@@ -595,6 +595,17 @@ void ParseSearch(const json& value, Config* config) {
   config->phase2 = ParsePhase2(phase2 ? *phase2 : empty, static_cast<int>(config->elements.size()));
 }
 
+TransportConfig ParseTransport(const json& value) {
+  const Section transport(value, "transport",
+                          {"heartbeat_ms", "liveness", "max_attempts", "allow_failed_games"});
+  TransportConfig out;
+  out.heartbeat_ms = transport.IntOr("heartbeat_ms", 1000, 10);
+  out.liveness = transport.IntOr("liveness", 5, 2);
+  out.max_attempts = transport.IntOr("max_attempts", 3, 1);
+  out.allow_failed_games = transport.BoolOr("allow_failed_games", false);
+  return out;
+}
+
 std::string ParseLogging(const json& value) {
   const Section logging(value, "logging", {"level"});
   const json* level = logging.Find("level");
@@ -672,6 +683,11 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
           {"evaluation", evaluation},
           {"surrogate", SurrogateJson(config.surrogate)},
           {"search", SearchJson(config.phase1, config.phase2)},
+          {"transport",
+           {{"heartbeat_ms", config.transport.heartbeat_ms},
+            {"liveness", config.transport.liveness},
+            {"max_attempts", config.transport.max_attempts},
+            {"allow_failed_games", config.transport.allow_failed_games}}},
           {"logging", {{"level", config.log_level}}}};
 }
 
@@ -748,10 +764,12 @@ std::vector<double> Config::OpponentWeights() const {
 
 Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& base_dir) {
   const Section root(
-      document, "", {"run", "design", "opponents", "evaluation", "surrogate", "search", "logging"});
+      document, "",
+      {"run", "design", "opponents", "evaluation", "surrogate", "search", "transport", "logging"});
   const json empty = json::object();
   const json* surrogate = root.Find("surrogate");
   const json* search = root.Find("search");
+  const json* transport = root.Find("transport");
   const json* logging = root.Find("logging");
 
   // Order matters: opponents and the surrogate depend on the kind, the surrogate and the
@@ -768,6 +786,7 @@ Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& 
     CheckGoalLines(config);
   }
   ParseSearch(search ? *search : empty, &config);
+  config.transport = ParseTransport(transport ? *transport : empty);
   config.log_level = ParseLogging(logging ? *logging : empty);
   config.effective = EffectiveJson(config, table);
   return config;

@@ -77,6 +77,14 @@ struct Phase2Config {
   int max_shift_at_start = 0;
 };
 
+// How games travel between master and workers (docs/protocol.md).
+struct TransportConfig {
+  int heartbeat_ms = 1000;          // heartbeat interval, both ways
+  int liveness = 5;                 // missed intervals before a peer counts as dead
+  int max_attempts = 3;             // failed attempts before a job is marked failed
+  bool allow_failed_games = false;  // evaluate a test without its failed jobs, or stop
+};
+
 struct Config {
   std::string name;
   uint64_t seed = 1;
@@ -89,6 +97,7 @@ struct Config {
   SurrogateConfig surrogate;
   Phase1Config phase1;
   Phase2Config phase2;
+  TransportConfig transport;
   std::string log_level = "info";
 
   // The configuration with every default filled in: what is stored with a run and hashed.

@@ -1,8 +1,11 @@
 # Everything of the master but main(), so tests link the same code the binary runs.
 add_library(dca_master_lib
+  broker/broker.cpp
   cli/commands.cpp
+  evaluation/distributed_evaluator.cpp
   evaluation/local_evaluator.cpp
   evaluation/table_evaluator.cpp
+  local_workers.cpp
   query/formats.cpp
   run.cpp
   search/dca_search.cpp

@@ -7,8 +7,11 @@
 #include <spdlog/spdlog.h>
 
 #include "common/surrogate.h"
+#include "master/broker/broker.h"
+#include "master/evaluation/distributed_evaluator.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/evaluation/table_evaluator.h"
+#include "master/local_workers.h"
 #include "master/search/dca_search.h"
 
 namespace dca {
@@ -85,6 +88,10 @@ class StoringObserver : public SearchObserver {
     }
   }
 
+  std::string BestSoFar() const {
+    return best_ ? fmt::format("{:+.5f} (test {})", best_->fitness.goal_diff, best_->index) : "-";
+  }
+
   void OnFinished(const TestRecord& best) override {
     store_.SetState("finished");
     spdlog::info("finished: best {} with {:+.5f} ± {:.5f} (test {})", best.design.ToString(),
@@ -138,49 +145,116 @@ std::vector<std::string> DifferingPaths(const nlohmann::json& a, const nlohmann:
   return {path.empty() ? "(whole config)" : path};
 }
 
-RunSummary RunSearch(const Config& config, RunStore& store) {
-  if (std::optional<nlohmann::json> stored = store.StoredConfig()) {
-    const std::vector<std::string> differing = DifferingPaths(*stored, config.effective);
-    if (!differing.empty()) {
-      std::string list;
-      for (const std::string& path : differing) {
-        list += "\n  " + path;
-      }
-      throw std::runtime_error(
-          "the database holds a run of a different config; these values differ:" + list +
-          "\nrun the same config to resume, or use another --db for a new run");
-    }
-  } else {
-    store.SaveConfig(config.effective);
-  }
+bool IsOperationalPath(const std::string& path) {
+  return path.starts_with("transport.") || path.starts_with("logging.");
+}
 
+namespace {
+
+void CheckSameRun(const Config& config, RunStore& store) {
+  const std::optional<nlohmann::json> stored = store.StoredConfig();
+  if (!stored) {
+    store.SaveConfig(config.effective);
+    return;
+  }
+  std::string refused, allowed;
+  for (const std::string& path : DifferingPaths(*stored, config.effective)) {
+    (IsOperationalPath(path) ? allowed : refused) += "\n  " + path;
+  }
+  if (!refused.empty()) {
+    throw std::runtime_error(
+        "the database holds a run of a different config; these values differ:" + refused +
+        "\nrun the same config to resume, or use another --db for a new run");
+  }
+  if (!allowed.empty()) {
+    spdlog::info("resuming with changed operational settings:{}", allowed);
+  }
+}
+
+nlohmann::json RunnerSpec(const Config& config) {
+  // A surrogate game costs microseconds of CPU (or a sleep of game_seconds), so a worker runs
+  // many per core: enough to hide the round trip to the master.
+  return {{"kind", "surrogate"}, {"cores_per_game", 1.0 / 16}, {"config", config.effective}};
+}
+
+}  // namespace
+
+RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& options,
+                     const std::atomic<bool>& stop) {
+  CheckSameRun(config, store);
   const std::vector<TestRecord> stored_tests = store.LoadTests();
   const std::vector<InducedConstraint> stored_constraints = store.LoadConstraints();
   RunSummary summary;
-  if (store.State() == "finished") {
-    summary.already_finished = true;
+  summary.already_finished = store.State() == "finished";
+  if (summary.already_finished) {
     spdlog::info("this run is already finished ({} tests); nothing to do", stored_tests.size());
-  }
-  if (!stored_tests.empty() && !summary.already_finished) {
+  } else if (!stored_tests.empty()) {
     spdlog::info("resuming: replaying {} stored tests", stored_tests.size());
   }
-  store.SetState(summary.already_finished ? "finished" : "running");
-
-  std::unique_ptr<SurrogateModel> model;
-  std::unique_ptr<MatchRunner> runner;
-  std::unique_ptr<Evaluator> live;
-  if (config.evaluation_kind == "table") {
-    live = std::make_unique<TableEvaluator>(config.table_file);
-  } else {
-    model = std::make_unique<SurrogateModel>(config.surrogate, config.opponents);
-    runner = std::make_unique<SurrogateRunner>(*model);
-    live = std::make_unique<LocalEvaluator>(config, *runner);
-  }
-
-  ReplayingEvaluator evaluator(stored_tests, *live);
   StoringObserver observer(store, stored_tests.size(), stored_constraints.size());
-  summary.best = RunDcaSearch(config, evaluator, observer);
-  summary.replayed_tests = evaluator.replayed();
+
+  auto search = [&](Evaluator& live) {
+    ReplayingEvaluator evaluator(stored_tests, live);
+    summary.best = RunDcaSearch(config, evaluator, observer);
+    summary.replayed_tests = evaluator.replayed();
+  };
+
+  const bool in_process =
+      options.in_process || config.evaluation_kind == "table" || summary.already_finished;
+  if (in_process) {
+    if (config.evaluation_kind == "table") {
+      TableEvaluator table(config.table_file);
+      search(table);
+    } else {
+      const SurrogateModel model(config.surrogate, config.opponents);
+      SurrogateRunner runner(model);
+      LocalEvaluator local(config, runner);
+      search(local);
+    }
+  } else {
+    BrokerOptions broker_options;
+    broker_options.endpoint = options.bind;
+    if (options.keys) {
+      broker_options.keys = transport::LoadServerKeys(*options.keys);
+    }
+    broker_options.insecure = options.insecure;
+    broker_options.run_name = config.name;
+    broker_options.runner = RunnerSpec(config);
+    broker_options.heartbeat_ms = config.transport.heartbeat_ms;
+    broker_options.liveness = config.transport.liveness;
+    broker_options.max_attempts = config.transport.max_attempts;
+    broker_options.allow_failed_games = config.transport.allow_failed_games;
+
+    zmq::context_t context;
+    Broker broker(context, broker_options, store);
+    broker.Bind();
+    LocalWorkers workers;
+    if (options.local_workers > 0) {
+      std::vector<std::string> extra = {"--log-level", "warn"};
+      if (options.keys) {
+        extra.insert(extra.end(), {"--keys", options.keys->string()});
+      }
+      workers.Start(options.local_workers, broker.endpoint(), options.worker_slots, extra);
+    } else {
+      spdlog::info("waiting for workers: start them with dca-worker --connect {}",
+                   broker.endpoint());
+    }
+    DistributedEvaluator distributed(config, store, broker, stop,
+                                     [&] { return observer.BestSoFar(); });
+    std::string reason = "the search is finished";
+    try {
+      search(distributed);
+    } catch (const Interrupted&) {
+      summary.interrupted = true;
+      reason = "the master was asked to stop";
+    } catch (const std::exception& e) {
+      broker.StopWorkers("the master failed: " + std::string(e.what()),
+                         std::chrono::milliseconds(2000));
+      throw;
+    }
+    broker.StopWorkers(reason, std::chrono::milliseconds(5000));
+    workers.StopAndWait(std::chrono::milliseconds(5000));
+  }
   summary.tests = static_cast<int>(store.LoadTests().size());
   return summary;
 }

@@ -1,6 +1,9 @@
 // `dca-master run`: runs the DCA search of a config into a run database, or resumes it there.
 #pragma once
 
+#include <atomic>
+#include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,20 +13,36 @@
 
 namespace dca {
 
+// Where the games are played.
+struct RunOptions {
+  bool in_process = false;  // inside the master, no workers (the table kind always is)
+  int local_workers = 1;    // dca-worker processes the master starts on this machine
+  int worker_slots = 0;     // slots of each local worker; 0: the worker's default
+  std::string bind = "tcp://127.0.0.1:*";     // where workers connect
+  std::optional<std::filesystem::path> keys;  // CURVE key directory (dca-master keygen)
+  bool insecure = false;                      // allow a non-local bind without keys
+};
+
 struct RunSummary {
   TestRecord best;
   int tests = 0;           // tests in the run, replayed ones included
   int replayed_tests = 0;  // tests answered from the database instead of played
   bool already_finished = false;
+  bool interrupted = false;  // stopped by `stop`; resumable
 };
 
 // The JSON paths at which two configs differ, e.g. "search.phase2.t_step", "opponents[1].weight".
 std::vector<std::string> DifferingPaths(const nlohmann::json& a, const nlohmann::json& b,
                                         const std::string& path = "");
 
-// Runs the search with the config's evaluation kind, writing every test and constraint to the
-// store as it goes. A store that holds tests of this config resumes: stored tests are replayed
-// (not played again) and the search continues after them. Throws on failure.
-RunSummary RunSearch(const Config& config, RunStore& store);
+// Config paths that may change between a run and its resumption (how, not what, is computed).
+bool IsOperationalPath(const std::string& path);
+
+// Runs the search with the config's evaluation kind, writing every test, constraint and game
+// to the store as it goes. A store that holds part of this run resumes it: stored tests are
+// replayed and stored games reused, never played again. Returns early, resumable, when `stop`
+// becomes true. Throws on failure.
+RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& options,
+                     const std::atomic<bool>& stop);
 
 }  // namespace dca

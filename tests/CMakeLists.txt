@@ -10,6 +10,7 @@ add_executable(dca_unit_tests
   unit/statistics_test.cpp
   unit/store_test.cpp
   unit/surrogate_test.cpp
+  unit/wire_test.cpp
 )
 target_link_libraries(dca_unit_tests PRIVATE dca_master_lib GTest::gtest_main)
 target_compile_definitions(dca_unit_tests PRIVATE
@@ -17,3 +18,9 @@ target_compile_definitions(dca_unit_tests PRIVATE
 gtest_discover_tests(dca_unit_tests DISCOVERY_TIMEOUT 60)
 
 add_subdirectory(cli)
+add_subdirectory(integration)
+foreach(dir security worker fuzz)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

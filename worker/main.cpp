@@ -1,15 +1,70 @@
-// dca-worker: plays match jobs for a dca-master. Distributed evaluation over ZeroMQ is the
-// next milestone; until then `dca-master run` plays every game in its own process.
-#include <iostream>
+// dca-worker: plays match jobs for a dca-master (docs/worker.md). This file only reads the
+// command line; worker/session.h does the work.
+#include <unistd.h>
 
+#include <climits>
+#include <exception>
+#include <iostream>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "common/logging.h"
+#include "common/transport/curve.h"
+#include "worker/options.h"
+#include "worker/session.h"
+#include "worker/signals.h"
+
+namespace {
+
+std::string HostName() {
+  char name[HOST_NAME_MAX + 1] = {};
+  if (gethostname(name, sizeof(name) - 1) != 0) {
+    return "localhost";
+  }
+  return name;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  CLI::App app{"dca-worker: plays RoboCup 2D games for a dca-master"};
-  std::string endpoint;
+  // First of all, so that a SIGTERM during start-up still means "stop cleanly".
+  dca::worker::InstallStopSignalHandlers();
+  using dca::worker::OnTerm;
+  CLI::App app{
+      "dca-worker: plays RoboCup 2D games for a dca-master.\n"
+      "Connects to the master, takes the run's runner and config from its welcome and plays\n"
+      "--slots games at once until the master says stop or SIGTERM/SIGINT arrives.\n"
+      "Exit codes: 0 stopped, 1 unexpected error, 2 bad command line or keys, 3 refused by\n"
+      "the master or its runner cannot be played here."};
+  dca::worker::WorkerOptions options;
   int slots = 0;
-  app.add_option("--connect", endpoint, "master endpoint, e.g. tcp://host:5555")->required();
-  app.add_option("--slots", slots, "games to run at once");
+  std::string keys;
+  std::string log_level = "info";
+  app.add_option("--connect", options.endpoint, "master endpoint, e.g. tcp://node1:5555")
+      ->required();
+  app.add_option("--slots", slots,
+                 "games to run at once (default: max(1, floor(cores / cores_per_game)), with "
+                 "cores the CPUs this process may use and cores_per_game from the run's "
+                 "runner, 1.0 for the surrogate)")
+      ->check(CLI::Range(1, 100000));
+  app.add_option("--name", options.name, "name in the master's logs (default: host:pid)");
+  app.add_option("--keys", keys,
+                 "CURVE key directory (worker.public, worker.secret, master.public) from "
+                 "dca-master keygen; without it the link is plain TCP")
+      ->check(CLI::ExistingDirectory);
+  std::string on_term = "finish";
+  app.add_option("--on-term", on_term,
+                 "on SIGTERM/SIGINT: finish the games received (finish), or report jobs not "
+                 "started as abandoned and exit when running games end (abandon); a second "
+                 "signal always abandons")
+      ->check(CLI::IsMember({"finish", "abandon"}))
+      ->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn or error")
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -18,7 +73,36 @@ int main(int argc, char** argv) {
     app.exit(e);
     return 2;
   }
-  std::cerr << "dca-worker: this version plays games inside dca-master only; distributed "
-               "workers are not available yet\n";
-  return 1;
+  if (app.count("--slots") > 0) {
+    options.slots = slots;
+  }
+  options.on_term = on_term == "abandon" ? OnTerm::kAbandon : OnTerm::kFinish;
+
+  try {
+    dca::SetUpLogging(log_level);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+  std::optional<dca::transport::ClientKeys> client_keys;
+  if (!keys.empty()) {
+    options.keys = keys;
+    try {
+      client_keys = dca::transport::LoadClientKeys(keys);
+    } catch (const std::exception& e) {
+      spdlog::error("--keys {}: {}", keys, e.what());
+      return 2;
+    }
+  }
+
+  try {
+    dca::worker::Session session(options, std::move(client_keys), HostName(), getpid());
+    return session.Run();
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
 }

@@ -1,5 +1,8 @@
 #include "master/cli/commands.h"
 
+#include <signal.h>
+
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -11,6 +14,7 @@
 #include "common/config.h"
 #include "common/logging.h"
 #include "common/surrogate.h"
+#include "common/transport/curve.h"
 #include "master/query/formats.h"
 #include "master/run.h"
 #include "master/store/run_store.h"
@@ -18,6 +22,22 @@
 namespace dca {
 
 namespace {
+
+// Set by SIGINT/SIGTERM: the only global of the master, because a signal handler can reach
+// nothing else. The search loop polls it and stops cleanly.
+std::atomic<bool> g_stop_requested{false};
+
+void RequestStop(int) {
+  g_stop_requested.store(true);
+}
+
+void InstallStopHandlers() {
+  struct sigaction action {};
+  action.sa_handler = RequestStop;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
 
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
@@ -44,17 +64,49 @@ Format FormatOrThrow(const std::string& text, const std::vector<Format>& allowed
   }
 }
 
-int Run(const std::string& config_file, const std::string& db_file, const std::string& log_level) {
+// The command line as typed, for the "resume with" hint: the same command resumes.
+std::string CommandLine(int argc, char** argv) {
+  std::string line;
+  for (int i = 0; i < argc; ++i) {
+    std::string arg = argv[i];
+    if (arg.find_first_of(" \t\"'$") != std::string::npos) {
+      arg = "'" + arg + "'";
+    }
+    line += (i ? " " : "") + arg;
+  }
+  return line;
+}
+
+int Run(const std::string& config_file, const std::string& db_file, const std::string& log_level,
+        RunOptions options, const std::string& command_line) {
   const Config config = LoadConfigOrThrow(config_file);
   SetUpLogging(log_level.empty() ? config.log_level : log_level);
+  if (options.keys && !std::filesystem::is_directory(*options.keys)) {
+    throw UsageError("--keys " + options.keys->string() +
+                     ": not a directory (make one with dca-master keygen --out DIR)");
+  }
   RunStore store = RunStore::Open(db_file, RunStore::Mode::kReadWrite);
-  const RunSummary summary = RunSearch(config, store);
+  InstallStopHandlers();
+  const RunSummary summary = RunSearch(config, store, options, g_stop_requested);
+  if (summary.interrupted) {
+    std::cout << "stopped after " << summary.tests << " tests; every finished game is in "
+              << db_file << ". Resume with the same command:\n  " << command_line << "\n";
+    return 0;
+  }
   std::cout << (summary.already_finished ? "run already finished: " : "finished: ") << "best "
             << summary.best.design.ToString() << " with goal difference "
             << fmt::format("{:.5f} ± {:.5f}", summary.best.fitness.goal_diff,
                            summary.best.fitness.std_error)
             << " (test " << summary.best.index << "), " << summary.tests << " tests in " << db_file
             << "\n";
+  return 0;
+}
+
+int Keygen(const std::string& dir) {
+  transport::GenerateKeyDirectory(dir);
+  std::cout << "wrote CURVE keys to " << dir << ": give the master --keys " << dir
+            << " and copy the directory (without "
+            << "master.secret) to the workers, who take --keys too\n";
   return 0;
 }
 
@@ -110,15 +162,47 @@ int Constraints(const std::string& db_file, const std::string& format_text) {
 int MasterMain(int argc, char** argv) {
   CLI::App app{"dca-master: Dynamic Constraint Annealing for RoboCup Soccer 2D design points"};
   app.require_subcommand(1);
-  std::string config_file, db_file, format = "table", log_level, design;
+  std::string config_file, db_file, format = "table", log_level, design, keys_dir;
   bool optimum = false;
+  RunOptions run_options;
+  bool bind_given = false;
   std::function<int()> action;
 
   CLI::App* run = app.add_subcommand("run", "run or resume a DCA search into a run database");
   run->add_option("--config", config_file, "experiment config (JSON)")->required();
   run->add_option("--db", db_file, "run database (SQLite); an existing one is resumed")->required();
   run->add_option("--log-level", log_level, "trace, debug, info, warn or error (default: config)");
-  run->callback([&] { action = [&] { return Run(config_file, db_file, log_level); }; });
+  run->add_flag("--in-process", run_options.in_process,
+                "play the games inside the master, without workers");
+  run->add_option("--local-workers", run_options.local_workers,
+                  "dca-worker processes to start on this machine (default 1; 0 with --bind: "
+                  "wait for external workers)")
+      ->check(CLI::Range(0, 1024));
+  run->add_option("--worker-slots", run_options.worker_slots,
+                  "games each local worker runs at once (default: the worker's own)")
+      ->check(CLI::Range(0, 4096));
+  run->add_option("--bind", run_options.bind,
+                  "endpoint for workers, e.g. tcp://*:5555 (default tcp://127.0.0.1:*)")
+      ->each([&](const std::string&) { bind_given = true; });
+  run->add_option("--keys", keys_dir, "CURVE key directory from dca-master keygen");
+  run->add_flag("--insecure", run_options.insecure,
+                "allow binding beyond loopback without keys (anyone who can reach the port "
+                "can send results)");
+  run->callback([&] {
+    if (!keys_dir.empty()) {
+      run_options.keys = keys_dir;
+    }
+    if (bind_given && run->count("--local-workers") == 0) {
+      run_options.local_workers = 0;  // --bind alone: external workers
+    }
+    action = [&] {
+      return Run(config_file, db_file, log_level, run_options, CommandLine(argc, argv));
+    };
+  });
+
+  CLI::App* keygen = app.add_subcommand("keygen", "make CURVE key pairs for master and workers");
+  keygen->add_option("--out", keys_dir, "directory to create (mode 0700)")->required();
+  keygen->callback([&] { action = [&] { return Keygen(keys_dir); }; });
 
   CLI::App* tests = app.add_subcommand("tests", "print the per-test table of a run");
   tests->add_option("--db", db_file, "run database")->required();

@@ -253,6 +253,33 @@ CREATE TABLE constraints (
   threshold REAL NOT NULL,
   added INTEGER NOT NULL
 );
+CREATE TABLE jobs (
+  job INTEGER PRIMARY KEY,
+  test INTEGER NOT NULL,
+  opponent INTEGER NOT NULL,
+  game INTEGER NOT NULL,
+  seed INTEGER NOT NULL,
+  side TEXT NOT NULL,
+  assignment TEXT NOT NULL,
+  state TEXT NOT NULL,
+  worker TEXT,
+  attempt INTEGER,
+  goals_for INTEGER,
+  goals_against INTEGER,
+  duration_s REAL,
+  finished_at TEXT,
+  UNIQUE (test, opponent, game)
+);
+CREATE TABLE attempts (
+  job INTEGER NOT NULL,
+  attempt INTEGER NOT NULL,
+  worker TEXT NOT NULL,
+  leased_at TEXT NOT NULL,
+  ended_at TEXT,
+  result TEXT,
+  detail TEXT,
+  PRIMARY KEY (job, attempt)
+);
 CREATE TABLE events (
   id INTEGER PRIMARY KEY,
   at TEXT NOT NULL,
@@ -440,6 +467,41 @@ std::string DifferingFields(const TestRecord& a, const TestRecord& b) {
   check(a.mark == b.mark, "mark");
   check(a.note == b.note, "note");
   return fields;
+}
+
+constexpr const char* kSelectJobs =
+    "SELECT j.job, j.test, j.opponent, j.game, j.seed, j.side, j.assignment, j.state, j.worker, "
+    "j.goals_for, j.goals_against, j.duration_s FROM jobs j";
+
+JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
+  JobRecord job;
+  job.id = row.Int(0);
+  job.match.test = row.Int(1);
+  job.match.opponent = static_cast<int>(row.Int(2));
+  job.match.game_index = static_cast<int>(row.Int(3));
+  job.match.seed = static_cast<uint64_t>(row.Int(4));
+  job.match.side = row.Text(5) == "right" ? Side::kRight : Side::kLeft;
+  job.match.design = ParseAssignment(path, static_cast<int>(job.match.test), row.Text(6));
+  job.state = row.Text(7);
+  job.worker = row.Text(8);
+  if (job.state == "done") {
+    job.outcome =
+        GameOutcome{static_cast<int>(row.Int(9)), static_cast<int>(row.Int(10)), row.Real(11)};
+  }
+  return job;
+}
+
+// Fills attempts, failures and leased_to from the attempts table.
+void ReadAttempts(Connection& db, JobRecord& job) {
+  Statement select(db, "SELECT attempt, worker, result FROM attempts WHERE job = ?1");
+  select.Bind(1, job.id);
+  while (select.Step()) {
+    const int attempt = static_cast<int>(select.Int(0));
+    job.leased_to[attempt] = select.Text(1);
+    job.attempts = std::max(job.attempts, attempt);
+    const std::string result = select.Text(2);
+    job.failures += !select.IsNull(2) && result != "ok" && result != "abandoned";
+  }
 }
 
 }  // namespace
@@ -677,6 +739,116 @@ std::vector<StoredEvent> RunStore::LoadEvents() const {
     events.push_back({select.Int(0), select.Text(1), select.Text(2), select.Text(3)});
   }
   return events;
+}
+
+std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
+  RequireWritable("create jobs");
+  Transaction transaction(*db_);
+  Statement insert(*db_,
+                   "INSERT OR IGNORE INTO jobs(test, opponent, game, seed, side, assignment, "
+                   "state) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued')");
+  Statement select(
+      *db_, (std::string(kSelectJobs) + " WHERE j.test = ?1 AND j.opponent = ?2 AND j.game = ?3")
+                .c_str());
+  std::vector<JobRecord> records;
+  records.reserve(jobs.size());
+  for (const MatchJob& job : jobs) {
+    const std::string assignment = job.design.ToString();
+    insert.Bind(1, job.test)
+        .Bind(2, job.opponent)
+        .Bind(3, job.game_index)
+        .Bind(4, static_cast<int64_t>(job.seed))
+        .Bind(5, job.side == Side::kLeft ? "left" : "right")
+        .Bind(6, assignment)
+        .Run();
+    insert.Reset();
+    select.Bind(1, job.test).Bind(2, job.opponent).Bind(3, job.game_index);
+    if (!select.Step()) {
+      sqlite::Throw(path_, "job of test " + std::to_string(job.test) + " vanished");
+    }
+    JobRecord record = ReadJob(path_, select);
+    select.Reset();
+    if (record.match.design != job.design || record.match.seed != job.seed) {
+      sqlite::Throw(path_, "job " + std::to_string(record.id) + " of test " +
+                               std::to_string(job.test) +
+                               " is stored with another design point "
+                               "or seed; the database belongs to a different search");
+    }
+    ReadAttempts(*db_, record);
+    records.push_back(std::move(record));
+  }
+  Touch(*db_);
+  transaction.Commit();
+  return records;
+}
+
+std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
+  Statement select(*db_, (std::string(kSelectJobs) + " WHERE j.job = ?1").c_str());
+  select.Bind(1, id);
+  if (!select.Step()) {
+    return std::nullopt;
+  }
+  JobRecord record = ReadJob(path_, select);
+  ReadAttempts(*db_, record);
+  return record;
+}
+
+void RunStore::Commit(const JobWrites& writes) {
+  RequireWritable("record games");
+  if (writes.empty()) {
+    return;
+  }
+  const std::string now = NowUtc();
+  Transaction transaction(*db_);
+  {
+    Statement lease(
+        *db_, "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES (?1, ?2, ?3, ?4)");
+    for (const AttemptRecord& a : writes.leased) {
+      lease.Bind(1, a.job).Bind(2, a.attempt).Bind(3, a.worker).Bind(4, now).Run();
+      lease.Reset();
+    }
+  }
+  {
+    Statement end(*db_,
+                  "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
+                  "WHERE job = ?1 AND attempt = ?2");
+    for (const AttemptRecord& a : writes.ended) {
+      end.Bind(1, a.job).Bind(2, a.attempt).Bind(3, now).Bind(4, a.result).Bind(5, a.detail).Run();
+      end.Reset();
+    }
+  }
+  {
+    Statement done(*db_,
+                   "UPDATE jobs SET state = 'done', worker = ?2, attempt = ?3, goals_for = ?4, "
+                   "goals_against = ?5, duration_s = ?6, finished_at = ?7 "
+                   "WHERE job = ?1 AND state = 'queued'");
+    for (const JobWrites::Done& d : writes.done) {
+      done.Bind(1, d.job)
+          .Bind(2, d.worker)
+          .Bind(3, d.attempt)
+          .Bind(4, d.outcome.goals_for)
+          .Bind(5, d.outcome.goals_against)
+          .Bind(6, d.outcome.duration_s)
+          .Bind(7, now)
+          .Run();
+      done.Reset();
+    }
+  }
+  {
+    Statement failed(*db_, "UPDATE jobs SET state = 'failed' WHERE job = ?1 AND state = 'queued'");
+    for (int64_t job : writes.failed) {
+      failed.Bind(1, job).Run();
+      failed.Reset();
+    }
+  }
+  transaction.Commit();
+}
+
+int64_t RunStore::CountJobs(const std::string& state) const {
+  Statement count(*db_, "SELECT COUNT(*) FROM jobs WHERE state = ?1");
+  count.Bind(1, state);
+  count.Step();
+  return count.Int(0);
 }
 
 }  // namespace dca

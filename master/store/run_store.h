@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -15,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/match.h"
 #include "master/search/records.h"
 
 namespace dca {
@@ -29,6 +31,43 @@ class Connection;  // the RAII connection of run_store.cpp
 class StoreError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+// One game of a test as the store keeps it. Attempts and failures are derived from the
+// attempts table: the number of leases, and of those that failed or were lost.
+struct JobRecord {
+  int64_t id = 0;
+  MatchJob match;
+  std::string state = "queued";  // queued, done or failed
+  int attempts = 0;
+  int failures = 0;
+  std::map<int, std::string> leased_to;  // attempt -> worker name
+  std::optional<GameOutcome> outcome;    // when done
+  std::string worker;                    // whose result counts, when done
+};
+
+// What happened to one lease of a job.
+struct AttemptRecord {
+  int64_t job = 0;
+  int attempt = 0;
+  std::string worker;
+  std::string result;  // "ok", "lost", "abandoned" or a failure kind
+  std::string detail;
+};
+
+// The broker's writes, committed together in one transaction (its batching unit).
+struct JobWrites {
+  struct Done {
+    int64_t job = 0;
+    int attempt = 0;
+    std::string worker;
+    GameOutcome outcome;
+  };
+  std::vector<AttemptRecord> leased;  // result is ignored
+  std::vector<AttemptRecord> ended;
+  std::vector<Done> done;
+  std::vector<int64_t> failed;  // jobs that failed for good
+  bool empty() const { return leased.empty() && ended.empty() && done.empty() && failed.empty(); }
 };
 
 // One line of the run's event log.
@@ -92,6 +131,15 @@ class RunStore {
   std::vector<TestRecord> LoadTests() const;               // ordered by test index
   std::vector<InducedConstraint> LoadConstraints() const;  // ordered by id (saving order)
   std::vector<StoredEvent> LoadEvents() const;             // ordered by id
+
+  // Creates the jobs of a test that are not stored yet (a job is identified by test, opponent
+  // and game index) and returns all of them, stored state included, in the given order.
+  std::vector<JobRecord> EnsureJobs(const std::vector<MatchJob>& jobs);
+  // The job with this id, if any.
+  std::optional<JobRecord> LoadJob(int64_t id) const;
+  void Commit(const JobWrites& writes);
+  // Jobs in the given state, all tests.
+  int64_t CountJobs(const std::string& state) const;
 
  private:
   RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db);

@@ -1,6 +1,7 @@
 // Runs a command line to completion for tests, capturing its exit code and output.
 #pragma once
 
+#include <functional>
 #include <string>
 
 namespace dca::testing {
@@ -30,5 +31,40 @@ class TempDir {
 
 std::string ReadFile(const std::string& path);
 void WriteFile(const std::string& path, const std::string& text);
+
+}  // namespace dca::testing
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <vector>
+
+namespace dca::testing {
+
+// A child process started without a shell, its stdout and stderr going to `log_file`. The
+// destructor kills it (SIGKILL) if it still runs, so a failing test leaves nothing behind.
+class ChildProcess {
+ public:
+  ChildProcess(const std::vector<std::string>& args, const std::string& log_file);
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  pid_t pid() const { return pid_; }
+  void Signal(int signal) const;
+  // The exit code (128 + signal if killed), or -1 if it did not exit within `timeout`.
+  int Wait(std::chrono::milliseconds timeout);
+  bool running();
+
+ private:
+  pid_t pid_ = -1;
+  int exit_code_ = -1;
+};
+
+// A TCP port on 127.0.0.1 that was free a moment ago.
+int FreeTcpPort();
+
+// Polls `predicate` every 20 ms until it holds or `timeout` passes.
+bool WaitFor(const std::function<bool()>& predicate, std::chrono::milliseconds timeout);
 
 }  // namespace dca::testing

@@ -1,0 +1,109 @@
+// The master-worker wire protocol (docs/protocol.md): one JSON object per ZeroMQ frame, with a
+// "type". Decoding validates every field, so the rest of the program only sees well-formed
+// messages; anything else is a WireError, which receivers log and drop.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/match.h"
+
+namespace dca::wire {
+
+inline constexpr int kProtocolVersion = 1;
+
+class WireError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Worker -> master, first message of every connection.
+struct Hello {
+  int protocol = kProtocolVersion;
+  std::string worker;  // a name for people and logs; not unique, not an address
+  std::string host;
+  int64_t pid = 0;
+  std::vector<std::string> runners;  // runner kinds it can play, e.g. "surrogate"
+};
+
+// Master -> worker, answer to a compatible hello: the run and how to play its games.
+struct Welcome {
+  int protocol = kProtocolVersion;
+  std::string run;
+  // {"kind": "surrogate", "cores_per_game": 1.0, "config": <the run's effective config>}
+  nlohmann::json runner;
+  int heartbeat_ms = 1000;
+  int liveness = 5;
+};
+
+// Master -> worker, answer to a hello it cannot accept; the worker exits.
+struct Refuse {
+  std::string reason;
+};
+
+// Worker -> master, after a welcome: the games it can run at once (its credit). The master
+// never leases it more jobs than that; each result gives one back.
+struct Ready {
+  int slots = 0;
+};
+
+// Master -> worker: play this game. `attempt` counts leases of the job, from 1.
+struct Job {
+  int64_t job = 0;
+  int attempt = 0;
+  MatchJob match;
+};
+
+// Worker -> master: a job ended. Exactly one of outcome and failure is set. Each result frees
+// the slot of its job (gives back one credit) on the connection it arrives on, if the job was
+// leased there.
+struct Failure {
+  std::string kind;  // a failure class, e.g. "runner_error", "timeout"
+  std::string detail;
+};
+struct Result {
+  int64_t job = 0;
+  int attempt = 0;
+  std::optional<GameOutcome> outcome;
+  std::optional<Failure> failure;
+};
+
+// Master -> worker: these results are durably stored; the worker may forget them.
+struct Ack {
+  std::vector<int64_t> jobs;
+};
+
+// Either way: I am alive. Any message counts as one too.
+struct Heartbeat {};
+
+// Master -> worker: stop (the run ended or the master shuts down). The worker finishes or
+// abandons its games as configured, reports what it can and exits.
+struct Stop {
+  std::string reason;
+};
+
+// Worker -> master: I am leaving; send me no more jobs. Results of games I am still playing
+// follow.
+struct Bye {};
+
+using Message = std::variant<Hello, Welcome, Refuse, Ready, Job, Result, Ack, Heartbeat, Stop, Bye>;
+
+std::string Encode(const Message& message);
+
+// Throws WireError naming the field and what was expected ("job.seed: expected an unsigned
+// integer"). Never throws anything else, whatever the bytes.
+Message Decode(std::string_view frame);
+
+// The "type" value of a message, e.g. "hello".
+std::string_view TypeName(const Message& message);
+
+std::string_view SideName(Side side);
+
+}  // namespace dca::wire

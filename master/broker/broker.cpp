@@ -1,0 +1,481 @@
+#include "master/broker/broker.h"
+
+#include <algorithm>
+#include <cerrno>
+
+#include <spdlog/spdlog.h>
+
+namespace dca {
+
+struct Broker::Session {
+  std::string peer;  // ZeroMQ routing id
+  std::string name;  // hello.worker
+  std::string host;
+  int64_t pid = 0;
+  int slots = 0;  // 0 until ready
+  bool leaving = false;
+  std::set<int64_t> leased;
+  Clock::time_point last_heard;
+  Clock::time_point last_sent;
+
+  int credit() const { return leaving ? 0 : std::max(0, slots - static_cast<int>(leased.size())); }
+  std::string Describe() const { return name + " (" + host + ":" + std::to_string(pid) + ")"; }
+};
+
+struct Broker::OpenJob {
+  JobRecord record;
+  std::string leased_peer;  // the connection holding the current lease, if any
+};
+
+namespace {
+
+std::string RoutingIdOf(const zmq::message_t& message) {
+  return message.to_string();
+}
+
+}  // namespace
+
+Broker::Broker(zmq::context_t& context, BrokerOptions options, RunStore& store)
+    : context_(context),
+      options_(std::move(options)),
+      store_(store),
+      router_(context, zmq::socket_type::router) {
+  router_.set(zmq::sockopt::linger, 0);
+  router_.set(zmq::sockopt::sndhwm, 0);
+  router_.set(zmq::sockopt::rcvhwm, 0);
+}
+
+Broker::~Broker() = default;
+
+void Broker::Bind() {
+  if (options_.keys) {
+    // The handler must answer before the first client arrives: ZeroMQ admits every CURVE
+    // client when no ZAP handler is bound.
+    zap_ = std::make_unique<transport::ZapHandler>(context_, options_.keys->authorized_workers);
+    zap_->Start();
+    transport::MakeCurveServer(router_, options_.keys->master);
+  } else if (!transport::IsLocalEndpoint(options_.endpoint) && !options_.insecure) {
+    throw std::runtime_error("--bind " + options_.endpoint +
+                             ": binding beyond loopback without keys would let anyone on the "
+                             "network send results; give --keys DIR (see dca-master keygen) or "
+                             "--insecure");
+  }
+  router_.bind(options_.endpoint);
+  endpoint_ = router_.get(zmq::sockopt::last_endpoint);
+  spdlog::info("listening for workers on {}{}", endpoint_,
+               options_.keys
+                   ? " (CURVE, " + std::to_string(options_.keys->authorized_workers.size()) +
+                         " authorized worker keys)"
+                   : "");
+}
+
+void Broker::Send(const std::string& peer, const wire::Message& message) {
+  const std::string frame = wire::Encode(message);
+  router_.send(zmq::buffer(peer), zmq::send_flags::sndmore);
+  router_.send(zmq::buffer(frame), zmq::send_flags::none);
+  auto it = sessions_.find(peer);
+  if (it != sessions_.end()) {
+    it->second.last_sent = Clock::now();
+  }
+}
+
+void Broker::Drop(const std::string& peer, const std::string& why) {
+  ++stats_.malformed;
+  auto it = sessions_.find(peer);
+  spdlog::warn("dropped a message from {}: {}",
+               it != sessions_.end() ? it->second.Describe() : "an unknown connection", why);
+}
+
+void Broker::Poll(std::chrono::milliseconds timeout) {
+  zmq::pollitem_t items[] = {{router_.handle(), 0, ZMQ_POLLIN, 0}};
+  try {
+    zmq::poll(items, 1, timeout);
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) {
+      throw;
+    }
+    return;  // a signal (SIGINT/SIGTERM): the caller looks at its stop flag
+  }
+  // Drain everything that arrived, so a burst of results is committed together.
+  while (true) {
+    zmq::message_t peer;
+    if (!router_.recv(peer, zmq::recv_flags::dontwait)) {
+      break;
+    }
+    std::vector<zmq::message_t> parts;
+    for (bool more = peer.more(); more;) {
+      zmq::message_t part;
+      (void)router_.recv(part, zmq::recv_flags::none);
+      more = part.more();
+      parts.push_back(std::move(part));
+    }
+    if (parts.size() != 1) {
+      Drop(RoutingIdOf(peer), "expected exactly one frame per message");
+      continue;
+    }
+    Handle(RoutingIdOf(peer), parts.front().to_string_view());
+  }
+}
+
+void Broker::Handle(const std::string& peer, std::string_view frame) {
+  wire::Message message;
+  try {
+    message = wire::Decode(frame);
+  } catch (const wire::WireError& e) {
+    Drop(peer, e.what());
+    return;
+  }
+  if (const auto* hello = std::get_if<wire::Hello>(&message)) {
+    OnHello(peer, *hello);
+    return;
+  }
+  auto it = sessions_.find(peer);
+  if (it == sessions_.end()) {
+    Drop(peer, std::string(wire::TypeName(message)) + " before hello");
+    return;
+  }
+  Session& session = it->second;
+  session.last_heard = Clock::now();
+  if (const auto* ready = std::get_if<wire::Ready>(&message)) {
+    OnReady(session, *ready);
+  } else if (const auto* result = std::get_if<wire::Result>(&message)) {
+    OnResult(session, *result);
+  } else if (std::holds_alternative<wire::Heartbeat>(message)) {
+    // liveness only
+  } else if (std::holds_alternative<wire::Bye>(message)) {
+    session.leaving = true;
+    spdlog::info("worker {} is leaving ({} games still running)", session.Describe(),
+                 session.leased.size());
+  } else {
+    Drop(peer, "unexpected " + std::string(wire::TypeName(message)) + " from a worker");
+  }
+}
+
+void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
+  if (hello.protocol != wire::kProtocolVersion) {
+    spdlog::warn("refused worker {} ({}:{}): it speaks protocol {}, this master speaks {}",
+                 hello.worker, hello.host, hello.pid, hello.protocol, wire::kProtocolVersion);
+    Send(peer,
+         wire::Refuse{"worker speaks protocol " + std::to_string(hello.protocol) +
+                      ", this master speaks protocol " + std::to_string(wire::kProtocolVersion)});
+    return;
+  }
+  if (std::find(hello.runners.begin(), hello.runners.end(), options_.runner_kind) ==
+      hello.runners.end()) {
+    Send(peer, wire::Refuse{"this run needs the " + options_.runner_kind +
+                            " runner, which the worker does not have"});
+    return;
+  }
+  if (auto old = sessions_.find(peer); old != sessions_.end()) {
+    // A second hello on one connection starts it afresh; its old leases are not its fault.
+    for (int64_t id : std::set<int64_t>(old->second.leased)) {
+      if (auto job = jobs_.find(id); job != jobs_.end() && job->second.leased_peer == peer) {
+        Requeue(job->second, &old->second, "abandoned", false);
+      }
+    }
+    sessions_.erase(old);
+  }
+  Session session;
+  session.peer = peer;
+  session.name = hello.worker;
+  session.host = hello.host;
+  session.pid = hello.pid;
+  session.last_heard = session.last_sent = Clock::now();
+  sessions_.emplace(peer, std::move(session));
+  Send(peer, wire::Welcome{wire::kProtocolVersion, options_.run_name, options_.runner,
+                           options_.heartbeat_ms, options_.liveness});
+  spdlog::info("worker {} ({}:{}) connected", hello.worker, hello.host, hello.pid);
+}
+
+void Broker::OnReady(Session& session, const wire::Ready& ready) {
+  session.slots = ready.slots;
+  spdlog::info("worker {} offers {} slots", session.Describe(), ready.slots);
+}
+
+void Broker::OnResult(Session& session, const wire::Result& result) {
+  // Whatever happens to the result, the game no longer occupies this connection's slot.
+  session.leased.erase(result.job);
+
+  auto it = jobs_.find(result.job);
+  std::optional<JobRecord> stored;
+  JobRecord* record = nullptr;
+  if (it != jobs_.end()) {
+    record = &it->second.record;
+  } else {
+    // A job of an earlier test or an earlier master: the store knows it.
+    stored = store_.LoadJob(result.job);
+    if (!stored) {
+      Drop(session.peer, "result for job " + std::to_string(result.job) + ", which does not exist");
+      return;
+    }
+    record = &*stored;
+  }
+  auto leased = record->leased_to.find(result.attempt);
+  if (leased == record->leased_to.end() || leased->second != session.name) {
+    Drop(session.peer, "result for job " + std::to_string(result.job) + " attempt " +
+                           std::to_string(result.attempt) + ", never leased to this worker");
+    return;
+  }
+  pending_acks_[session.peer].push_back(result.job);
+  if (record->state != "queued") {
+    ++stats_.duplicates;
+    spdlog::info("dropped a late result of job {} from {}: the job is {} already", result.job,
+                 session.Describe(), record->state);
+    return;
+  }
+
+  if (result.outcome) {
+    record->state = "done";
+    record->outcome = result.outcome;
+    record->worker = session.name;
+    pending_.ended.push_back({result.job, result.attempt, session.name, "ok", ""});
+    pending_.done.push_back({result.job, result.attempt, session.name, *result.outcome});
+    ++stats_.results;
+    if (it != jobs_.end()) {
+      it->second.leased_peer.clear();
+      --open_;
+    }
+    return;
+  }
+
+  ++stats_.failures;
+  const wire::Failure& failure = *result.failure;
+  spdlog::warn("job {} attempt {} failed on {}: {}: {}", result.job, result.attempt,
+               session.Describe(), failure.kind, failure.detail);
+  if (it == jobs_.end()) {
+    // Not part of this test (a stale failure after a restart); the job is played again when
+    // its test comes.
+    pending_.ended.push_back(
+        {result.job, result.attempt, session.name, failure.kind, failure.detail});
+    return;
+  }
+  if (it->second.leased_peer == session.peer && record->attempts == result.attempt) {
+    it->second.leased_peer.clear();
+    Requeue(it->second, nullptr, failure.kind + ": " + failure.detail, failure.kind != "abandoned");
+  } else {
+    pending_.ended.push_back(
+        {result.job, result.attempt, session.name, failure.kind, failure.detail});
+  }
+}
+
+void Broker::Requeue(OpenJob& job, Session* session, const std::string& why, bool counts) {
+  JobRecord& record = job.record;
+  const std::string kind = why.substr(0, why.find(':'));
+  pending_.ended.push_back(
+      {record.id, record.attempts,
+       record.leased_to.count(record.attempts) ? record.leased_to[record.attempts] : "", kind,
+       why});
+  if (session != nullptr) {
+    session->leased.erase(record.id);
+  }
+  job.leased_peer.clear();
+  if (counts) {
+    ++record.failures;
+  }
+  if (record.failures >= options_.max_attempts) {
+    record.state = "failed";
+    pending_.failed.push_back(record.id);
+    --open_;
+    spdlog::error("job {} (test {}, opponent {}, game {}) failed {} times; last: {}", record.id,
+                  record.match.test, record.match.opponent, record.match.game_index,
+                  record.failures, why);
+    return;
+  }
+  queue_.push_front(record.id);  // retries first, so a test is not held up by its last games
+}
+
+void Broker::ExpireSilentSessions() {
+  const auto limit = std::chrono::milliseconds(options_.heartbeat_ms) * options_.liveness;
+  const Clock::time_point now = Clock::now();
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    Session& session = it->second;
+    if (now - session.last_heard <= limit) {
+      ++it;
+      continue;
+    }
+    spdlog::warn("worker {} silent for more than {} ms: re-queueing its {} games",
+                 session.Describe(), limit.count(), session.leased.size());
+    for (int64_t id : std::set<int64_t>(session.leased)) {
+      auto job = jobs_.find(id);
+      if (job != jobs_.end() && job->second.leased_peer == session.peer &&
+          job->second.record.state == "queued") {
+        ++stats_.lost_leases;
+        Requeue(job->second, &session, "lost: worker " + session.name + " went silent", true);
+      }
+    }
+    it = sessions_.erase(it);
+  }
+}
+
+void Broker::SendHeartbeats() {
+  const auto interval = std::chrono::milliseconds(options_.heartbeat_ms);
+  const Clock::time_point now = Clock::now();
+  for (auto& [peer, session] : sessions_) {
+    if (now - session.last_sent >= interval) {
+      Send(peer, wire::Heartbeat{});
+    }
+  }
+}
+
+void Broker::Dispatch() {
+  // Round robin, one job per connection per round, so every worker gets work.
+  std::vector<std::pair<std::string, wire::Job>> outgoing;
+  bool gave = true;
+  while (!queue_.empty() && gave) {
+    gave = false;
+    for (auto& [peer, session] : sessions_) {
+      if (queue_.empty()) {
+        break;
+      }
+      if (session.credit() == 0) {
+        continue;
+      }
+      const int64_t id = queue_.front();
+      queue_.pop_front();
+      OpenJob& job = jobs_.at(id);
+      if (job.record.state != "queued") {
+        continue;
+      }
+      const int attempt = ++job.record.attempts;
+      job.record.leased_to[attempt] = session.name;
+      job.leased_peer = peer;
+      session.leased.insert(id);
+      pending_.leased.push_back({id, attempt, session.name, "", ""});
+      outgoing.push_back({peer, wire::Job{id, attempt, job.record.match}});
+      gave = true;
+    }
+  }
+  if (outgoing.empty()) {
+    return;
+  }
+  // A lease is durable before its job leaves, so a restarted master recognises the result.
+  CommitIfDue(true);
+  for (const auto& [peer, job] : outgoing) {
+    Send(peer, job);
+  }
+}
+
+void Broker::CommitIfDue(bool force) {
+  const bool due = force || pending_.done.size() >= options_.commit_batch ||
+                   Clock::now() - last_commit_ >= options_.commit_interval;
+  if (!due || (pending_.empty() && pending_acks_.empty())) {
+    return;
+  }
+  store_.Commit(pending_);
+  pending_ = JobWrites();
+  last_commit_ = Clock::now();
+  for (auto& [peer, ids] : pending_acks_) {
+    Send(peer, wire::Ack{std::move(ids)});
+  }
+  pending_acks_.clear();
+}
+
+void Broker::UpdateStats() {
+  stats_.workers = static_cast<int>(sessions_.size());
+  stats_.slots = 0;
+  stats_.busy = 0;
+  for (const auto& [peer, session] : sessions_) {
+    stats_.slots += session.leaving ? 0 : session.slots;
+    stats_.busy += static_cast<int>(session.leased.size());
+  }
+}
+
+std::vector<JobRecord> Broker::Play(
+    std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
+    const std::function<void(const BrokerStats&, int64_t, int64_t)>& progress) {
+  jobs_.clear();
+  queue_.clear();
+  open_ = 0;
+  for (JobRecord& record : jobs) {
+    const int64_t id = record.id;
+    if (record.state == "queued") {
+      ++open_;
+      queue_.push_back(id);
+    }
+    jobs_.emplace(id, OpenJob{std::move(record), ""});
+  }
+  const int64_t total = static_cast<int64_t>(jobs.size());
+  Clock::time_point last_progress = Clock::now();
+  Clock::time_point last_waiting = Clock::now();
+  const auto tick = std::chrono::milliseconds(std::clamp(options_.heartbeat_ms / 4, 1, 50));
+  while (open_ > 0) {
+    if (stop.load()) {
+      CommitIfDue(true);
+      throw Interrupted();
+    }
+    if (zap_ && !zap_->healthy()) {
+      throw BrokerError(
+          "the ZAP authentication handler failed; stopping rather than admitting "
+          "unauthenticated workers");
+    }
+    Poll(tick);
+    ExpireSilentSessions();
+    SendHeartbeats();
+    Dispatch();
+    CommitIfDue(false);
+
+    const Clock::time_point now = Clock::now();
+    if (sessions_.empty() && now - last_waiting > std::chrono::seconds(5)) {
+      last_waiting = now;
+      spdlog::info("waiting for workers on {} ({} games queued)", endpoint_, queue_.size());
+    }
+    if (progress && now - last_progress > std::chrono::seconds(2)) {
+      last_progress = now;
+      UpdateStats();
+      progress(stats_, total - open_, total);
+    }
+  }
+  CommitIfDue(true);
+  UpdateStats();
+
+  std::vector<JobRecord> finished;
+  std::string failures;
+  for (JobRecord& original : jobs) {
+    JobRecord& record = jobs_.at(original.id).record;
+    if (record.state == "failed") {
+      failures += "\n  job " + std::to_string(record.id) + " (opponent " +
+                  std::to_string(record.match.opponent) + ", game " +
+                  std::to_string(record.match.game_index) + ")";
+    }
+    finished.push_back(std::move(record));
+  }
+  jobs_.clear();
+  if (!failures.empty() && !options_.allow_failed_games) {
+    throw BrokerError("games failed " + std::to_string(options_.max_attempts) +
+                      " times each (see `dca-master` log and the attempts table):" + failures +
+                      "\nset transport.allow_failed_games to evaluate tests without them");
+  }
+  return finished;
+}
+
+void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds grace) {
+  for (const auto& [peer, session] : sessions_) {
+    Send(peer, wire::Stop{reason});
+  }
+  const Clock::time_point deadline = Clock::now() + grace;
+  auto busy = [&] {
+    for (const auto& [peer, session] : sessions_) {
+      if (!session.leased.empty()) {
+        return true;
+      }
+    }
+    return false;
+  };
+  while (busy() && Clock::now() < deadline) {
+    Poll(std::chrono::milliseconds(20));
+    CommitIfDue(false);
+  }
+  CommitIfDue(true);
+}
+
+void Broker::Idle(std::chrono::milliseconds duration) {
+  const Clock::time_point deadline = Clock::now() + duration;
+  while (Clock::now() < deadline) {
+    Poll(std::chrono::milliseconds(20));
+    ExpireSilentSessions();
+    SendHeartbeats();
+    CommitIfDue(false);
+  }
+}
+
+}  // namespace dca

@@ -1,0 +1,130 @@
+// The master's side of the wire: a ROUTER socket that leases match jobs to worker connections
+// within their credit, watches their heartbeats, re-queues the leases of silent ones, keeps the
+// first valid result of every job, and acknowledges results only once they are in the store.
+// docs/protocol.md is the contract.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <zmq.hpp>
+
+#include "common/transport/curve.h"
+#include "common/wire/messages.h"
+#include "master/store/run_store.h"
+
+namespace dca {
+
+struct BrokerOptions {
+  std::string endpoint = "tcp://127.0.0.1:*";
+  std::optional<transport::ServerKeys> keys;
+  bool insecure = false;  // allow a non-local endpoint without keys
+  std::string run_name;
+  nlohmann::json runner;  // sent in welcome
+  std::string runner_kind = "surrogate";
+  int heartbeat_ms = 1000;
+  int liveness = 5;
+  int max_attempts = 3;
+  bool allow_failed_games = false;
+  std::chrono::milliseconds commit_interval{50};
+  size_t commit_batch = 2000;
+};
+
+// The run cannot go on: a job failed max_attempts times and failed games are not allowed, or
+// the ZAP handler died.
+class BrokerError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The master was asked to stop (SIGINT/SIGTERM); everything finished so far is stored.
+class Interrupted : public std::runtime_error {
+ public:
+  Interrupted() : std::runtime_error("interrupted") {}
+};
+
+struct BrokerStats {
+  int64_t results = 0;      // results counted
+  int64_t duplicates = 0;   // results dropped because the job already had one
+  int64_t malformed = 0;    // frames dropped as malformed or unexpected
+  int64_t lost_leases = 0;  // leases re-queued because their worker went silent
+  int64_t failures = 0;     // failure results
+  int workers = 0;          // connections welcomed and alive
+  int slots = 0;            // their slots
+  int busy = 0;             // leased jobs
+};
+
+class Broker {
+ public:
+  Broker(zmq::context_t& context, BrokerOptions options, RunStore& store);
+  ~Broker();
+  Broker(const Broker&) = delete;
+  Broker& operator=(const Broker&) = delete;
+
+  // Starts the ZAP handler (with keys) and binds. Throws std::runtime_error when a non-local
+  // endpoint is asked for without keys and without insecure.
+  void Bind();
+  // The endpoint actually bound (with the port chosen for "tcp://127.0.0.1:*").
+  std::string endpoint() const { return endpoint_; }
+
+  // Plays the jobs until every one is done (or failed, where allowed) and returns them with
+  // their outcomes. `progress` is called about every two seconds. Throws Interrupted when
+  // `stop` becomes true, BrokerError as documented above.
+  std::vector<JobRecord> Play(
+      std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
+      const std::function<void(const BrokerStats&, int64_t done, int64_t total)>& progress);
+
+  // Tells every worker to stop and waits up to `grace` for their last results (and acks them).
+  void StopWorkers(const std::string& reason, std::chrono::milliseconds grace);
+
+  const BrokerStats& stats() const { return stats_; }
+  // Runs the socket for `duration` without any jobs: answers hellos and heartbeats.
+  void Idle(std::chrono::milliseconds duration);
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct Session;
+  struct OpenJob;
+
+  void Poll(std::chrono::milliseconds timeout);
+  void Handle(const std::string& peer, std::string_view frame);
+  void OnHello(const std::string& peer, const wire::Hello& hello);
+  void OnReady(Session& session, const wire::Ready& ready);
+  void OnResult(Session& session, const wire::Result& result);
+  void Dispatch();
+  void ExpireSilentSessions();
+  void SendHeartbeats();
+  void Requeue(OpenJob& job, Session* session, const std::string& why, bool counts);
+  void CommitIfDue(bool force);
+  void Send(const std::string& peer, const wire::Message& message);
+  void Drop(const std::string& peer, const std::string& why);
+  void UpdateStats();
+
+  zmq::context_t& context_;
+  BrokerOptions options_;
+  RunStore& store_;
+  std::unique_ptr<transport::ZapHandler> zap_;
+  zmq::socket_t router_;
+  std::string endpoint_;
+
+  std::map<std::string, Session> sessions_;  // by ZeroMQ routing id
+  std::map<int64_t, OpenJob> jobs_;          // jobs of the current Play, by id
+  std::deque<int64_t> queue_;                // job ids waiting for a slot
+  int64_t open_ = 0;                         // jobs of the current Play neither done nor failed
+  JobWrites pending_;                        // not yet committed
+  std::map<std::string, std::vector<int64_t>> pending_acks_;  // by peer
+  Clock::time_point last_commit_ = Clock::now();
+  BrokerStats stats_;
+};
+
+}  // namespace dca

@@ -1,0 +1,47 @@
+#include "master/evaluation/distributed_evaluator.h"
+
+#include <chrono>
+
+#include <spdlog/spdlog.h>
+
+#include "master/evaluation/local_evaluator.h"
+
+namespace dca {
+
+Fitness DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
+  using Clock = std::chrono::steady_clock;
+  const std::vector<JobRecord> stored = store_.EnsureJobs(ShardTest(config_, request));
+  int64_t already_done = 0;
+  for (const JobRecord& job : stored) {
+    already_done += job.state == "done";
+  }
+  if (already_done > 0) {
+    spdlog::info("test {}: {} of {} games already in the database", request.test, already_done,
+                 stored.size());
+  }
+
+  const Clock::time_point start = Clock::now();
+  auto progress = [&](const BrokerStats& stats, int64_t done, int64_t total) {
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    const double rate = static_cast<double>(done - already_done) / std::max(seconds, 1e-9);
+    const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;
+    spdlog::info(
+        "test {}: {}/{} games | {} workers, {}/{} slots busy | {:.0f} games/s, ETA {:.0f} "
+        "s | best {}",
+        request.test, done, total, stats.workers, stats.busy, stats.slots, rate, eta,
+        best_so_far_());
+  };
+  const std::vector<JobRecord> finished = broker_.Play(stored, stop_, progress);
+
+  std::vector<MatchJob> jobs;
+  std::vector<GameOutcome> outcomes;
+  for (const JobRecord& job : finished) {
+    if (job.outcome) {
+      jobs.push_back(job.match);
+      outcomes.push_back(*job.outcome);
+    }
+  }
+  return Aggregate(config_, jobs, outcomes);
+}
+
+}  // namespace dca

@@ -1,0 +1,9 @@
+# Master and real dca-worker processes over real ZeroMQ sockets on loopback.
+add_executable(dca_integration_tests distributed_test.cpp ../support/process.cpp)
+target_link_libraries(dca_integration_tests PRIVATE dca_master_lib GTest::gtest_main)
+target_compile_definitions(dca_integration_tests PRIVATE
+  DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"
+  DCA_WORKER_BINARY="$<TARGET_FILE:dca-worker>")
+add_dependencies(dca_integration_tests dca-master dca-worker)
+gtest_discover_tests(dca_integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

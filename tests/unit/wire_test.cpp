@@ -1,0 +1,91 @@
+#include "common/wire/messages.h"
+
+#include <gtest/gtest.h>
+
+namespace dca::wire {
+namespace {
+
+TEST(Wire, RoundTripsEveryMessage) {
+  MatchJob match;
+  match.test = 12;
+  match.opponent = 1;
+  match.game_index = 77;
+  match.seed = 2147483647;
+  match.side = Side::kRight;
+  match.design = DesignPoint({2, 3, 5, 4, 8, 10, 11, 9, 6, 7});
+  const std::vector<Message> messages = {
+      Hello{1, "node7:123", "node7", 123, {"surrogate"}},
+      Welcome{1, "demo", {{"kind", "surrogate"}}, 1000, 5},
+      Refuse{"worker speaks protocol 2, this master speaks protocol 1"},
+      Ready{4},
+      Job{42, 2, match},
+      Result{42, 2, GameOutcome{1, 4, 61.5}, std::nullopt},
+      Result{43, 1, std::nullopt, Failure{"timeout", "no end after 900 s"}},
+      Ack{{42, 43}},
+      Heartbeat{},
+      Stop{"the search is finished"},
+      Bye{}};
+  for (const Message& m : messages) {
+    const std::string frame = Encode(m);
+    const Message back = Decode(frame);
+    EXPECT_EQ(back.index(), m.index()) << frame;
+    EXPECT_EQ(Encode(back), frame);
+  }
+  const Job job = std::get<Job>(Decode(Encode(Job{42, 2, match})));
+  EXPECT_EQ(job.match.design, match.design);
+  EXPECT_EQ(job.match.seed, match.seed);
+  EXPECT_EQ(job.match.side, Side::kRight);
+}
+
+void ExpectError(const std::string& frame, const std::string& fragment) {
+  try {
+    Decode(frame);
+    ADD_FAILURE() << "decoded " << frame;
+  } catch (const WireError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+TEST(Wire, RejectsMalformedMessagesWithTheField) {
+  ExpectError("not json", "not JSON");
+  ExpectError("[1,2]", "expected a JSON object");
+  ExpectError(R"({"x": 1})", "\"type\"");
+  ExpectError(R"({"type": "launch"})", "unknown type");
+  ExpectError(R"({"type": "ready"})", "ready.slots: missing");
+  ExpectError(R"({"type": "ready", "slots": "4"})", "ready.slots: expected an integer");
+  ExpectError(R"({"type": "ready", "slots": 0})", "ready.slots: out of range");
+  ExpectError(R"({"type": "result", "job": 1, "attempt": 1})", "exactly one of");
+  ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "outcome": {"goals_for": -1,
+              "goals_against": 0, "duration_s": 1}})",
+              "result.outcome.goals_for");
+  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "test": 0, "opponent": 0, "game": 0,
+              "seed": -5, "side": "left", "design": [2]})",
+              "job.seed");
+  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "test": 0, "opponent": 0, "game": 0,
+              "seed": 5, "side": "up", "design": [2]})",
+              "job.side");
+  ExpectError(R"({"type": "ack", "jobs": [1, "x"]})", "ack.jobs");
+  ExpectError(R"({"type": "result", "job": 18446744073709551615, "attempt": 1,
+              "failure": {"kind": "x", "detail": ""}})",
+              "result.job");
+}
+
+}  // namespace
+}  // namespace dca::wire
+
+namespace dca::wire {
+namespace {
+
+TEST(Wire, RejectsDeepNestingAndOutOfRangeElements) {
+  const int depth = 200000;
+  const std::string deep = R"({"type":"welcome","protocol":1,"run":"r","runner":{"a":)" +
+                           std::string(depth, '[') + std::string(depth, ']') +
+                           R"(},"heartbeat_ms":1,"liveness":1})";
+  EXPECT_THROW(Decode(deep), WireError);
+  EXPECT_THROW(Decode(R"({"type": "job", "job": 1, "attempt": 1, "test": 0, "opponent": 0,
+               "game": 0, "seed": 5, "side": "left", "design": [4294967298]})"),
+               WireError);
+}
+
+}  // namespace
+}  // namespace dca::wire

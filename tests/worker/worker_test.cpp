@@ -1,0 +1,420 @@
+// The real dca-worker binary, started as a child process, against a fake master: a ROUTER
+// socket on tcp://127.0.0.1 that the test drives message by message (docs/protocol.md).
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <climits>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "common/config.h"
+#include "common/surrogate.h"
+#include "common/wire/messages.h"
+#include "tests/worker/child_process.h"
+#include "tests/worker/fake_master.h"
+#include "worker/cores.h"
+
+namespace dca {
+namespace {
+
+using std::chrono::milliseconds;
+using testing::ChildProcess;
+using testing::FakeMaster;
+using testing::FromWorker;
+
+const std::string kWorker = DCA_WORKER_BINARY;
+const std::string kSource = DCA_SOURCE_DIR;
+constexpr milliseconds kWait{3000};  // for anything the worker should do at once
+
+class WorkerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    config_ = LoadConfig(kSource + "/configs/demo.json");
+    model_ = std::make_unique<SurrogateModel>(config_.surrogate, config_.opponents);
+    // Unique per test process, so no test reads a log an earlier run left behind.
+    log_ = ::testing::TempDir() + "dca-worker-" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name() + "-" +
+           std::to_string(getpid()) + ".log";
+  }
+
+  void TearDown() override {
+    if (HasFailure() && worker_) {
+      std::cerr << "---- dca-worker log ----\n" << worker_->Log() << "------------------------\n";
+    }
+    worker_.reset();  // kills it if still running
+    std::remove(log_.c_str());
+  }
+
+  void StartWorker(const std::string& endpoint, std::vector<std::string> args) {
+    args.insert(args.begin(), {"--connect", endpoint});
+    worker_ = std::make_unique<ChildProcess>(kWorker, args, log_);
+  }
+
+  nlohmann::json Runner(double game_seconds = 0.0, double cores_per_game = 1.0) const {
+    nlohmann::json effective = config_.effective;
+    effective["surrogate"]["game_seconds"] = game_seconds;
+    return {{"kind", "surrogate"}, {"cores_per_game", cores_per_game}, {"config", effective}};
+  }
+
+  // heartbeat 100 ms; liveness 50 keeps a worker patient unless a test wants it to give up.
+  wire::Welcome Welcome(int liveness = 50, double game_seconds = 0.0) const {
+    return wire::Welcome{wire::kProtocolVersion, "demo", Runner(game_seconds), 100, liveness};
+  }
+
+  wire::Job Job(int64_t id, int game, int opponent = 0) const {
+    wire::Job job;
+    job.job = id;
+    job.attempt = 1;
+    job.match.test = 7;
+    job.match.opponent = opponent;
+    job.match.game_index = game;
+    job.match.seed = GameSeed(config_.seed, opponent, game);
+    job.match.side = game % 2 == 0 ? Side::kLeft : Side::kRight;
+    job.match.design = config_.initial;
+    return job;
+  }
+
+  // hello -> welcome -> ready; returns the connection's routing id.
+  std::string Handshake(FakeMaster& master, const wire::Welcome& welcome, int slots) {
+    const FromWorker hello = master.Expect("hello", kWait);
+    master.Send(hello.id, welcome);
+    const FromWorker ready = master.Expect("ready", kWait);
+    EXPECT_EQ(ready.id, hello.id);
+    EXPECT_EQ(std::get<wire::Ready>(ready.message).slots, slots);
+    return hello.id;
+  }
+
+  wire::Result ExpectResult(FakeMaster& master, milliseconds timeout = kWait) {
+    return std::get<wire::Result>(master.Expect("result", timeout).message);
+  }
+
+  // The model's outcome; a paced game reports the game_seconds it lasted.
+  void ExpectPlayed(const wire::Result& result, const wire::Job& job,
+                    double game_seconds = 0.0) const {
+    EXPECT_EQ(result.job, job.job);
+    EXPECT_EQ(result.attempt, job.attempt);
+    ASSERT_TRUE(result.outcome.has_value()) << wire::Encode(result);
+    const GameOutcome expected = model_->Play(job.match);
+    EXPECT_EQ(result.outcome->goals_for, expected.goals_for);
+    EXPECT_EQ(result.outcome->goals_against, expected.goals_against);
+    EXPECT_DOUBLE_EQ(result.outcome->duration_s, game_seconds);
+  }
+
+  Config config_;
+  std::unique_ptr<SurrogateModel> model_;
+  std::string log_;
+  std::unique_ptr<ChildProcess> worker_;
+};
+
+std::string HostName() {
+  char name[HOST_NAME_MAX + 1] = {};
+  gethostname(name, sizeof(name) - 1);
+  return name;
+}
+
+TEST_F(WorkerTest, SaysHelloTakesWelcomeAndPlaysJobsLikeTheModel) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "3", "--name", "w1"});
+
+  const FromWorker hello = master.Expect("hello", kWait);
+  const auto& h = std::get<wire::Hello>(hello.message);
+  EXPECT_EQ(h.protocol, 1);
+  EXPECT_EQ(h.worker, "w1");
+  EXPECT_EQ(h.host, HostName());
+  EXPECT_EQ(h.pid, worker_->pid());
+  EXPECT_EQ(h.runners, std::vector<std::string>{"surrogate"});
+
+  master.KeepAlive(hello.id);
+  master.Send(hello.id, Welcome());
+  const FromWorker ready = master.Expect("ready", kWait);
+  EXPECT_EQ(ready.id, hello.id);
+  EXPECT_EQ(std::get<wire::Ready>(ready.message).slots, 3);
+
+  std::map<int64_t, wire::Job> jobs;
+  for (int i = 0; i < 3; ++i) {
+    jobs[100 + i] = Job(100 + i, i, i);
+    master.Send(hello.id, jobs[100 + i]);
+  }
+  for (int i = 0; i < 3; ++i) {
+    const wire::Result result = ExpectResult(master);
+    ASSERT_TRUE(jobs.contains(result.job));
+    ExpectPlayed(result, jobs[result.job]);
+    jobs.erase(result.job);
+  }
+
+  // A design that is not a permutation of the run's elements fails the game, not the worker.
+  wire::Job bad = Job(200, 3);
+  bad.match.design = DesignPoint({2, 2, 3});
+  master.Send(hello.id, bad);
+  const wire::Result failed = ExpectResult(master);
+  EXPECT_EQ(failed.job, 200);
+  ASSERT_TRUE(failed.failure.has_value());
+  EXPECT_EQ(failed.failure->kind, "runner_error");
+  EXPECT_TRUE(worker_->Running());
+}
+
+TEST_F(WorkerTest, DefaultSlotsComeFromCoresPerGame) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {});
+  wire::Welcome welcome = Welcome();
+  welcome.runner = Runner(0.0, 0.5);
+  const FromWorker hello = master.Expect("hello", kWait);
+  master.Send(hello.id, welcome);
+  const FromWorker ready = master.Expect("ready", kWait);
+  EXPECT_EQ(std::get<wire::Ready>(ready.message).slots, worker::AvailableCores() * 2);
+  EXPECT_EQ(worker::DefaultSlots(4, 1.0), 4);
+  EXPECT_EQ(worker::DefaultSlots(4, 3.0), 1);
+  EXPECT_EQ(worker::DefaultSlots(1, 2.0), 1);
+  EXPECT_EQ(worker::DefaultSlots(3, 0.3), 10);
+}
+
+TEST_F(WorkerTest, RefusedWorkerExitsWithCode3) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1"});
+  const FromWorker hello = master.Expect("hello", kWait);
+  master.Send(hello.id, wire::Refuse{"worker speaks protocol 1, this master speaks protocol 2"});
+  EXPECT_EQ(worker_->Wait(kWait), 3);
+  EXPECT_NE(worker_->Log().find("this master speaks protocol 2"), std::string::npos);
+}
+
+TEST_F(WorkerTest, UnplayableRunnerExitsWithCode3) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1"});
+  const FromWorker hello = master.Expect("hello", kWait);
+  wire::Welcome welcome = Welcome();
+  welcome.runner = {{"kind", "rcss"}, {"cores_per_game", 3.0}, {"config", {}}};
+  master.Send(hello.id, welcome);
+  EXPECT_EQ(worker_->Wait(kWait), 3);
+}
+
+TEST_F(WorkerTest, ReconnectsWhenTheMasterFallsSilentAndResendsWhatIsUnacknowledged) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "2"});
+  // liveness 3 x 100 ms: the worker gives up on a silent master after 0.3 s.
+  const std::string first = Handshake(master, Welcome(3), 2);
+  master.KeepAlive(first);
+  const wire::Job a = Job(1, 0), b = Job(2, 1);
+  master.Send(first, a);
+  master.Send(first, b);
+  std::set<int64_t> done;
+  done.insert(ExpectResult(master).job);
+  done.insert(ExpectResult(master).job);
+  EXPECT_EQ(done, (std::set<int64_t>{1, 2}));
+  master.Send(first, wire::Ack{{1}});
+
+  // Silence: no heartbeats. The worker closes its socket and, after 1 s, says hello anew.
+  master.StopKeepingAlive();
+  const FromWorker hello = master.Expect("hello", milliseconds(4000));
+  EXPECT_NE(hello.id, first);
+  master.KeepAlive(hello.id);
+  master.Send(hello.id, Welcome(3));
+  EXPECT_EQ(std::get<wire::Ready>(master.Expect("ready", kWait).message).slots, 2);
+  const wire::Result resent = ExpectResult(master);
+  ExpectPlayed(resent, b);
+  // Nothing else is resent: job 1 was acknowledged.
+  master.Send(hello.id, wire::Ack{{2}});
+
+  // Once more: with everything acknowledged, the next connection gets no results at all.
+  master.StopKeepingAlive();
+  const FromWorker third = master.Expect("hello", milliseconds(4000));
+  EXPECT_NE(third.id, hello.id);
+  master.KeepAlive(third.id);
+  master.Send(third.id, Welcome(3));
+  EXPECT_EQ(std::get<wire::Ready>(master.Expect("ready", kWait).message).slots, 2);
+  const auto deadline = std::chrono::steady_clock::now() + milliseconds(500);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::optional<FromWorker> got = master.Receive(milliseconds(100));
+    if (got) {
+      EXPECT_EQ(wire::TypeName(got->message), "heartbeat") << wire::Encode(got->message);
+    }
+  }
+}
+
+TEST_F(WorkerTest, GameInProgressSurvivesAReconnectAndItsResultGoesToTheNewConnection) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "2"});
+  const wire::Welcome welcome = Welcome(3, 2.5);  // games of 2.5 s
+  const std::string first = Handshake(master, welcome, 2);
+  const wire::Job job = Job(5, 0);
+  master.Send(first, job);  // and then silence
+
+  const FromWorker hello = master.Expect("hello", milliseconds(4000));
+  EXPECT_NE(hello.id, first);
+  master.KeepAlive(hello.id);
+  master.Send(hello.id, welcome);
+  // One slot is still busy with the game of the old connection.
+  EXPECT_EQ(std::get<wire::Ready>(master.Expect("ready", kWait).message).slots, 1);
+  const FromWorker result = master.Expect("result", kWait);
+  EXPECT_EQ(result.id, hello.id);
+  ExpectPlayed(std::get<wire::Result>(result.message), job, 2.5);
+  // That slot is free again: the worker announces it.
+  EXPECT_EQ(std::get<wire::Ready>(master.Expect("ready", kWait).message).slots, 2);
+}
+
+TEST_F(WorkerTest, WorkerStartedBeforeTheMasterJoinsOnceItBinds) {
+  const int port = FakeMaster::FreePort();
+  StartWorker("tcp://127.0.0.1:" + std::to_string(port), {"--slots", "1"});
+  std::this_thread::sleep_for(milliseconds(700));
+  ASSERT_TRUE(worker_->Running());
+  FakeMaster master(port);
+  const std::string id = Handshake(master, Welcome(), 1);
+  master.KeepAlive(id);
+  const wire::Job job = Job(9, 4);
+  master.Send(id, job);
+  ExpectPlayed(ExpectResult(master), job);
+}
+
+TEST_F(WorkerTest, RunsNoMoreGamesAtOnceThanSlotsAndLosesNone) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "2"});
+  const std::string id = Handshake(master, Welcome(50, 0.3), 2);
+  master.KeepAlive(id);
+  std::map<int64_t, wire::Job> jobs;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < 5; ++i) {
+    jobs[10 + i] = Job(10 + i, i);
+    master.Send(id, jobs[10 + i]);
+  }
+  for (int i = 0; i < 5; ++i) {
+    const wire::Result result = ExpectResult(master);
+    ASSERT_TRUE(jobs.contains(result.job)) << "job " << result.job << " twice or unknown";
+    ExpectPlayed(result, jobs[result.job], 0.3);
+    jobs.erase(result.job);
+  }
+  // Five games of 0.3 s on two slots take three rounds; three slots or more would take two.
+  EXPECT_GE(std::chrono::steady_clock::now() - start, milliseconds(850));
+}
+
+TEST_F(WorkerTest, DropsMalformedAndUnexpectedMessagesAndGoesOn) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1"});
+  const std::string id = Handshake(master, Welcome(), 1);
+  master.KeepAlive(id);
+  master.SendFrames(id, {"this is not JSON"});
+  master.SendFrames(id, {R"({"type": "nonsense"})"});
+  master.SendFrames(id, {R"({"type": "job", "job": 1})"});
+  master.SendFrames(id, {R"({"type": "job", "job": 1, "attempt": 0, "test": 0, "opponent": 0,
+                            "game": 0, "seed": 1, "side": "up", "design": []})"});
+  master.SendFrames(id, {R"([1, 2, 3])"});
+  master.SendFrames(id, {R"({"type": "heartbeat"})", R"({"type": "heartbeat"})"});
+  master.Send(id, wire::Hello{1, "m", "h", 1, {"surrogate"}});
+  master.Send(id, wire::Result{3, 1, GameOutcome{}, std::nullopt});
+  master.Send(id, wire::Ack{{424242}});
+  master.Send(id, Welcome());  // a second welcome on one connection
+  const wire::Job job = Job(11, 2, 1);
+  master.Send(id, job);
+  ExpectPlayed(ExpectResult(master), job);
+  EXPECT_TRUE(worker_->Running());
+  const std::string log = worker_->Log();
+  EXPECT_NE(log.find("not JSON"), std::string::npos);
+  EXPECT_NE(log.find("unknown type"), std::string::npos);
+  EXPECT_NE(log.find("missing"), std::string::npos);
+  EXPECT_NE(log.find("unexpected hello"), std::string::npos);
+}
+
+TEST_F(WorkerTest, SigtermFinishesGamesSendsByeAndExitsZero) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "2"});
+  const std::string id = Handshake(master, Welcome(50, 1.0), 2);
+  master.KeepAlive(id);
+  const wire::Job running = Job(20, 0);
+  master.Send(id, running);
+  std::this_thread::sleep_for(milliseconds(200));
+  worker_->Signal(SIGTERM);
+  master.Expect("bye", kWait);
+  // A job that crosses the bye is given back at once.
+  master.Send(id, Job(21, 1));
+  const wire::Result abandoned = ExpectResult(master);
+  EXPECT_EQ(abandoned.job, 21);
+  ASSERT_TRUE(abandoned.failure.has_value());
+  EXPECT_EQ(abandoned.failure->kind, "abandoned");
+  // The game in progress ends and reports; the worker exits once all is acknowledged.
+  const wire::Result finished = ExpectResult(master);
+  ExpectPlayed(finished, running, 1.0);
+  EXPECT_TRUE(worker_->Running());
+  master.Send(id, wire::Ack{{20, 21}});
+  EXPECT_EQ(worker_->Wait(kWait), 0);
+}
+
+TEST_F(WorkerTest, SigtermWithAbandonReportsQueuedJobsAndExitsWhenGamesEnd) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1", "--on-term", "abandon"});
+  const std::string id = Handshake(master, Welcome(50, 1.0), 1);
+  master.KeepAlive(id);
+  master.Send(id, Job(30, 0));
+  master.Send(id, Job(31, 1));
+  master.Send(id, Job(32, 2));
+  std::this_thread::sleep_for(milliseconds(300));
+  worker_->Signal(SIGTERM);
+  std::set<int64_t> abandoned;
+  for (int i = 0; i < 2; ++i) {
+    const wire::Result result = ExpectResult(master);
+    ASSERT_TRUE(result.failure.has_value()) << wire::Encode(result);
+    EXPECT_EQ(result.failure->kind, "abandoned");
+    abandoned.insert(result.job);
+  }
+  EXPECT_EQ(abandoned, (std::set<int64_t>{31, 32}));
+  master.Expect("bye", kWait);
+  ExpectPlayed(ExpectResult(master), Job(30, 0), 1.0);
+  EXPECT_EQ(worker_->Wait(kWait), 0);  // no ack needed
+}
+
+TEST_F(WorkerTest, SecondSigtermAbandonsTheQueue) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1"});
+  const std::string id = Handshake(master, Welcome(50, 1.0), 1);
+  master.KeepAlive(id);
+  master.Send(id, Job(40, 0));
+  master.Send(id, Job(41, 1));
+  std::this_thread::sleep_for(milliseconds(300));
+  worker_->Signal(SIGTERM);
+  master.Expect("bye", kWait);
+  worker_->Signal(SIGTERM);
+  const wire::Result abandoned = ExpectResult(master);
+  EXPECT_EQ(abandoned.job, 41);
+  ASSERT_TRUE(abandoned.failure.has_value());
+  EXPECT_EQ(abandoned.failure->kind, "abandoned");
+  ExpectPlayed(ExpectResult(master), Job(40, 0), 1.0);
+  EXPECT_EQ(worker_->Wait(kWait), 0);
+}
+
+TEST_F(WorkerTest, StopFromTheMasterEndsTheWorker) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1"});
+  const std::string id = Handshake(master, Welcome(), 1);
+  master.KeepAlive(id);
+  master.Send(id, wire::Stop{"run finished"});
+  master.Expect("bye", kWait);
+  EXPECT_EQ(worker_->Wait(kWait), 0);
+  EXPECT_NE(worker_->Log().find("run finished"), std::string::npos);
+}
+
+TEST_F(WorkerTest, UnreadableKeysAreACommandLineError) {
+  StartWorker("tcp://127.0.0.1:1", {"--keys", ::testing::TempDir()});
+  EXPECT_EQ(worker_->Wait(kWait), 2);
+  EXPECT_NE(worker_->Log().find("--keys"), std::string::npos);
+}
+
+TEST_F(WorkerTest, SigtermBeforeAnyMasterExitsAtOnce) {
+  StartWorker("tcp://127.0.0.1:" + std::to_string(FakeMaster::FreePort()), {});
+  // Signal only once it runs its loop: before it installs its handler, SIGTERM just kills it.
+  const auto deadline = std::chrono::steady_clock::now() + kWait;
+  while (worker_->Log().find("connecting to") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  worker_->Signal(SIGTERM);
+  EXPECT_EQ(worker_->Wait(kWait), 0);
+}
+
+}  // namespace
+}  // namespace dca

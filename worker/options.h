@@ -1,0 +1,24 @@
+// The worker's command line, as main.cpp parsed it.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace dca::worker {
+
+// What SIGTERM/SIGINT does to games in progress (docs/worker.md).
+enum class OnTerm {
+  kFinish,   // play every job already received, report, wait for acks, exit
+  kAbandon,  // report jobs not yet started as abandoned, exit once running games end
+};
+
+struct WorkerOptions {
+  std::string endpoint;                       // the master's ROUTER, e.g. tcp://node1:5555
+  std::optional<int> slots;                   // unset: DefaultSlots(cores_per_game)
+  std::string name;                           // empty: "host:pid"
+  std::optional<std::filesystem::path> keys;  // CURVE key directory; unset: plain TCP
+  OnTerm on_term = OnTerm::kFinish;
+};
+
+}  // namespace dca::worker

@@ -1,0 +1,116 @@
+#include "worker/runner_factory.h"
+
+#include <chrono>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include "common/config.h"
+#include "common/surrogate.h"
+
+namespace dca::worker {
+
+namespace {
+
+using nlohmann::json;
+
+// What every surrogate game of a run needs. The model is const and pure, so all slot threads
+// share one.
+struct SurrogateGames {
+  SurrogateModel model;
+  std::vector<Element> elements;
+  int opponents = 0;
+  std::chrono::steady_clock::duration game_time{};  // surrogate.game_seconds
+};
+
+// A surrogate game that lasts game_seconds of wall time, as a real game would.
+class PacedSurrogateRunner : public MatchRunner {
+ public:
+  explicit PacedSurrogateRunner(std::shared_ptr<const SurrogateGames> games)
+      : games_(std::move(games)) {}
+
+  GameOutcome Play(const MatchJob& job) override {
+    const auto start = std::chrono::steady_clock::now();
+    // The model indexes its arrays by rank and element: a design that is not a permutation
+    // of the run's elements must fail the game (std::invalid_argument), not read past them.
+    job.design.Validate(games_->elements);
+    if (job.opponent >= games_->opponents) {
+      throw std::invalid_argument("opponent " + std::to_string(job.opponent) +
+                                  " does not exist; the run has " +
+                                  std::to_string(games_->opponents) + " opponents");
+    }
+    GameOutcome outcome = games_->model.Play(job);
+    std::this_thread::sleep_until(start + games_->game_time);
+    return outcome;
+  }
+
+ private:
+  std::shared_ptr<const SurrogateGames> games_;
+};
+
+class SurrogateFactory : public RunnerFactory {
+ public:
+  SurrogateFactory(double cores_per_game, const Config& config)
+      : cores_per_game_(cores_per_game),
+        games_(std::make_shared<const SurrogateGames>(
+            SurrogateGames{SurrogateModel(config.surrogate, config.opponents), config.elements,
+                           static_cast<int>(config.opponents.size()),
+                           std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                               std::chrono::duration<double>(config.surrogate.game_seconds))})) {}
+
+  const std::string& kind() const override { return kind_; }
+  double cores_per_game() const override { return cores_per_game_; }
+  std::unique_ptr<MatchRunner> NewRunner() const override {
+    return std::make_unique<PacedSurrogateRunner>(games_);
+  }
+
+ private:
+  std::string kind_ = "surrogate";
+  double cores_per_game_;
+  std::shared_ptr<const SurrogateGames> games_;
+};
+
+double CoresPerGame(const json& spec) {
+  const auto it = spec.find("cores_per_game");
+  if (it == spec.end()) {
+    return 1.0;
+  }
+  if (!it->is_number() || !(it->get<double>() > 0.0) || !(it->get<double>() < 1e6)) {
+    throw RunnerSpecError("runner.cores_per_game: expected a number > 0, got " + it->dump());
+  }
+  return it->get<double>();
+}
+
+}  // namespace
+
+std::vector<std::string> RunnerKinds() {
+  return {"surrogate"};
+}
+
+std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const json& spec) {
+  if (!spec.is_object()) {
+    throw RunnerSpecError("runner: expected an object");
+  }
+  const auto kind = spec.find("kind");
+  if (kind == spec.end() || !kind->is_string()) {
+    throw RunnerSpecError("runner.kind: expected a string");
+  }
+  const double cores_per_game = CoresPerGame(spec);
+  if (*kind == "surrogate") {
+    const auto config = spec.find("config");
+    if (config == spec.end()) {
+      throw RunnerSpecError("runner.config: missing");
+    }
+    try {
+      // The effective config names no files the surrogate needs, so "." as its folder is fine.
+      return std::make_shared<SurrogateFactory>(cores_per_game, ParseConfig(*config, "."));
+    } catch (const std::exception& e) {
+      // ConfigError names the JSON path; the model's own checks name what they reject.
+      throw RunnerSpecError(std::string("runner.config: ") + e.what());
+    }
+  }
+  throw RunnerSpecError("runner.kind: this worker plays only surrogate games, not \"" +
+                        kind->get<std::string>() + "\"");
+}
+
+}  // namespace dca::worker

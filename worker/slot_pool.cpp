@@ -1,0 +1,118 @@
+#include "worker/slot_pool.h"
+
+#include <atomic>
+#include <exception>
+
+#include <spdlog/spdlog.h>
+
+#include "worker/signals.h"
+
+namespace dca::worker {
+
+namespace {
+
+std::string UniqueEndpoint() {
+  static std::atomic<int> next{0};
+  return "inproc://dca-worker-results-" + std::to_string(next.fetch_add(1));
+}
+
+// Plays one job; never throws.
+wire::Result Play(MatchRunner& runner, const wire::Job& job) {
+  wire::Result result;
+  result.job = job.job;
+  result.attempt = job.attempt;
+  try {
+    result.outcome = runner.Play(job.match);
+  } catch (const std::exception& e) {
+    result.failure = wire::Failure{"runner_error", e.what()};
+  } catch (...) {
+    result.failure = wire::Failure{"runner_error", "unknown exception"};
+  }
+  return result;
+}
+
+}  // namespace
+
+SlotPool::SlotPool(zmq::context_t& context, int slots)
+    : context_(context), endpoint_(UniqueEndpoint()), results_(context, zmq::socket_type::pull) {
+  // Results must never be dropped or block a slot thread: no high-water mark. At most one
+  // result per job received is ever in flight.
+  results_.set(zmq::sockopt::rcvhwm, 0);
+  results_.set(zmq::sockopt::linger, 0);
+  results_.bind(endpoint_);
+  threads_.reserve(static_cast<size_t>(slots));
+  for (int i = 0; i < slots; ++i) {
+    threads_.emplace_back([this, i] { Serve(i); });
+  }
+}
+
+SlotPool::~SlotPool() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    queue_.clear();
+  }
+  wake_.notify_all();
+  for (std::thread& thread : threads_) {
+    thread.join();
+  }
+}
+
+void SlotPool::Submit(wire::Job job, std::shared_ptr<const RunnerFactory> factory) {
+  {
+    std::lock_guard lock(mutex_);
+    queue_.push_back(Task{std::move(job), std::move(factory)});
+  }
+  wake_.notify_one();
+}
+
+std::vector<wire::Job> SlotPool::TakeQueued() {
+  std::vector<wire::Job> jobs;
+  std::lock_guard lock(mutex_);
+  for (Task& task : queue_) {
+    jobs.push_back(std::move(task.job));
+  }
+  queue_.clear();
+  return jobs;
+}
+
+void SlotPool::Serve(int index) {
+  BlockStopSignalsInThisThread();  // signals belong to the main thread's loop
+  zmq::socket_t push(context_, zmq::socket_type::push);
+  push.set(zmq::sockopt::sndhwm, 0);
+  push.set(zmq::sockopt::linger, 0);
+  push.connect(endpoint_);
+  // A runner is reused while jobs come with the same factory (the same run).
+  std::shared_ptr<const RunnerFactory> factory;
+  std::unique_ptr<MatchRunner> runner;
+  while (true) {
+    Task task;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      if (stopping_) {
+        return;
+      }
+      task = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    wire::Result result;
+    try {
+      if (task.factory != factory) {
+        runner = task.factory->NewRunner();
+        factory = task.factory;
+      }
+      result = Play(*runner, task.job);
+    } catch (const std::exception& e) {
+      runner.reset();
+      factory.reset();
+      result = wire::Result{task.job.job, task.job.attempt, std::nullopt,
+                            wire::Failure{"runner_error", e.what()}};
+    }
+    spdlog::debug("slot {}: job {} attempt {} done", index, task.job.job, task.job.attempt);
+    const std::string frame = wire::Encode(result);
+    (void)push.send(zmq::buffer(frame), zmq::send_flags::none);  // no high-water mark: never waits
+  }
+}
+
+}  // namespace dca::worker
