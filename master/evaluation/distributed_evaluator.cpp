@@ -21,7 +21,25 @@ Fitness DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
   }
 
   const Clock::time_point start = Clock::now();
+  auto record_progress = [&](const BrokerStats& stats, int64_t done, int64_t total) {
+    // What `dca-master status` shows while the test runs.
+    store_.PutInfo("progress", {{"test", request.test},
+                                {"phase", request.phase},
+                                {"design", request.design.ToString()},
+                                {"games_done", done},
+                                {"games_asked", total}});
+    store_.PutInfo("broker", {{"workers", stats.workers},
+                              {"slots", stats.slots},
+                              {"busy", stats.busy},
+                              {"results", stats.results},
+                              {"duplicates", stats.duplicates},
+                              {"malformed", stats.malformed},
+                              {"lost_leases", stats.lost_leases},
+                              {"failures", stats.failures}});
+  };
+  record_progress(broker_.stats(), already_done, static_cast<int64_t>(stored.size()));
   auto progress = [&](const BrokerStats& stats, int64_t done, int64_t total) {
+    record_progress(stats, done, total);
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     const double rate = static_cast<double>(done - already_done) / std::max(seconds, 1e-9);
     const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;

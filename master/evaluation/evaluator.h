@@ -11,6 +11,7 @@ struct EvaluationRequest {
   int test = 0;  // the test index the games belong to (their noise and storage key)
   DesignPoint design;
   int games = 0;  // games against each opponent of the pool
+  int phase = 1;  // for progress reports only: the search's phase
 };
 
 class Evaluator {

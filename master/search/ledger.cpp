@@ -15,7 +15,7 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
   record.phase = phase;
   record.design = design;
   record.note = std::move(note);
-  record.fitness = evaluator_.Evaluate({record.index, design, games});
+  record.fitness = evaluator_.Evaluate({record.index, design, games, phase});
   return record;
 }
 

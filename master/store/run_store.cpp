@@ -688,6 +688,23 @@ void RunStore::SetState(const std::string& state) {
   transaction.Commit();
 }
 
+void RunStore::PutInfo(const std::string& key, const nlohmann::json& value) {
+  RequireWritable("save run information");
+  const std::string name = "info." + key;
+  Transaction transaction(*db_);
+  PutMeta(*db_, name.c_str(), value.dump());
+  transaction.Commit();
+}
+
+std::optional<nlohmann::json> RunStore::Info(const std::string& key) const {
+  const std::string name = "info." + key;
+  const std::optional<std::string> text = GetMeta(*db_, name.c_str());
+  if (!text) {
+    return std::nullopt;
+  }
+  return nlohmann::json::parse(*text, nullptr, false);
+}
+
 std::string RunStore::State() const {
   std::optional<std::string> state = GetMeta(*db_, "state");
   if (!state) {

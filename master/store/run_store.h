@@ -123,6 +123,10 @@ class RunStore {
 
   // "running" or "finished"; anything else throws std::invalid_argument.
   void SetState(const std::string& state);
+  // Free-form run information for `status` (e.g. "progress": the test being played, "broker":
+  // the broker's counters), as JSON text under `key`. Not for keys the store itself uses.
+  void PutInfo(const std::string& key, const nlohmann::json& value);
+  std::optional<nlohmann::json> Info(const std::string& key) const;
   std::string State() const;
 
   // Appends to the event log; `level` is free text such as "info", "warn", "error".
