@@ -799,6 +799,35 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
   return records;
 }
 
+std::vector<JobRecord> RunStore::LoadJobs(const JobFilter& filter) const {
+  // NULL parameters match everything, so one statement serves every filter.
+  Statement select(*db_, (std::string(kSelectJobs) +
+                          " WHERE (?1 IS NULL OR j.test = ?1) AND (?2 IS NULL OR j.opponent = ?2)"
+                          " AND (?3 IS NULL OR j.state = ?3) AND (?4 IS NULL OR j.worker = ?4)"
+                          " ORDER BY j.test, j.opponent, j.game")
+                             .c_str());
+  if (filter.test) {
+    select.Bind(1, *filter.test);
+  }
+  if (filter.opponent) {
+    select.Bind(2, *filter.opponent);
+  }
+  if (filter.state) {
+    select.Bind(3, *filter.state);
+  }
+  if (filter.worker) {
+    select.Bind(4, *filter.worker);
+  }
+  std::vector<JobRecord> jobs;
+  while (select.Step()) {
+    jobs.push_back(ReadJob(path_, select));
+  }
+  for (JobRecord& job : jobs) {
+    ReadAttempts(*db_, job);
+  }
+  return jobs;
+}
+
 std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
   Statement select(*db_, (std::string(kSelectJobs) + " WHERE j.job = ?1").c_str());
   select.Bind(1, id);

@@ -46,6 +46,14 @@ struct JobRecord {
   std::string worker;                    // whose result counts, when done
 };
 
+// Which jobs LoadJobs returns; an empty field matches everything.
+struct JobFilter {
+  std::optional<int64_t> test;
+  std::optional<int> opponent;
+  std::optional<std::string> state;   // queued, done or failed
+  std::optional<std::string> worker;  // the worker whose result counts
+};
+
 // What happened to one lease of a job.
 struct AttemptRecord {
   int64_t job = 0;
@@ -139,6 +147,8 @@ class RunStore {
   // Creates the jobs of a test that are not stored yet (a job is identified by test, opponent
   // and game index) and returns all of them, stored state included, in the given order.
   std::vector<JobRecord> EnsureJobs(const std::vector<MatchJob>& jobs);
+  // Jobs matching the filter, ordered by test, opponent and game, with their attempts.
+  std::vector<JobRecord> LoadJobs(const JobFilter& filter) const;
   // The job with this id, if any.
   std::optional<JobRecord> LoadJob(int64_t id) const;
   void Commit(const JobWrites& writes);
