@@ -1,7 +1,7 @@
 #include "master/local_workers.h"
 
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -12,8 +12,6 @@
 #include <thread>
 
 #include <spdlog/spdlog.h>
-
-extern char** environ;
 
 namespace dca {
 
@@ -53,11 +51,24 @@ void LocalWorkers::Start(int count, const std::string& endpoint, int slots,
       argv.push_back(a.data());
     }
     argv.push_back(nullptr);
-    pid_t pid = 0;
-    const int rc = posix_spawnp(&pid, binary.c_str(), nullptr, nullptr, argv.data(), environ);
-    if (rc != 0) {
-      throw std::runtime_error("cannot start local worker " + binary + ": " + std::strerror(rc) +
-                               " (set DCA_WORKER_BINARY to its path)");
+    const pid_t parent = getpid();
+    const pid_t pid = fork();
+    if (pid < 0) {
+      throw std::runtime_error(std::string("cannot start a local worker: fork: ") +
+                               std::strerror(errno));
+    }
+    if (pid == 0) {
+      // A local worker must not outlive a master killed with SIGKILL: it would reconnect to a
+      // port nobody listens on forever. The kernel sends it SIGTERM when the master dies.
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
+      if (getppid() != parent) {
+        _exit(1);
+      }
+      // Only async-signal-safe calls between fork and exec: the master has threads.
+      execvp(argv[0], argv.data());
+      constexpr char kMessage[] = "cannot start a local worker (set DCA_WORKER_BINARY)\n";
+      (void)!write(2, kMessage, sizeof kMessage - 1);
+      _exit(127);
     }
     pids_.push_back(pid);
   }

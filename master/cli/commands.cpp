@@ -240,6 +240,12 @@ int MasterMain(int argc, char** argv) {
     return kExitUsage;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
+    const std::string what = e.what();
+    if (what.find("disk is full") != std::string::npos ||
+        what.find("disk I/O error") != std::string::npos) {
+      std::cerr << "the run database could not be written; nothing committed is lost. Free "
+                   "space (or fix the disk), then run the same command to resume.\n";
+    }
     return kExitFailure;
   }
 }

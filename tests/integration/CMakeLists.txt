@@ -1,5 +1,10 @@
 # Master and real dca-worker processes over real ZeroMQ sockets on loopback.
-add_executable(dca_integration_tests distributed_test.cpp ../support/process.cpp)
+add_executable(dca_integration_tests
+  disk_full_test.cpp
+  distributed_test.cpp
+  resume_test.cpp
+  run_checks.cpp
+  ../support/process.cpp)
 target_link_libraries(dca_integration_tests PRIVATE dca_master_lib GTest::gtest_main)
 target_compile_definitions(dca_integration_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

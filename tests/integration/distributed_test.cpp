@@ -3,7 +3,6 @@
 // every case the run must end exactly as the in-process run of the same config: the outcome
 // of a game depends only on its job, and no game is lost or counted twice.
 #include <signal.h>
-#include <sqlite3.h>
 
 #include <fstream>
 #include <map>
@@ -16,6 +15,7 @@
 #include "common/surrogate.h"
 #include "common/transport/curve.h"
 #include "common/wire/messages.h"
+#include "tests/integration/run_checks.h"
 #include "tests/support/process.h"
 
 namespace dca {
@@ -31,70 +31,15 @@ using testing::TempDir;
 using testing::WaitFor;
 using testing::WriteFile;
 
-const std::string kMaster = DCA_MASTER_BINARY;
-const std::string kWorker = DCA_WORKER_BINARY;
-const std::string kSource = DCA_SOURCE_DIR;
+using integration::ExpectEveryTestHasExactlyItsGames;
+using integration::kMaster;
+using integration::kSource;
+using integration::kWorker;
+using integration::ReferenceCsv;
+using integration::TestsCsv;
 
-// The demo with few games, so a run takes seconds; game_seconds makes workers take time.
 std::string WriteConfig(const TempDir& dir, double game_seconds) {
-  std::ifstream in(kSource + "/configs/demo.json");
-  nlohmann::json config = nlohmann::json::parse(in);
-  config["search"] = {{"phase1", {{"initial_games", 40}, {"games", 20}}},
-                      {"phase2",
-                       {{"reevaluate_games", 40},
-                        {"games", 40},
-                        {"tests", 3},
-                        {"t_start", 0.1},
-                        {"t_step", 0.03}}}};
-  config["surrogate"] = {{"game_seconds", game_seconds}};
-  config["transport"] = {{"heartbeat_ms", 200}, {"liveness", 5}};
-  const std::string path = dir.File("config.json");
-  WriteFile(path, config.dump(2));
-  return path;
-}
-
-std::string TestsCsv(const std::string& db) {
-  const CommandResult r = RunCommand(kMaster + " tests --db " + db + " --format csv");
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  return r.out;
-}
-
-// The in-process run of the same config: the reference every distributed run must equal.
-std::string ReferenceCsv(const TempDir& dir, const std::string& config) {
-  const std::string db = dir.File("reference.db");
-  const CommandResult r =
-      RunCommand(kMaster + " run --in-process --config " + config + " --db " + db);
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  return TestsCsv(db);
-}
-
-// Checks from the database itself that every test has exactly its games: the done jobs of
-// each test equal its game count, and no job is stored twice.
-void ExpectEveryTestHasExactlyItsGames(const std::string& db_path) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  auto query = [&](const std::string& sql) {
-    std::map<int64_t, int64_t> rows;
-    sqlite3_stmt* statement = nullptr;
-    EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
-    while (sqlite3_step(statement) == SQLITE_ROW) {
-      rows[sqlite3_column_int64(statement, 0)] = sqlite3_column_int64(statement, 1);
-    }
-    sqlite3_finalize(statement);
-    return rows;
-  };
-  const auto games = query("SELECT test, games FROM tests");
-  const auto done = query("SELECT test, COUNT(*) FROM jobs WHERE state = 'done' GROUP BY test");
-  const auto jobs = query("SELECT test, COUNT(*) FROM jobs GROUP BY test");
-  for (const auto& [test, count] : done) {
-    EXPECT_EQ(games.at(test), count) << "test " << test;
-    EXPECT_EQ(jobs.at(test), count) << "test " << test << " has jobs that are not done";
-  }
-  const auto duplicates = query(
-      "SELECT 0, COUNT(*) FROM (SELECT test, opponent, game FROM jobs GROUP BY 1, 2, 3 "
-      "HAVING COUNT(*) > 1)");
-  EXPECT_EQ(duplicates.at(0), 0);
-  sqlite3_close(db);
+  return integration::WriteSmallConfig(dir, game_seconds);
 }
 
 std::vector<std::string> MasterArgs(const std::string& config, const std::string& db,

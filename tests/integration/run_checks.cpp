@@ -1,0 +1,75 @@
+#include "tests/integration/run_checks.h"
+
+#include <sqlite3.h>
+
+#include <fstream>
+#include <map>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace dca::integration {
+
+std::string WriteSmallConfig(const testing::TempDir& dir, double game_seconds) {
+  std::ifstream in(kSource + "/configs/demo.json");
+  nlohmann::json config = nlohmann::json::parse(in);
+  config["search"] = {{"phase1", {{"initial_games", 40}, {"games", 20}}},
+                      {"phase2",
+                       {{"reevaluate_games", 40},
+                        {"games", 40},
+                        {"tests", 3},
+                        {"t_start", 0.1},
+                        {"t_step", 0.03}}}};
+  config["surrogate"] = {{"game_seconds", game_seconds}};
+  config["transport"] = {{"heartbeat_ms", 200}, {"liveness", 5}};
+  const std::string path = dir.File("config.json");
+  testing::WriteFile(path, config.dump(2));
+  return path;
+}
+
+std::string TestsCsv(const std::string& db) {
+  const testing::CommandResult r =
+      testing::RunCommand(kMaster + " tests --db " + db + " --format csv");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return r.out;
+}
+
+std::string ReferenceCsv(const testing::TempDir& dir, const std::string& config) {
+  const std::string db = dir.File("reference.db");
+  const testing::CommandResult r =
+      testing::RunCommand(kMaster + " run --in-process --config " + config + " --db " + db);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return TestsCsv(db);
+}
+
+void ExpectEveryTestHasExactlyItsGames(const std::string& db_path) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  auto query = [&](const std::string& sql) {
+    std::map<int64_t, int64_t> rows;
+    sqlite3_stmt* statement = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
+    while (sqlite3_step(statement) == SQLITE_ROW) {
+      rows[sqlite3_column_int64(statement, 0)] = sqlite3_column_int64(statement, 1);
+    }
+    sqlite3_finalize(statement);
+    return rows;
+  };
+  const auto games = query("SELECT test, games FROM tests");
+  const auto done = query("SELECT test, COUNT(*) FROM jobs WHERE state = 'done' GROUP BY test");
+  const auto jobs = query("SELECT test, COUNT(*) FROM jobs GROUP BY test");
+  for (const auto& [test, count] : games) {
+    if (jobs.count(test) == 0) {
+      continue;  // a phase-1 test answered from the cache has no jobs of its own
+    }
+    EXPECT_EQ(done.count(test) ? done.at(test) : 0, count) << "test " << test;
+    EXPECT_EQ(jobs.at(test), count) << "test " << test << " has jobs that are not done";
+  }
+  const auto duplicates = query(
+      "SELECT 0, COUNT(*) FROM (SELECT test, opponent, game FROM jobs GROUP BY 1, 2, 3 "
+      "HAVING COUNT(*) > 1)");
+  EXPECT_EQ(duplicates.at(0), 0);
+  sqlite3_close(db);
+}
+
+}  // namespace dca::integration

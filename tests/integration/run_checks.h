@@ -1,0 +1,29 @@
+// What the integration tests check of a finished run, and the small config they run.
+#pragma once
+
+#include <string>
+
+#include "tests/support/process.h"
+
+namespace dca::integration {
+
+inline const std::string kMaster = DCA_MASTER_BINARY;
+inline const std::string kWorker = DCA_WORKER_BINARY;
+inline const std::string kSource = DCA_SOURCE_DIR;
+
+// configs/demo.json with few games, so a run takes seconds; game_seconds makes workers take
+// time. Written into `dir`; returns its path.
+std::string WriteSmallConfig(const testing::TempDir& dir, double game_seconds);
+
+// `dca-master tests --format csv` of a database.
+std::string TestsCsv(const std::string& db);
+
+// The in-process run of the config (into dir/reference.db): every distributed run must
+// equal it, since the outcome of a game depends only on its job.
+std::string ReferenceCsv(const testing::TempDir& dir, const std::string& config);
+
+// From the database itself: the done jobs of each test equal its game count, no job of a
+// stored test is unfinished, and no job is stored twice.
+void ExpectEveryTestHasExactlyItsGames(const std::string& db_path);
+
+}  // namespace dca::integration
