@@ -242,6 +242,14 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
   const wire::Failure& failure = *result.failure;
   spdlog::warn("job {} attempt {} failed on {}: {}: {}", result.job, result.attempt,
                session.Describe(), failure.kind, failure.detail);
+  if (options_.fatal_failures.contains(failure.kind)) {
+    pending_.ended.push_back(
+        {result.job, result.attempt, session.name, failure.kind, failure.detail});
+    CommitIfDue(true);
+    throw BrokerError("worker " + session.Describe() + " reports " + failure.kind +
+                      ", which would fail every game of this run: " + failure.detail +
+                      "\nfix the config and run the same command to resume");
+  }
   if (it == jobs_.end()) {
     // Not part of this test (a stale failure after a restart); the job is played again when
     // its test comes.

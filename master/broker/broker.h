@@ -36,6 +36,9 @@ struct BrokerOptions {
   int liveness = 5;
   int max_attempts = 3;
   bool allow_failed_games = false;
+  // Failure kinds that will fail every game of the run (a configuration error): the first one
+  // stops the run with its detail instead of burning attempts.
+  std::set<std::string> fatal_failures = {"bad_server_parameter"};
   std::chrono::milliseconds commit_interval{50};
   size_t commit_batch = 2000;
 };

@@ -62,6 +62,54 @@ bool LogHas(const std::string& file, const std::string& text) {
   return ReadFile(file).find(text) != std::string::npos;
 }
 
+// A run of the small config whose master binds a fixed loopback port and waits for the
+// test's own workers.
+class BoundRun {
+ public:
+  explicit BoundRun(double game_seconds, const std::vector<std::string>& extra = {})
+      : config_(WriteConfig(dir_, game_seconds)), db_(dir_.File("run.db")), port_(FreeTcpPort()) {
+    Start(extra);
+  }
+
+  // Starts a master (again) with the same command; the previous one must have ended.
+  void Start(const std::vector<std::string>& extra = {}) {
+    log_ = dir_.File("master" + std::to_string(++starts_) + ".log");
+    std::vector<std::string> args = {"--bind", endpoint()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    master_ = std::make_unique<ChildProcess>(MasterArgs(config_, db_, args), log_);
+  }
+  std::unique_ptr<ChildProcess> Worker(const std::string& name, int slots,
+                                       const std::vector<std::string>& extra = {}) const {
+    return std::make_unique<ChildProcess>(WorkerArgs(port_, name, slots, extra),
+                                          dir_.File(name + ".log"));
+  }
+
+  bool LogSays(const std::string& text) const { return LogHas(log_, text); }
+  bool WaitForLog(const std::string& text) const {
+    return WaitFor([&] { return LogSays(text); }, 60s);
+  }
+  ChildProcess& master() { return *master_; }
+  std::string log() const { return ReadFile(log_); }
+  std::string endpoint() const { return "tcp://127.0.0.1:" + std::to_string(port_); }
+  const TempDir& dir() const { return dir_; }
+  int port() const { return port_; }
+
+  // The master ends by itself with exit 0, and the run equals the in-process run.
+  void ExpectTheInProcessResult() {
+    ASSERT_EQ(master_->Wait(120s), 0) << log();
+    EXPECT_EQ(TestsCsv(db_), ReferenceCsv(dir_, config_));
+    ExpectEveryTestHasExactlyItsGames(db_);
+  }
+
+ private:
+  TempDir dir_;
+  std::string config_, db_;
+  int port_;
+  int starts_ = 0;
+  std::string log_;
+  std::unique_ptr<ChildProcess> master_;
+};
+
 TEST(Distributed, ThreeLocalWorkersGiveTheInProcessResult) {
   TempDir dir;
   const std::string config = WriteConfig(dir, 0.0);
@@ -75,59 +123,35 @@ TEST(Distributed, ThreeLocalWorkersGiveTheInProcessResult) {
 }
 
 TEST(Distributed, AWorkerKilledMidTestLosesNoGame) {
-  TempDir dir;
-  const std::string config = WriteConfig(dir, 0.01);
-  const std::string db = dir.File("run.db");
-  const int port = FreeTcpPort();
-  const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port)}),
-                      master_log);
-  ChildProcess victim(WorkerArgs(port, "victim", 2), dir.File("victim.log"));
-  ChildProcess survivor(WorkerArgs(port, "survivor", 2), dir.File("survivor.log"));
-  ASSERT_TRUE(WaitFor([&] { return LogHas(master_log, "test   5"); }, 60s)) << ReadFile(master_log);
-  victim.Signal(SIGKILL);
-  ASSERT_EQ(master.Wait(120s), 0) << ReadFile(master_log);
-  EXPECT_TRUE(LogHas(master_log, "silent for more than")) << ReadFile(master_log);
-  EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
-  ExpectEveryTestHasExactlyItsGames(db);
+  BoundRun run(0.01);
+  auto victim = run.Worker("victim", 2);
+  auto survivor = run.Worker("survivor", 2);
+  ASSERT_TRUE(run.WaitForLog("test   5")) << run.log();
+  victim->Signal(SIGKILL);
+  run.ExpectTheInProcessResult();
+  EXPECT_TRUE(run.LogSays("silent for more than")) << run.log();
 }
 
 TEST(Distributed, AStoppedWorkerLosesItsLeasesAndItsLateResultsAreDropped) {
-  TempDir dir;
   // Long games on many slots: when the worker is stopped, some of its games are surely running.
-  const std::string config = WriteConfig(dir, 0.05);
-  const std::string db = dir.File("run.db");
-  const int port = FreeTcpPort();
-  const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port)}),
-                      master_log);
-  ChildProcess sleeper(WorkerArgs(port, "sleeper", 8), dir.File("sleeper.log"));
-  ChildProcess steady(WorkerArgs(port, "steady", 2), dir.File("steady.log"));
-  ASSERT_TRUE(WaitFor([&] { return LogHas(master_log, "test   3"); }, 60s));
-  sleeper.Signal(SIGSTOP);
-  ASSERT_TRUE(WaitFor([&] { return LogHas(master_log, "silent for more than"); }, 30s));
-  sleeper.Signal(SIGCONT);
-  ASSERT_EQ(master.Wait(120s), 0) << ReadFile(master_log);
+  BoundRun run(0.05);
+  auto sleeper = run.Worker("sleeper", 8);
+  auto steady = run.Worker("steady", 2);
+  ASSERT_TRUE(run.WaitForLog("test   3"));
+  sleeper->Signal(SIGSTOP);
+  ASSERT_TRUE(run.WaitForLog("silent for more than"));
+  sleeper->Signal(SIGCONT);
+  run.ExpectTheInProcessResult();
   // The stopped worker's games were re-leased; whichever copy of each ended second is dropped.
-  EXPECT_TRUE(LogHas(master_log, "dropped a late result")) << ReadFile(master_log);
-  EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
-  ExpectEveryTestHasExactlyItsGames(db);
+  EXPECT_TRUE(run.LogSays("dropped a late result")) << run.log();
 }
 
 TEST(Distributed, TwoWorkersWithOneNameKeepTheirOwnLeases) {
-  TempDir dir;
-  const std::string config = WriteConfig(dir, 0.002);
-  const std::string db = dir.File("run.db");
-  const int port = FreeTcpPort();
-  const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port)}),
-                      master_log);
-  ChildProcess a(WorkerArgs(port, "twin", 2), dir.File("a.log"));
-  ChildProcess b(WorkerArgs(port, "twin", 2), dir.File("b.log"));
-  ASSERT_EQ(master.Wait(120s), 0) << ReadFile(master_log);
-  EXPECT_FALSE(LogHas(master_log, "never leased")) << ReadFile(master_log);
-  EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
-  ExpectEveryTestHasExactlyItsGames(db);
+  BoundRun run(0.002);
+  auto a = run.Worker("twin", 2);
+  auto b = run.Worker("twin", 2);
+  run.ExpectTheInProcessResult();
+  EXPECT_FALSE(run.LogSays("never leased")) << run.log();
 }
 
 TEST(Distributed, AWorkerStartedBeforeTheMasterJoins) {
@@ -146,40 +170,23 @@ TEST(Distributed, AWorkerStartedBeforeTheMasterJoins) {
 }
 
 TEST(Distributed, AMasterKilledAndRestartedGetsTheGamesFinishedMeanwhile) {
-  TempDir dir;
-  const std::string config = WriteConfig(dir, 0.01);
-  const std::string db = dir.File("run.db");
-  const int port = FreeTcpPort();
-  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(port);
-  ChildProcess worker_a(WorkerArgs(port, "a", 2), dir.File("a.log"));
-  ChildProcess worker_b(WorkerArgs(port, "b", 2), dir.File("b.log"));
-  const std::string first_log = dir.File("master1.log");
-  {
-    ChildProcess first(MasterArgs(config, db, {"--bind", endpoint}), first_log);
-    ASSERT_TRUE(WaitFor([&] { return LogHas(first_log, "test  10"); }, 60s));
-    first.Signal(SIGKILL);
-    first.Wait(10s);
-  }
-  const std::string second_log = dir.File("master2.log");
-  ChildProcess second(MasterArgs(config, db, {"--bind", endpoint}), second_log);
-  ASSERT_EQ(second.Wait(120s), 0) << ReadFile(second_log);
-  EXPECT_TRUE(LogHas(second_log, "resuming")) << ReadFile(second_log);
-  EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
-  ExpectEveryTestHasExactlyItsGames(db);
+  BoundRun run(0.01);
+  auto a = run.Worker("a", 2);
+  auto b = run.Worker("b", 2);
+  ASSERT_TRUE(run.WaitForLog("test  10"));
+  run.master().Signal(SIGKILL);
+  run.master().Wait(10s);
+  run.Start();
+  run.ExpectTheInProcessResult();
+  EXPECT_TRUE(run.LogSays("resuming")) << run.log();
 }
 
 TEST(Distributed, MalformedMessagesAreDroppedAndTheRunGoesOn) {
-  TempDir dir;
-  const std::string config = WriteConfig(dir, 0.002);
-  const std::string db = dir.File("run.db");
-  const int port = FreeTcpPort();
-  const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port)}),
-                      master_log);
+  BoundRun run(0.002);
   zmq::context_t context;
   zmq::socket_t raw(context, zmq::socket_type::dealer);
   raw.set(zmq::sockopt::linger, 0);
-  raw.connect("tcp://127.0.0.1:" + std::to_string(port));
+  raw.connect(run.endpoint());
   for (const std::string& junk :
        {std::string("not json"), std::string(R"({"type": "launch"})"),
         std::string(R"({"type": "result", "job": 1, "attempt": 1, "outcome": {"goals_for": 9,
@@ -193,10 +200,9 @@ TEST(Distributed, MalformedMessagesAreDroppedAndTheRunGoesOn) {
   ASSERT_TRUE(raw.recv(reply));
   EXPECT_NE(reply.to_string().find("this master speaks protocol 1"), std::string::npos)
       << reply.to_string();
-  ChildProcess worker(WorkerArgs(port, "honest", 2), dir.File("worker.log"));
-  ASSERT_EQ(master.Wait(120s), 0) << ReadFile(master_log);
-  EXPECT_TRUE(LogHas(master_log, "dropped a message")) << ReadFile(master_log);
-  EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
+  auto honest = run.Worker("honest", 2);
+  run.ExpectTheInProcessResult();
+  EXPECT_TRUE(run.LogSays("dropped a message")) << run.log();
 }
 
 TEST(Distributed, CurveAdmitsListedWorkersOnly) {
@@ -266,8 +272,11 @@ namespace {
 // attempt of the jobs `fails` picks.
 class ScriptedWorker {
  public:
-  ScriptedWorker(int port, std::function<bool(const wire::Job&)> fails)
-      : socket_(context_, zmq::socket_type::dealer), fails_(std::move(fails)) {
+  ScriptedWorker(int port, std::function<bool(const wire::Job&)> fails,
+                 std::string failure_kind = "runner_error")
+      : socket_(context_, zmq::socket_type::dealer),
+        fails_(std::move(fails)),
+        failure_kind_(std::move(failure_kind)) {
     socket_.set(zmq::sockopt::linger, 0);
     socket_.set(zmq::sockopt::rcvtimeo, 100);
     socket_.connect("tcp://127.0.0.1:" + std::to_string(port));
@@ -293,7 +302,7 @@ class ScriptedWorker {
         if (fails_(*job)) {
           ++failures;
           Send(wire::Result{job->job, job->attempt, std::nullopt,
-                            wire::Failure{"runner_error", "scripted failure"}});
+                            wire::Failure{failure_kind_, "scripted failure"}});
         } else {
           Send(wire::Result{job->job, job->attempt, model_->Play(job->match), std::nullopt});
         }
@@ -312,27 +321,31 @@ class ScriptedWorker {
   zmq::context_t context_;
   zmq::socket_t socket_;
   std::function<bool(const wire::Job&)> fails_;
+  std::string failure_kind_;
   std::unique_ptr<Config> config_;
   std::unique_ptr<SurrogateModel> model_;
 };
 
 TEST(Distributed, AJobFailingMaxAttemptsStopsTheRunWithItsReasons) {
-  TempDir dir;
-  const std::string config = WriteConfig(dir, 0.0);
-  const int port = FreeTcpPort();
-  const std::string master_log = dir.File("master.log");
-  ChildProcess master(
-      MasterArgs(config, dir.File("run.db"), {"--bind", "tcp://127.0.0.1:" + std::to_string(port)}),
-      master_log);
-  ScriptedWorker worker(port, [](const wire::Job& job) {
+  BoundRun run(0.0);
+  ScriptedWorker worker(run.port(), [](const wire::Job& job) {
     return job.match.opponent == 0 && job.match.game_index == 7;
   });
-  const int failures = worker.Serve(60s);
-  EXPECT_EQ(master.Wait(30s), 1) << ReadFile(master_log);
-  EXPECT_EQ(failures, 3);  // transport.max_attempts
-  EXPECT_TRUE(LogHas(master_log, "games failed 3 times each")) << ReadFile(master_log);
-  EXPECT_TRUE(LogHas(master_log, "game 7)")) << ReadFile(master_log);
-  EXPECT_TRUE(LogHas(master_log, "allow_failed_games")) << ReadFile(master_log);
+  EXPECT_EQ(worker.Serve(60s), 3);  // transport.max_attempts
+  EXPECT_EQ(run.master().Wait(30s), 1) << run.log();
+  EXPECT_TRUE(run.LogSays("games failed 3 times each")) << run.log();
+  EXPECT_TRUE(run.LogSays("game 7)")) << run.log();
+  EXPECT_TRUE(run.LogSays("allow_failed_games")) << run.log();
+}
+
+TEST(Distributed, AConfigurationErrorOnAWorkerStopsTheRunAtOnce) {
+  BoundRun run(0.0);
+  ScriptedWorker worker(
+      run.port(), [](const wire::Job& job) { return job.match.game_index == 3; },
+      "bad_server_parameter");
+  EXPECT_EQ(worker.Serve(60s), 1);  // no retry: the first one stops the run
+  EXPECT_EQ(run.master().Wait(30s), 1) << run.log();
+  EXPECT_TRUE(run.LogSays("bad_server_parameter, which would fail every game")) << run.log();
 }
 
 TEST(Distributed, FailedGamesAreLeftOutWhenTheConfigAllowsIt) {
