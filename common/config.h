@@ -4,9 +4,11 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -77,6 +79,52 @@ struct Phase2Config {
   int max_shift_at_start = 0;
 };
 
+// One command of the rcss runner: argv templates with {placeholders} (ExpandPlaceholders),
+// extra environment variables and the working directory, all expanded per game. Never run
+// through a shell: a template is split into arguments before anything is substituted.
+struct RcssCommand {
+  std::vector<std::string> argv;  // argv[0] is the program, found on PATH if it has no '/'
+  std::map<std::string, std::string> env;
+  std::string cwd = "{match_dir}";
+};
+
+// A team as rcssserver sees it: the name its players send in (init NAME ...), and how to
+// start it. The runner waits for 11 players of that name.
+struct RcssTeam {
+  std::string name;
+  RcssCommand command;
+};
+
+// Real games: rcssserver in synch mode plus two teams per game (docs/rcss.md).
+struct RcssConfig {
+  RcssCommand server;
+  // User parameters "server::half_time" -> 300 (a JSON scalar); the runner adds the forced ones.
+  std::map<std::string, nlohmann::json> parameters;
+  RcssTeam team;                              // the optimised team
+  std::string design_delivery = "both";       // "list" (DCA_DESIGN), "file" or "both"
+  std::map<std::string, RcssTeam> opponents;  // by opponent name, one per config opponent
+  std::string side = "alternate";             // "alternate" (the job's side), "left", "right"
+  double cores_per_game = 1.5;
+  std::string host = "127.0.0.1";  // where the teams find the server
+  int first_port = 20000;          // ports of games: blocks of three within [first, last]
+  int last_port = 32767;
+  std::string lock_dir = "/tmp/dca-rcss-ports";
+  std::string work_dir;              // games' directories; empty: $TMPDIR or /tmp
+  std::string isolation = "none";    // "none", "namespaces" or "auto"
+  double start_timeout_s = 10.0;     // server start to its ports bound
+  double connect_timeout_s = 30.0;   // ports bound to all 22 players connected
+  double game_timeout_s = 600.0;     // server start to server exit
+  double kill_grace_s = 2.0;         // SIGTERM to SIGKILL
+  std::string keep_logs = "failed";  // "none", "failed" or "all"
+  std::string log_dir = "rcss-logs";
+  bool compress_logs = true;
+};
+
+// Substitutes every {name} of `text` with values.at(name); "{{" and "}}" stand for literal
+// braces. Throws std::invalid_argument naming an unknown placeholder or a stray brace.
+std::string ExpandPlaceholders(std::string_view text,
+                               const std::map<std::string, std::string, std::less<>>& values);
+
 // How games travel between master and workers (docs/protocol.md).
 struct TransportConfig {
   int heartbeat_ms = 1000;          // heartbeat interval, both ways
@@ -91,10 +139,11 @@ struct Config {
   std::vector<Element> elements;
   DesignPoint initial;
   std::vector<OpponentConfig> opponents;
-  std::string evaluation_kind;       // "surrogate" or "table"
+  std::string evaluation_kind;       // "surrogate", "table" or "rcss"
   std::filesystem::path table_file;  // for "table", resolved against the config's folder
   bool alternate_sides = true;
   SurrogateConfig surrogate;
+  RcssConfig rcss;  // for "rcss" only
   Phase1Config phase1;
   Phase2Config phase2;
   TransportConfig transport;

@@ -2,11 +2,22 @@
 add_library(dca_master_lib
   broker/broker.cpp
   cli/commands.cpp
+  cli/query_commands.cpp
+  cli/report_command.cpp
   evaluation/distributed_evaluator.cpp
   evaluation/local_evaluator.cpp
   evaluation/table_evaluator.cpp
   local_workers.cpp
+  query/export.cpp
   query/formats.cpp
+  query/matches.cpp
+  query/status.cpp
+  query/text.cpp
+  report/graphviz.cpp
+  report/html.cpp
+  report/opponents.cpp
+  report/plot.cpp
+  report/report.cpp
   run.cpp
   search/dca_search.cpp
   search/ledger.cpp

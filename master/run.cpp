@@ -146,7 +146,15 @@ std::vector<std::string> DifferingPaths(const nlohmann::json& a, const nlohmann:
 }
 
 bool IsOperationalPath(const std::string& path) {
-  return path.starts_with("transport.") || path.starts_with("logging.");
+  // How games are carried out, not what they compute: ports, timeouts, logs, slots.
+  for (const char* prefix :
+       {"transport.", "logging.", "rcss.cores_per_game", "rcss.host", "rcss.ports", "rcss.lock_dir",
+        "rcss.work_dir", "rcss.isolation", "rcss.timeouts.", "rcss.logs."}) {
+    if (path.starts_with(prefix)) {
+      return true;
+    }
+  }
+  return false;
 }
 
 namespace {
@@ -172,6 +180,11 @@ void CheckSameRun(const Config& config, RunStore& store) {
 }
 
 nlohmann::json RunnerSpec(const Config& config) {
+  if (config.evaluation_kind == "rcss") {
+    return {{"kind", "rcss"},
+            {"cores_per_game", config.rcss.cores_per_game},
+            {"config", config.effective}};
+  }
   // A surrogate game costs microseconds of CPU (or a sleep of game_seconds), so a worker runs
   // many per core: enough to hide the round trip to the master.
   return {{"kind", "surrogate"}, {"cores_per_game", 1.0 / 16}, {"config", config.effective}};
@@ -199,6 +212,9 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
     summary.replayed_tests = evaluator.replayed();
   };
 
+  if (options.in_process && config.evaluation_kind == "rcss") {
+    throw std::runtime_error("--in-process: rcssserver games are played by workers only");
+  }
   const bool in_process =
       options.in_process || config.evaluation_kind == "table" || summary.already_finished;
   if (in_process) {
@@ -220,6 +236,7 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
     broker_options.insecure = options.insecure;
     broker_options.run_name = config.name;
     broker_options.runner = RunnerSpec(config);
+    broker_options.runner_kind = broker_options.runner["kind"];
     broker_options.heartbeat_ms = config.transport.heartbeat_ms;
     broker_options.liveness = config.transport.liveness;
     broker_options.max_attempts = config.transport.max_attempts;

@@ -1,12 +1,19 @@
 #!/usr/bin/env bash
-# Installs the Debian packages dca builds and tests with, if any is missing. Idempotent.
+# Installs the Debian packages dca builds with (and, with --test, those its test suite uses),
+# if any is missing. Idempotent.
 set -euo pipefail
 
 packages=(
   cmake g++ make pkg-config
   libzmq3-dev cppzmq-dev nlohmann-json3-dev libsqlite3-dev libspdlog-dev libcli11-dev
-  libgtest-dev sqlite3
+  libgtest-dev sqlite3 zlib1g-dev
 )
+# The report test renders the HTML page in headless Chromium; Graphviz draws its constraint
+# graph.
+test_packages=(chromium graphviz fonts-dejavu-core)
+if [ "${1:-}" = "--test" ]; then
+  packages+=("${test_packages[@]}")
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -7,6 +7,7 @@
 
 #include "common/config.h"
 #include "common/surrogate.h"
+#include "worker/runners/rcss_runner.h"
 
 namespace dca::worker {
 
@@ -70,10 +71,42 @@ class SurrogateFactory : public RunnerFactory {
   std::shared_ptr<const SurrogateGames> games_;
 };
 
-double CoresPerGame(const json& spec) {
+class RcssFactory : public RunnerFactory {
+ public:
+  RcssFactory(double cores_per_game, std::shared_ptr<const RcssGames> games)
+      : cores_per_game_(cores_per_game), games_(std::move(games)) {}
+
+  const std::string& kind() const override { return kind_; }
+  double cores_per_game() const override { return cores_per_game_; }
+  std::unique_ptr<MatchRunner> NewRunner() const override {
+    return std::make_unique<RcssRunner>(games_);
+  }
+
+ private:
+  std::string kind_ = "rcss";
+  double cores_per_game_;
+  std::shared_ptr<const RcssGames> games_;
+};
+
+// The effective config of the run; its file names mean nothing on this machine, so "." is
+// as good a folder as any.
+Config ParseRunConfig(const json& spec) {
+  const auto config = spec.find("config");
+  if (config == spec.end()) {
+    throw RunnerSpecError("runner.config: missing");
+  }
+  try {
+    return ParseConfig(*config, ".");
+  } catch (const std::exception& e) {
+    // ConfigError names the JSON path; the model's own checks name what they reject.
+    throw RunnerSpecError(std::string("runner.config: ") + e.what());
+  }
+}
+
+double CoresPerGame(const json& spec, double fallback) {
   const auto it = spec.find("cores_per_game");
   if (it == spec.end()) {
-    return 1.0;
+    return fallback;
   }
   if (!it->is_number() || !(it->get<double>() > 0.0) || !(it->get<double>() < 1e6)) {
     throw RunnerSpecError("runner.cores_per_game: expected a number > 0, got " + it->dump());
@@ -84,7 +117,7 @@ double CoresPerGame(const json& spec) {
 }  // namespace
 
 std::vector<std::string> RunnerKinds() {
-  return {"surrogate"};
+  return {"surrogate", "rcss"};
 }
 
 std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const json& spec) {
@@ -95,21 +128,30 @@ std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const json& spec) {
   if (kind == spec.end() || !kind->is_string()) {
     throw RunnerSpecError("runner.kind: expected a string");
   }
-  const double cores_per_game = CoresPerGame(spec);
   if (*kind == "surrogate") {
-    const auto config = spec.find("config");
-    if (config == spec.end()) {
-      throw RunnerSpecError("runner.config: missing");
-    }
+    const double cores_per_game = CoresPerGame(spec, 1.0);
     try {
-      // The effective config names no files the surrogate needs, so "." as its folder is fine.
-      return std::make_shared<SurrogateFactory>(cores_per_game, ParseConfig(*config, "."));
+      return std::make_shared<SurrogateFactory>(cores_per_game, ParseRunConfig(spec));
+    } catch (const RunnerSpecError&) {
+      throw;
     } catch (const std::exception& e) {
-      // ConfigError names the JSON path; the model's own checks name what they reject.
       throw RunnerSpecError(std::string("runner.config: ") + e.what());
     }
   }
-  throw RunnerSpecError("runner.kind: this worker plays only surrogate games, not \"" +
+  if (*kind == "rcss") {
+    const Config config = ParseRunConfig(spec);
+    if (config.evaluation_kind != "rcss") {
+      throw RunnerSpecError("runner.config: evaluation.kind is \"" + config.evaluation_kind +
+                            "\", not \"rcss\"");
+    }
+    const double cores_per_game = CoresPerGame(spec, config.rcss.cores_per_game);
+    try {
+      return std::make_shared<RcssFactory>(cores_per_game, MakeRcssGames(config));
+    } catch (const std::exception& e) {
+      throw RunnerSpecError(std::string("runner.config: ") + e.what());
+    }
+  }
+  throw RunnerSpecError("runner.kind: this worker plays surrogate and rcss games, not \"" +
                         kind->get<std::string>() + "\"");
 }
 

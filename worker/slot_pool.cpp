@@ -5,6 +5,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "worker/runners/game_failure.h"
 #include "worker/signals.h"
 
 namespace dca::worker {
@@ -23,6 +24,8 @@ wire::Result Play(MatchRunner& runner, const wire::Job& job) {
   result.attempt = job.attempt;
   try {
     result.outcome = runner.Play(job.match);
+  } catch (const GameFailure& e) {
+    result.failure = wire::Failure{e.kind(), e.what()};  // its class, for the master's policy
   } catch (const std::exception& e) {
     result.failure = wire::Failure{"runner_error", e.what()};
   } catch (...) {

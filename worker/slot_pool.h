@@ -31,7 +31,8 @@ class SlotPool {
   int slots() const { return static_cast<int>(threads_.size()); }
 
   // Queues a job; the next free thread plays it with a runner from `factory`. A runner that
-  // throws gives a failure {kind "runner_error", detail what()}.
+  // throws GameFailure gives a failure {kind: its kind, detail: what()}; any other exception
+  // a failure {kind "runner_error", detail what()}.
   void Submit(wire::Job job, std::shared_ptr<const RunnerFactory> factory);
 
   // Removes and returns the jobs no thread has started yet.

@@ -15,6 +15,8 @@
 #include "common/logging.h"
 #include "common/surrogate.h"
 #include "common/transport/curve.h"
+#include "master/cli/query_commands.h"
+#include "master/cli/report_command.h"
 #include "master/query/formats.h"
 #include "master/run.h"
 #include "master/store/run_store.h"
@@ -223,6 +225,9 @@ int MasterMain(int argc, char** argv) {
   truth->add_option("--design", design, "design point, e.g. \"5 4 2 3 7 6 8 10 11 9\"");
   truth->add_flag("--optimum", optimum, "search all permutations for the best design point");
   truth->callback([&] { action = [&] { return Truth(config_file, design, optimum); }; });
+
+  AddQueryCommands(app, action);
+  AddReportCommand(app, action);
 
   try {
     app.parse(argc, argv);

@@ -6,6 +6,14 @@
 
 namespace dca {
 
+Side SideOfGame(const Config& config, int game_index) {
+  if (config.alternate_sides) {
+    return game_index % 2 == 1 ? Side::kRight : Side::kLeft;
+  }
+  return config.evaluation_kind == "rcss" && config.rcss.side == "right" ? Side::kRight
+                                                                         : Side::kLeft;
+}
+
 std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& request) {
   std::vector<MatchJob> jobs;
   jobs.reserve(config.opponents.size() * static_cast<size_t>(request.games));
@@ -16,7 +24,7 @@ std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& r
       job.opponent = o;
       job.game_index = g;
       job.seed = GameSeed(config.seed, o, g);
-      job.side = config.alternate_sides && g % 2 == 1 ? Side::kRight : Side::kLeft;
+      job.side = SideOfGame(config, g);
       job.design = request.design;
       jobs.push_back(std::move(job));
     }

@@ -10,6 +10,10 @@
 
 namespace dca {
 
+// The optimised team's side in game g: alternating when the config asks, else the side the
+// rcss runner is configured for (left by default).
+Side SideOfGame(const Config& config, int game_index);
+
 // The jobs of one test, in the order they are played: opponents in config order, games
 // 0..n-1 each. Sides alternate by game index when the config asks.
 std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& request);

@@ -1,8 +1,6 @@
 #include "master/query/formats.h"
 
 #include <algorithm>
-#include <charconv>
-#include <cstdio>
 #include <map>
 #include <set>
 #include <stdexcept>
@@ -10,115 +8,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "master/query/text.h"
+
 namespace dca {
 namespace {
 
 constexpr Format kAllFormats[] = {Format::kTable, Format::kCsv, Format::kJson, Format::kMarkdown,
                                   Format::kDot};
-
-// Fixed decimals, as the paper prints its tables.
-std::string Fixed(double value, int decimals) {
-  char text[64];
-  std::snprintf(text, sizeof text, "%.*f", decimals, value);
-  return text;
-}
-
-std::string Fixed(const std::optional<double>& value, int decimals) {
-  return value ? Fixed(*value, decimals) : std::string();
-}
-
-// The shortest text that parses back to the same double, so exports lose nothing.
-std::string Shortest(double value) {
-  char text[64];
-  const auto result = std::to_chars(text, text + sizeof text, value);
-  return std::string(text, result.ptr);
-}
-
-std::string Shortest(const std::optional<double>& value) {
-  return value ? Shortest(*value) : std::string();
-}
-
-// RFC 4180: a field with a comma, quote or line break is quoted, its quotes doubled.
-std::string CsvField(std::string_view text) {
-  if (text.find_first_of(",\"\r\n") == std::string_view::npos) {
-    return std::string(text);
-  }
-  std::string quoted = "\"";
-  for (char c : text) {
-    quoted += c;
-    if (c == '"') {
-      quoted += '"';
-    }
-  }
-  return quoted + "\"";
-}
-
-std::string CsvLine(const std::vector<std::string>& fields) {
-  std::string line;
-  for (size_t i = 0; i < fields.size(); ++i) {
-    line += (i == 0 ? "" : ",") + CsvField(fields[i]);
-  }
-  return line + "\n";
-}
-
-// A '|' inside a cell would end it.
-std::string MarkdownCell(std::string_view text) {
-  std::string cell;
-  for (char c : text) {
-    if (c == '|') {
-      cell += '\\';
-    }
-    cell += c;
-  }
-  return cell;
-}
-
-std::string MarkdownLine(const std::vector<std::string>& cells) {
-  std::string line = "|";
-  for (const std::string& cell : cells) {
-    line += " " + MarkdownCell(cell) + " |";
-  }
-  return line + "\n";
-}
-
-struct Column {
-  std::string header;
-  bool right_aligned;  // numbers
-};
-
-// Columns padded to their widest cell and separated by two spaces; no trailing blanks, so a
-// blank last column does not leave invisible text behind.
-std::string AlignedTable(const std::vector<Column>& columns,
-                         const std::vector<std::vector<std::string>>& rows) {
-  std::vector<size_t> widths;
-  for (const Column& column : columns) {
-    widths.push_back(column.header.size());
-  }
-  for (const auto& row : rows) {
-    for (size_t i = 0; i < row.size(); ++i) {
-      widths[i] = std::max(widths[i], row[i].size());
-    }
-  }
-  auto line = [&](const std::vector<std::string>& cells) {
-    std::string text;
-    for (size_t i = 0; i < cells.size(); ++i) {
-      const std::string padding(widths[i] - cells[i].size(), ' ');
-      text += i == 0 ? "" : "  ";
-      text += columns[i].right_aligned ? padding + cells[i] : cells[i] + padding;
-    }
-    text.erase(text.find_last_not_of(' ') + 1);
-    return text + "\n";
-  };
-  std::vector<std::string> headers;
-  for (const Column& column : columns) {
-    headers.push_back(column.header);
-  }
-  std::string table = line(headers);
-  for (const auto& row : rows) {
-    table += line(row);
-  }
-  return table;
-}
 
 std::string RhoLess(const Constraint& c) {
   return "rho(" + std::to_string(c.before) + ") < rho(" + std::to_string(c.after) + ")";
@@ -126,18 +22,6 @@ std::string RhoLess(const Constraint& c) {
 
 nlohmann::ordered_json OptionalNumber(const std::optional<double>& value) {
   return value ? nlohmann::ordered_json(*value) : nlohmann::ordered_json(nullptr);
-}
-
-// One compact object per line: still one JSON document, and still readable with grep.
-std::string JsonText(const nlohmann::ordered_json& array) {
-  if (array.empty()) {
-    return "[]\n";
-  }
-  std::string text = "[\n";
-  for (size_t i = 0; i < array.size(); ++i) {
-    text += "  " + array[i].dump() + (i + 1 < array.size() ? ",\n" : "\n");
-  }
-  return text + "]\n";
 }
 
 std::string TestsTable(const std::vector<TestRecord>& tests) {
@@ -184,7 +68,7 @@ std::string TestsJson(const std::vector<TestRecord>& tests) {
     object["note"] = t.note;
     array.push_back(std::move(object));
   }
-  return JsonText(array);
+  return JsonLines(array);
 }
 
 std::string TestsMarkdown(const std::vector<TestRecord>& tests) {
@@ -239,7 +123,7 @@ std::string ConstraintsJson(const std::vector<InducedConstraint>& constraints) {
     object["added"] = c.added;
     array.push_back(std::move(object));
   }
-  return JsonText(array);
+  return JsonLines(array);
 }
 
 std::string ConstraintsMarkdown(const std::vector<InducedConstraint>& constraints) {

@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <chrono>
@@ -19,10 +20,12 @@ namespace sqlite {
   throw StoreError(path.string() + ": " + std::string(what));
 }
 
-// One open database handle. Not thread-safe; the store has a single user at a time.
+// One open database handle and the clock of the timestamps it writes. Not thread-safe; the
+// store has a single user at a time.
 class Connection {
  public:
-  Connection(const std::filesystem::path& path, bool read_only, bool immutable) : path_(path) {
+  Connection(const std::filesystem::path& path, bool read_only, bool immutable, StoreClock clock)
+      : path_(path), clock_(std::move(clock)) {
     int flags = read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
     std::string name = path.string();
     if (immutable) {
@@ -66,6 +69,10 @@ class Connection {
   sqlite3* handle() const { return db_; }
   const std::filesystem::path& path() const { return path_; }
   void RestoreRollbackJournalOnClose() { restore_rollback_journal_ = true; }
+  // The timestamp to write now.
+  std::string Now() const {
+    return FormatTimestamp(clock_ ? clock_() : std::chrono::system_clock::now());
+  }
 
  private:
   // "file:/dir/run.db?immutable=1" with everything but unreserved characters percent-encoded,
@@ -88,6 +95,7 @@ class Connection {
   }
 
   std::filesystem::path path_;
+  StoreClock clock_;
   sqlite3* db_ = nullptr;
   bool restore_rollback_journal_ = false;
 };
@@ -151,6 +159,7 @@ class Statement {
   }
 
   bool IsNull(int column) const { return sqlite3_column_type(stmt_, column) == SQLITE_NULL; }
+  sqlite3_stmt* handle() const { return stmt_; }
   int64_t Int(int column) const { return sqlite3_column_int64(stmt_, column); }
   double Real(int column) const { return sqlite3_column_double(stmt_, column); }
   std::optional<double> OptionalReal(int column) const {
@@ -288,20 +297,6 @@ CREATE TABLE events (
 );
 )sql";
 
-// ISO-8601 UTC with milliseconds, e.g. "2019-07-02T08:15:30.125Z": sorts as text.
-std::string NowUtc() {
-  const auto now = std::chrono::system_clock::now();
-  const std::time_t seconds = std::chrono::system_clock::to_time_t(now);
-  const auto millis =
-      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
-  std::tm utc{};
-  gmtime_r(&seconds, &utc);
-  char text[32];
-  const size_t length = std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%S", &utc);
-  std::snprintf(text + length, sizeof text - length, ".%03dZ", static_cast<int>(millis));
-  return text;
-}
-
 uint32_t BigEndian32(const unsigned char* bytes) {
   return (uint32_t{bytes[0]} << 24) | (uint32_t{bytes[1]} << 16) | (uint32_t{bytes[2]} << 8) |
          uint32_t{bytes[3]};
@@ -368,7 +363,7 @@ void CreateSchemaIfMissing(Connection& db) {
     return;
   }
   db.Exec(kCreateSchema);
-  const std::string now = NowUtc();
+  const std::string now = db.Now();
   Statement insert(db, "INSERT INTO meta(key, value) VALUES (?1, ?2)");
   for (const auto& [key, value] : {std::pair<const char*, std::string>{"state", "running"},
                                    {"created_at", now},
@@ -398,7 +393,7 @@ void PutMeta(Connection& db, const char* key, std::string_view value) {
 }
 
 void Touch(Connection& db) {
-  PutMeta(db, "updated_at", NowUtc());
+  PutMeta(db, "updated_at", db.Now());
 }
 
 void RejectNaN(const std::filesystem::path& path, const std::string& what, double value) {
@@ -471,7 +466,7 @@ std::string DifferingFields(const TestRecord& a, const TestRecord& b) {
 
 constexpr const char* kSelectJobs =
     "SELECT j.job, j.test, j.opponent, j.game, j.seed, j.side, j.assignment, j.state, j.worker, "
-    "j.goals_for, j.goals_against, j.duration_s FROM jobs j";
+    "j.goals_for, j.goals_against, j.duration_s, j.finished_at FROM jobs j";
 
 JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
   JobRecord job;
@@ -487,24 +482,148 @@ JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
   if (job.state == "done") {
     job.outcome =
         GameOutcome{static_cast<int>(row.Int(9)), static_cast<int>(row.Int(10)), row.Real(11)};
+    job.finished_at = row.Text(12);
   }
   return job;
 }
 
-// Fills attempts, failures and leased_to from the attempts table.
-void ReadAttempts(Connection& db, JobRecord& job) {
-  Statement select(db, "SELECT attempt, worker, result FROM attempts WHERE job = ?1");
-  select.Bind(1, job.id);
-  while (select.Step()) {
-    const int attempt = static_cast<int>(select.Int(0));
-    job.leased_to[attempt] = select.Text(1);
-    job.attempts = std::max(job.attempts, attempt);
-    const std::string result = select.Text(2);
-    job.failures += !select.IsNull(2) && result != "ok" && result != "abandoned";
+// Adds one attempt row (job, attempt, worker, result, detail) to its job: the attempt count,
+// the failures that count against it, who held each lease and the latest failure.
+void AddAttempt(const Statement& row, JobRecord& job) {
+  const int attempt = static_cast<int>(row.Int(1));
+  job.leased_to[attempt] = row.Text(2);
+  job.attempts = std::max(job.attempts, attempt);
+  if (row.IsNull(3)) {
+    return;  // still leased
+  }
+  const std::string result = row.Text(3);
+  if (result == "ok") {
+    return;
+  }
+  job.failures += result != "abandoned";
+  if (!job.last_failure || job.last_failure->attempt < attempt) {
+    job.last_failure = AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4)};
   }
 }
 
+constexpr const char* kSelectAttemptsOfJob =
+    "SELECT job, attempt, worker, result, detail FROM attempts WHERE job = ?1 ORDER BY attempt";
+
+// Fills the attempt fields of `job` with `select`, a prepared kSelectAttemptsOfJob.
+void ReadAttempts(Statement& select, JobRecord& job) {
+  select.Bind(1, job.id);
+  while (select.Step()) {
+    AddAttempt(select, job);
+  }
+  select.Reset();
+}
+
+// The WHERE clause of a job filter over "jobs j", with ?1..?4 for test, opponent, state and
+// worker; built from fixed fragments so that SQLite can use the (test, opponent, game) index.
+std::string JobFilterSql(const JobFilter& filter) {
+  std::string where;
+  auto add = [&where](bool present, const char* condition) {
+    if (present) {
+      where += where.empty() ? " WHERE " : " AND ";
+      where += condition;
+    }
+  };
+  add(filter.test.has_value(), "j.test = ?1");
+  add(filter.opponent.has_value(), "j.opponent = ?2");
+  add(filter.state.has_value(), "j.state = ?3");
+  add(filter.worker.has_value(), "j.worker = ?4");
+  return where;
+}
+
+void BindJobFilter(Statement& statement, const JobFilter& filter) {
+  if (filter.test) {
+    statement.Bind(1, *filter.test);
+  }
+  if (filter.opponent) {
+    statement.Bind(2, *filter.opponent);
+  }
+  if (filter.state) {
+    statement.Bind(3, *filter.state);
+  }
+  if (filter.worker) {
+    statement.Bind(4, *filter.worker);
+  }
+}
+
+// Ends a read transaction on destruction, also when the reads throw.
+class ReadTransaction {
+ public:
+  explicit ReadTransaction(Connection& connection) : connection_(connection) {
+    // In autocommit mode there is no transaction yet; inside one, the outer one is the
+    // snapshot and this one does nothing.
+    owner_ = sqlite3_get_autocommit(connection_.handle()) != 0;
+    if (owner_) {
+      connection_.Exec("BEGIN");
+    }
+  }
+  ~ReadTransaction() {
+    if (owner_) {
+      sqlite3_exec(connection_.handle(), "COMMIT", nullptr, nullptr, nullptr);
+    }
+  }
+  ReadTransaction(const ReadTransaction&) = delete;
+  ReadTransaction& operator=(const ReadTransaction&) = delete;
+
+ private:
+  Connection& connection_;
+  bool owner_ = false;
+};
+
+int64_t SingleInt(Statement& statement) {
+  return statement.Step() ? statement.Int(0) : 0;
+}
+
 }  // namespace
+
+std::string FormatTimestamp(std::chrono::system_clock::time_point time) {
+  using std::chrono::floor;
+  const auto millis = floor<std::chrono::milliseconds>(time);
+  const auto days = floor<std::chrono::days>(millis);
+  const std::chrono::year_month_day date(days);
+  const std::chrono::hh_mm_ss clock(millis - days);
+  char text[32];
+  std::snprintf(
+      text, sizeof text, "%04d-%02u-%02uT%02d:%02d:%02d.%03dZ", static_cast<int>(date.year()),
+      static_cast<unsigned>(date.month()), static_cast<unsigned>(date.day()),
+      static_cast<int>(clock.hours().count()), static_cast<int>(clock.minutes().count()),
+      static_cast<int>(clock.seconds().count()), static_cast<int>(clock.subseconds().count()));
+  return text;
+}
+
+std::optional<std::chrono::system_clock::time_point> ParseTimestamp(std::string_view text) {
+  // "2019-07-02T08:15:30.125Z": digits at fixed places, these separators between them.
+  static constexpr std::string_view kShape = "dddd-dd-ddTdd:dd:dd.dddZ";
+  if (text.size() != kShape.size()) {
+    return std::nullopt;
+  }
+  for (size_t i = 0; i < kShape.size(); ++i) {
+    const bool digit = text[i] >= '0' && text[i] <= '9';
+    if (kShape[i] == 'd' ? !digit : text[i] != kShape[i]) {
+      return std::nullopt;
+    }
+  }
+  auto number = [text](size_t at, size_t length) {
+    int value = 0;
+    for (size_t i = at; i < at + length; ++i) {
+      value = value * 10 + (text[i] - '0');
+    }
+    return value;
+  };
+  const std::chrono::year_month_day date{std::chrono::year(number(0, 4)),
+                                         std::chrono::month(static_cast<unsigned>(number(5, 2))),
+                                         std::chrono::day(static_cast<unsigned>(number(8, 2)))};
+  const int hours = number(11, 2), minutes = number(14, 2), seconds = number(17, 2);
+  if (!date.ok() || hours > 23 || minutes > 59 || seconds > 59) {
+    return std::nullopt;
+  }
+  return std::chrono::sys_days(date) + std::chrono::hours(hours) + std::chrono::minutes(minutes) +
+         std::chrono::seconds(seconds) + std::chrono::milliseconds(number(20, 3));
+}
 
 std::string Fnv1a64Hex(std::string_view text) {
   uint64_t hash = 0xcbf29ce484222325ULL;  // FNV-1a 64 offset basis
@@ -524,7 +643,13 @@ RunStore::RunStore(RunStore&&) noexcept = default;
 RunStore& RunStore::operator=(RunStore&&) noexcept = default;
 RunStore::~RunStore() = default;
 
-RunStore RunStore::Open(const std::filesystem::path& path, Mode mode) {
+const std::vector<std::string>& RunStore::TableNames() {
+  static const std::vector<std::string> kNames = {"meta", "tests",    "constraints",
+                                                  "jobs", "attempts", "events"};
+  return kNames;
+}
+
+RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock) {
   const bool read_only = mode == Mode::kReadOnly;
   const FileHeader header = InspectFile(path);
   if (read_only && !header.exists) {
@@ -537,7 +662,7 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode) {
   // main file; a read-only connection would still create both, so open it immutable instead.
   const bool immutable =
       read_only && header.wal && !SideFileExists(path, "-wal") && !SideFileExists(path, "-shm");
-  auto db = std::make_unique<Connection>(path, read_only, immutable);
+  auto db = std::make_unique<Connection>(path, read_only, immutable, std::move(clock));
   if (sqlite3_busy_timeout(db->handle(), kBusyTimeoutMs) != SQLITE_OK) {
     db->Fail("cannot set busy_timeout");
   }
@@ -639,7 +764,7 @@ void RunStore::SaveTest(const TestRecord& test) {
                    "INSERT INTO tests(test, phase, assignment, games, goal_diff, std_error, "
                    "points, temperature, acceptance, mark, note, recorded_at) "
                    "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
-  const std::string now = NowUtc();
+  const std::string now = db_->Now();
   insert.Bind(1, test.index)
       .Bind(2, test.phase)
       .Bind(3, test.design.ToString())
@@ -693,6 +818,7 @@ void RunStore::PutInfo(const std::string& key, const nlohmann::json& value) {
   const std::string name = "info." + key;
   Transaction transaction(*db_);
   PutMeta(*db_, name.c_str(), value.dump());
+  Touch(*db_);
   transaction.Commit();
 }
 
@@ -713,11 +839,19 @@ std::string RunStore::State() const {
   return *state;
 }
 
+std::string RunStore::CreatedAt() const {
+  return GetMeta(*db_, "created_at").value_or("");
+}
+
+std::string RunStore::UpdatedAt() const {
+  return GetMeta(*db_, "updated_at").value_or("");
+}
+
 void RunStore::LogEvent(std::string_view level, std::string_view message) {
   RequireWritable("log an event");
   Transaction transaction(*db_);
   Statement insert(*db_, "INSERT INTO events(at, level, message) VALUES (?1, ?2, ?3)");
-  insert.Bind(1, NowUtc()).Bind(2, level).Bind(3, message).Run();
+  insert.Bind(1, db_->Now()).Bind(2, level).Bind(3, message).Run();
   transaction.Commit();
 }
 
@@ -767,6 +901,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
   Statement select(
       *db_, (std::string(kSelectJobs) + " WHERE j.test = ?1 AND j.opponent = ?2 AND j.game = ?3")
                 .c_str());
+  Statement attempts(*db_, kSelectAttemptsOfJob);
   std::vector<JobRecord> records;
   records.reserve(jobs.size());
   for (const MatchJob& job : jobs) {
@@ -791,7 +926,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
                                " is stored with another design point "
                                "or seed; the database belongs to a different search");
     }
-    ReadAttempts(*db_, record);
+    ReadAttempts(attempts, record);
     records.push_back(std::move(record));
   }
   Touch(*db_);
@@ -800,32 +935,36 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
 }
 
 std::vector<JobRecord> RunStore::LoadJobs(const JobFilter& filter) const {
-  // NULL parameters match everything, so one statement serves every filter.
-  Statement select(*db_, (std::string(kSelectJobs) +
-                          " WHERE (?1 IS NULL OR j.test = ?1) AND (?2 IS NULL OR j.opponent = ?2)"
-                          " AND (?3 IS NULL OR j.state = ?3) AND (?4 IS NULL OR j.worker = ?4)"
-                          " ORDER BY j.test, j.opponent, j.game")
-                             .c_str());
-  if (filter.test) {
-    select.Bind(1, *filter.test);
-  }
-  if (filter.opponent) {
-    select.Bind(2, *filter.opponent);
-  }
-  if (filter.state) {
-    select.Bind(3, *filter.state);
-  }
-  if (filter.worker) {
-    select.Bind(4, *filter.worker);
-  }
   std::vector<JobRecord> jobs;
-  while (select.Step()) {
-    jobs.push_back(ReadJob(path_, select));
-  }
-  for (JobRecord& job : jobs) {
-    ReadAttempts(*db_, job);
-  }
+  ForEachJob(filter, [&jobs](const JobRecord& job) { jobs.push_back(job); });
   return jobs;
+}
+
+void RunStore::ForEachJob(const JobFilter& filter,
+                          const std::function<void(const JobRecord&)>& visit) const {
+  // A merge join: the jobs, and the attempts of the same jobs in the same order, walked side by
+  // side. Both follow the (test, opponent, game) index and the attempts' primary key, so
+  // SQLite sorts nothing, and one snapshot keeps the two in step while the master writes.
+  const std::string where = JobFilterSql(filter);
+  const std::string jobs_sql = kSelectJobs + where + " ORDER BY j.test, j.opponent, j.game";
+  const std::string attempts_sql =
+      "SELECT a.job, a.attempt, a.worker, a.result, a.detail FROM jobs j "
+      "JOIN attempts a ON a.job = j.job" +
+      where + " ORDER BY j.test, j.opponent, j.game, a.attempt";
+  ReadTransaction snapshot(*db_);
+  Statement jobs(*db_, jobs_sql.c_str());
+  Statement attempts(*db_, attempts_sql.c_str());
+  BindJobFilter(jobs, filter);
+  BindJobFilter(attempts, filter);
+  bool attempt_row = attempts.Step();
+  while (jobs.Step()) {
+    JobRecord job = ReadJob(path_, jobs);
+    while (attempt_row && attempts.Int(0) == job.id) {
+      AddAttempt(attempts, job);
+      attempt_row = attempts.Step();
+    }
+    visit(job);
+  }
 }
 
 std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
@@ -835,7 +974,8 @@ std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
     return std::nullopt;
   }
   JobRecord record = ReadJob(path_, select);
-  ReadAttempts(*db_, record);
+  Statement attempts(*db_, kSelectAttemptsOfJob);
+  ReadAttempts(attempts, record);
   return record;
 }
 
@@ -844,7 +984,7 @@ void RunStore::Commit(const JobWrites& writes) {
   if (writes.empty()) {
     return;
   }
-  const std::string now = NowUtc();
+  const std::string now = db_->Now();
   Transaction transaction(*db_);
   {
     Statement lease(
@@ -887,6 +1027,7 @@ void RunStore::Commit(const JobWrites& writes) {
       failed.Reset();
     }
   }
+  PutMeta(*db_, "updated_at", now);
   transaction.Commit();
 }
 
@@ -895,6 +1036,171 @@ int64_t RunStore::CountJobs(const std::string& state) const {
   count.Bind(1, state);
   count.Step();
   return count.Int(0);
+}
+
+JobCounts RunStore::CountJobsByState(std::optional<int64_t> test) const {
+  // TOTAL is 0.0 rather than NULL over no rows; counts fit a double exactly.
+  const std::string sql = std::string(
+                              "SELECT COUNT(*), TOTAL(state = 'done'), TOTAL(state = 'failed') "
+                              "FROM jobs") +
+                          (test ? " WHERE test = ?1" : "");
+  Statement count(*db_, sql.c_str());
+  if (test) {
+    count.Bind(1, *test);
+  }
+  JobCounts counts;
+  if (count.Step()) {
+    counts.total = count.Int(0);
+    counts.done = count.Int(1);
+    counts.failed = count.Int(2);
+  }
+  return counts;
+}
+
+std::optional<std::pair<int64_t, int64_t>> RunStore::TestsWithJobs() const {
+  Statement range(*db_, "SELECT MIN(test), MAX(test) FROM jobs");
+  if (!range.Step() || range.IsNull(0)) {
+    return std::nullopt;
+  }
+  return std::make_pair(range.Int(0), range.Int(1));
+}
+
+std::vector<int64_t> RunStore::CountGamesFinishedSince(
+    const std::vector<std::string>& since) const {
+  if (since.empty()) {
+    return {};
+  }
+  std::string sql = "SELECT ";
+  for (size_t i = 0; i < since.size(); ++i) {
+    sql +=
+        (i == 0 ? "" : ", ") + std::string("TOTAL(finished_at >= ?") + std::to_string(i + 1) + ")";
+  }
+  sql += " FROM jobs WHERE state = 'done'";
+  Statement count(*db_, sql.c_str());
+  for (size_t i = 0; i < since.size(); ++i) {
+    count.Bind(static_cast<int>(i + 1), since[i]);
+  }
+  std::vector<int64_t> counts(since.size(), 0);
+  if (count.Step()) {
+    for (size_t i = 0; i < since.size(); ++i) {
+      counts[i] = count.Int(static_cast<int>(i));
+    }
+  }
+  return counts;
+}
+
+std::map<std::string, int64_t> RunStore::CountFailedAttempts() const {
+  Statement count(*db_,
+                  "SELECT result, COUNT(*) FROM attempts "
+                  "WHERE result IS NOT NULL AND result <> 'ok' GROUP BY result");
+  std::map<std::string, int64_t> counts;
+  while (count.Step()) {
+    counts[count.Text(0)] = count.Int(1);
+  }
+  return counts;
+}
+
+std::vector<WorkerActivity> RunStore::WorkersActiveSince(const std::string& since) const {
+  ReadTransaction snapshot(*db_);
+  std::vector<WorkerActivity> workers;
+  {
+    Statement leases(*db_,
+                     "SELECT worker, COUNT(*), MAX(leased_at) FROM attempts "
+                     "WHERE leased_at >= ?1 GROUP BY worker ORDER BY worker");
+    leases.Bind(1, since);
+    while (leases.Step()) {
+      WorkerActivity worker;
+      worker.worker = leases.Text(0);
+      worker.leases = leases.Int(1);
+      worker.last_leased_at = leases.Text(2);
+      workers.push_back(std::move(worker));
+    }
+  }
+  if (workers.empty()) {
+    return workers;
+  }
+  Statement games(*db_,
+                  "SELECT worker, COUNT(*), TOTAL(finished_at >= ?1) FROM jobs "
+                  "WHERE state = 'done' GROUP BY worker");
+  games.Bind(1, since);
+  while (games.Step()) {
+    const std::string name = games.Text(0);
+    const auto it = std::lower_bound(
+        workers.begin(), workers.end(), name,
+        [](const WorkerActivity& w, const std::string& n) { return w.worker < n; });
+    if (it != workers.end() && it->worker == name) {
+      it->games_total = games.Int(1);
+      it->games = games.Int(2);
+    }
+  }
+  return workers;
+}
+
+bool RunStore::HasWorker(const std::string& name) const {
+  Statement find(*db_,
+                 "SELECT EXISTS (SELECT 1 FROM attempts WHERE worker = ?1) "
+                 "OR EXISTS (SELECT 1 FROM jobs WHERE worker = ?1)");
+  find.Bind(1, name);
+  return SingleInt(find) != 0;
+}
+
+std::vector<std::string> RunStore::WorkerNames() const {
+  Statement select(*db_, "SELECT DISTINCT worker FROM attempts ORDER BY worker");
+  std::vector<std::string> names;
+  while (select.Step()) {
+    names.push_back(select.Text(0));
+  }
+  return names;
+}
+
+void RunStore::ReadConsistently(const std::function<void()>& reads) const {
+  ReadTransaction snapshot(*db_);
+  reads();
+}
+
+void RunStore::ReadTable(const std::string& table,
+                         const std::function<void(const std::vector<std::string>&)>& header,
+                         const std::function<void(const std::vector<StoredValue>&)>& row) const {
+  // The names come from this fixed list, never from the caller's text, so they are safe in SQL.
+  static const std::map<std::string, std::string> kOrder = {{"meta", "key"},
+                                                            {"tests", "test"},
+                                                            {"constraints", "id"},
+                                                            {"jobs", "job"},
+                                                            {"attempts", "job, attempt"},
+                                                            {"events", "id"}};
+  const auto order = kOrder.find(table);
+  if (order == kOrder.end()) {
+    throw std::invalid_argument("no table '" + table + "' in a run database");
+  }
+  const std::string sql = "SELECT * FROM " + table + " ORDER BY " + order->second;
+  Statement select(*db_, sql.c_str());
+  sqlite3_stmt* raw = select.handle();
+  const int columns = sqlite3_column_count(raw);
+  std::vector<std::string> names;
+  for (int i = 0; i < columns; ++i) {
+    names.emplace_back(sqlite3_column_name(raw, i));
+  }
+  header(names);
+  std::vector<StoredValue> values(static_cast<size_t>(columns));
+  while (select.Step()) {
+    for (int i = 0; i < columns; ++i) {
+      switch (sqlite3_column_type(raw, i)) {
+        case SQLITE_NULL:
+          values[i] = std::monostate();
+          break;
+        case SQLITE_INTEGER:
+          values[i] = select.Int(i);
+          break;
+        case SQLITE_FLOAT:
+          values[i] = select.Real(i);
+          break;
+        default:
+          values[i] = select.Text(i);
+          break;
+      }
+    }
+    row(values);
+  }
 }
 
 }  // namespace dca

@@ -4,14 +4,18 @@
 // docs/schema.md documents the file format.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <variant>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -33,6 +37,15 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// What happened to one lease of a job.
+struct AttemptRecord {
+  int64_t job = 0;
+  int attempt = 0;
+  std::string worker;
+  std::string result;  // "ok", "lost", "abandoned" or a failure kind
+  std::string detail;
+};
+
 // One game of a test as the store keeps it. Attempts and failures are derived from the
 // attempts table: the number of leases, and of those that failed or were lost.
 struct JobRecord {
@@ -44,6 +57,9 @@ struct JobRecord {
   std::map<int, std::string> leased_to;  // attempt -> worker name
   std::optional<GameOutcome> outcome;    // when done
   std::string worker;                    // whose result counts, when done
+  std::string finished_at;               // when done: when its result was stored
+  // The latest attempt that ended without a result (lost, abandoned or a failure kind).
+  std::optional<AttemptRecord> last_failure;
 };
 
 // Which jobs LoadJobs returns; an empty field matches everything.
@@ -52,15 +68,6 @@ struct JobFilter {
   std::optional<int> opponent;
   std::optional<std::string> state;   // queued, done or failed
   std::optional<std::string> worker;  // the worker whose result counts
-};
-
-// What happened to one lease of a job.
-struct AttemptRecord {
-  int64_t job = 0;
-  int attempt = 0;
-  std::string worker;
-  std::string result;  // "ok", "lost", "abandoned" or a failure kind
-  std::string detail;
 };
 
 // The broker's writes, committed together in one transaction (its batching unit).
@@ -86,6 +93,34 @@ struct StoredEvent {
   std::string message;
 };
 
+// How many jobs there are in each state.
+struct JobCounts {
+  int64_t total = 0;
+  int64_t done = 0;
+  int64_t failed = 0;
+  int64_t queued() const { return total - done - failed; }
+};
+
+// A worker's recent work, for `status`.
+struct WorkerActivity {
+  std::string worker;
+  int64_t leases = 0;       // leases it took since the given time
+  int64_t games = 0;        // games whose counted result it delivered since then
+  int64_t games_total = 0;  // ... and over the whole run
+  std::string last_leased_at;
+};
+
+// One value of a stored row as SQLite holds it: NULL, INTEGER, REAL or TEXT.
+using StoredValue = std::variant<std::monostate, int64_t, double, std::string>;
+
+// Where the store's timestamps come from; the tests inject a fixed clock.
+using StoreClock = std::function<std::chrono::system_clock::time_point()>;
+
+// Timestamps are ISO-8601 UTC with milliseconds, "2019-07-02T08:15:30.125Z", so they sort as
+// text. Parse accepts exactly that form and returns nullopt for anything else.
+std::string FormatTimestamp(std::chrono::system_clock::time_point time);
+std::optional<std::chrono::system_clock::time_point> ParseTimestamp(std::string_view text);
+
 // FNV-1a 64 of `text` as 16 lowercase hex digits: the config_hash the store keeps next to the
 // config text, so two runs can be compared without parsing their configs.
 std::string Fnv1a64Hex(std::string_view text);
@@ -100,9 +135,13 @@ class RunStore {
   static constexpr int kSchemaVersion = 1;                // PRAGMA user_version
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
 
+  // The tables of the schema, in the order docs/schema.md describes them.
+  static const std::vector<std::string>& TableNames();
+
   // Opens (or, in kReadWrite, creates) the store at `path`. Throws StoreError, leaving the file
-  // untouched, if it is not a dca database or was written by a newer schema version.
-  static RunStore Open(const std::filesystem::path& path, Mode mode);
+  // untouched, if it is not a dca database or was written by a newer schema version. Every
+  // timestamp the store writes comes from `clock` (default: the system clock).
+  static RunStore Open(const std::filesystem::path& path, Mode mode, StoreClock clock = {});
 
   RunStore(RunStore&&) noexcept;
   RunStore& operator=(RunStore&&) noexcept;
@@ -136,6 +175,10 @@ class RunStore {
   void PutInfo(const std::string& key, const nlohmann::json& value);
   std::optional<nlohmann::json> Info(const std::string& key) const;
   std::string State() const;
+  // When the file was created, and when anything was last written to it (meta created_at and
+  // updated_at): the master writes at least every few seconds while it plays games.
+  std::string CreatedAt() const;
+  std::string UpdatedAt() const;
 
   // Appends to the event log; `level` is free text such as "info", "warn", "error".
   void LogEvent(std::string_view level, std::string_view message);
@@ -149,11 +192,40 @@ class RunStore {
   std::vector<JobRecord> EnsureJobs(const std::vector<MatchJob>& jobs);
   // Jobs matching the filter, ordered by test, opponent and game, with their attempts.
   std::vector<JobRecord> LoadJobs(const JobFilter& filter) const;
+  // The same jobs one at a time, in two statements whatever their number: for runs with
+  // millions of games, where LoadJobs would hold them all in memory.
+  void ForEachJob(const JobFilter& filter,
+                  const std::function<void(const JobRecord&)>& visit) const;
   // The job with this id, if any.
   std::optional<JobRecord> LoadJob(int64_t id) const;
   void Commit(const JobWrites& writes);
   // Jobs in the given state, all tests.
   int64_t CountJobs(const std::string& state) const;
+  // Jobs by state, of one test or (without `test`) of all of them.
+  JobCounts CountJobsByState(std::optional<int64_t> test = std::nullopt) const;
+  // The lowest and highest test that has jobs, if any has.
+  std::optional<std::pair<int64_t, int64_t>> TestsWithJobs() const;
+  // For each timestamp of `since`, the number of games finished at or after it, in one pass.
+  std::vector<int64_t> CountGamesFinishedSince(const std::vector<std::string>& since) const;
+  // Attempts that ended without a result, by their result ("lost", "runner_error", ...).
+  std::map<std::string, int64_t> CountFailedAttempts() const;
+  // Workers that took a lease at or after `since`, by name.
+  std::vector<WorkerActivity> WorkersActiveSince(const std::string& since) const;
+  // Whether any lease or counted result carries this worker name.
+  bool HasWorker(const std::string& name) const;
+  // Every worker name in the attempts table, sorted.
+  std::vector<std::string> WorkerNames() const;
+
+  // Runs `reads` in one read transaction, so everything it reads comes from the same snapshot
+  // of the file however much the master writes meanwhile (in WAL mode the writer does not wait
+  // for it). Calls may nest; `reads` must not write.
+  void ReadConsistently(const std::function<void()>& reads) const;
+
+  // The raw rows of `table` (one of TableNames()) in primary key order: `header` gets the
+  // column names once, `row` each row's values. For exports that keep every column exactly.
+  void ReadTable(const std::string& table,
+                 const std::function<void(const std::vector<std::string>&)>& header,
+                 const std::function<void(const std::vector<StoredValue>&)>& row) const;
 
  private:
   RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db);

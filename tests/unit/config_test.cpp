@@ -219,7 +219,7 @@ TEST(ConfigTest, RootMustBeAnObject) {
 TEST(ConfigTest, UnknownTopLevelKey) {
   ExpectError(With(Minimal(), "/foo", 1), "foo",
               "unknown key (expected one of: run, design, opponents, evaluation, surrogate, "
-              "search, transport, logging)");
+              "rcss, search, transport, logging)");
 }
 
 TEST(ConfigTest, UnknownNestedKey) {
@@ -293,7 +293,7 @@ TEST(ConfigTest, MissingRequired) {
   ExpectError(Without(Minimal(), "/design/initial"), "design.initial",
               "missing; expected an array of integers");
   ExpectError(Without(Minimal(), "/evaluation/kind"), "evaluation.kind",
-              "missing; expected \"surrogate\" or \"table\"");
+              "missing; expected \"surrogate\", \"table\" or \"rcss\"");
   ExpectError(Without(Minimal(), "/opponents/0/surrogate/goals_against"),
               "opponents[0].surrogate.goals_against", "missing; expected two numbers");
 }
@@ -311,8 +311,161 @@ TEST(ConfigTest, NamesUseASmallAlphabet) {
 }
 
 TEST(ConfigTest, EvaluationKindMustBeKnown) {
-  ExpectError(With(Minimal(), "/evaluation/kind", "rcss"), "evaluation.kind",
-              "expected \"surrogate\" or \"table\", got \"rcss\"");
+  ExpectError(With(Minimal(), "/evaluation/kind", "rcssserver"), "evaluation.kind",
+              "expected \"surrogate\", \"table\" or \"rcss\", got \"rcssserver\"");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Real games: the rcss section
+
+json RcssConfig() {
+  return json::parse(R"({
+    "run": {"name": "real"},
+    "design": {"initial": [11, 2, 3, 10, 9, 6, 4, 5, 7, 8]},
+    "opponents": [{"name": "HELIOS2018"}, {"name": "Cyrus.2021", "weight": 2}],
+    "evaluation": {"kind": "rcss"},
+    "rcss": {
+      "server": {"command": ["rcssserver"],
+                 "parameters": {"server::half_time": 300, "server::nr_extra_halfs": 0,
+                                "server::penalty_shoot_outs": false,
+                                "server::log_date_format": "%Y%m%d%H%M%S-"}},
+      "team": {"name": "dca_team",
+               "command": "/teams/dca/start.sh -h {host} -p {port} -t {team}",
+               "env": {"TEAM_DESIGN": "{design}"}},
+      "opponents": {
+        "HELIOS2018": {"command": ["/teams/helios/start.sh", "-h", "{host}", "-p", "{port}"]},
+        "Cyrus.2021": {"name": "CYRUS", "command": ["/teams/cyrus/start.sh", "{port}"],
+                       "cwd": "/teams/cyrus"}
+      }
+    }
+  })");
+}
+
+TEST(ConfigRcssTest, DefaultsAndTemplatesAsWritten) {
+  const Config config = ParseConfig(RcssConfig(), {});
+  const dca::RcssConfig& rcss = config.rcss;
+  EXPECT_EQ(rcss.server.argv, std::vector<std::string>{"rcssserver"});
+  EXPECT_EQ(rcss.parameters.at("server::half_time"), 300);
+  EXPECT_EQ(rcss.parameters.at("server::penalty_shoot_outs"), false);
+  EXPECT_EQ(rcss.team.name, "dca_team");
+  // A string command is split at whitespace before anything is substituted.
+  EXPECT_EQ(rcss.team.command.argv, (std::vector<std::string>{"/teams/dca/start.sh", "-h", "{host}",
+                                                              "-p", "{port}", "-t", "{team}"}));
+  EXPECT_EQ(rcss.team.command.cwd, "{match_dir}");
+  EXPECT_EQ(rcss.design_delivery, "both");
+  EXPECT_EQ(rcss.opponents.at("HELIOS2018").name, "HELIOS2018");  // the opponent's own name
+  EXPECT_EQ(rcss.opponents.at("Cyrus.2021").name, "CYRUS");
+  EXPECT_EQ(rcss.opponents.at("Cyrus.2021").command.cwd, "/teams/cyrus");
+  EXPECT_EQ(rcss.side, "alternate");
+  EXPECT_EQ(rcss.cores_per_game, 1.5);
+  EXPECT_EQ(rcss.first_port, 20000);
+  EXPECT_EQ(rcss.last_port, 32767);
+  EXPECT_EQ(rcss.isolation, "none");
+  EXPECT_EQ(rcss.game_timeout_s, 600.0);
+  EXPECT_EQ(rcss.keep_logs, "failed");
+  EXPECT_TRUE(rcss.compress_logs);
+
+  // The effective config holds the section in full and parses to itself.
+  const json& effective = config.effective;
+  EXPECT_EQ(effective["rcss"]["team"]["command"][0], "/teams/dca/start.sh");
+  EXPECT_EQ(effective["rcss"]["timeouts"]["connect_s"], 30.0);
+  EXPECT_EQ(ParseConfig(effective, {}).effective, effective);
+}
+
+TEST(ConfigRcssTest, OtherKindsHaveNoRcssSection) {
+  EXPECT_FALSE(ParseConfig(Minimal(), {}).effective.contains("rcss"));
+  ExpectError(With(Minimal(), "/rcss", RcssConfig()["rcss"]), "rcss",
+              "only allowed when evaluation.kind is \"rcss\"");
+  ExpectError(Without(RcssConfig(), "/rcss"), "rcss", "missing; expected an object");
+}
+
+TEST(ConfigRcssTest, PlaceholdersAreCheckedWithTheirPath) {
+  ExpectError(With(RcssConfig(), "/rcss/team/command", json::array({"start.sh", "{prot}"})),
+              "rcss.team.command[1]", "unknown placeholder {prot} (expected one of:");
+  ExpectError(With(RcssConfig(), "/rcss/team/command", "start.sh {port"), "rcss.team.command",
+              "unclosed '{'");
+  ExpectError(With(RcssConfig(), "/rcss/team/command", json::array({"a}"})), "rcss.team.command[0]",
+              "stray '}'");
+  // Only the optimised team gets the design; {design_file} only when a file is written.
+  ExpectError(
+      With(RcssConfig(), "/rcss/opponents/HELIOS2018/command", json::array({"x", "{design}"})),
+      "rcss.opponents.HELIOS2018.command[1]", "unknown placeholder {design}");
+  ExpectError(
+      With(With(RcssConfig(), "/rcss/team/design", "list"), "/rcss/team/env/F", "{design_file}"),
+      "rcss.team.env.F", "unknown placeholder {design_file}");
+  ExpectError(With(RcssConfig(), "/rcss/server/command", json::array({"rcssserver", "{team}"})),
+              "rcss.server.command[1]", "unknown placeholder {team}");
+  ExpectError(With(RcssConfig(), "/rcss/team/cwd", "{nope}"), "rcss.team.cwd",
+              "unknown placeholder {nope}");
+  // Literal braces are written twice.
+  EXPECT_EQ(ParseConfig(With(RcssConfig(), "/rcss/team/env/J", "{{\"a\": {seed}}}"), {})
+                .rcss.team.command.env.at("J"),
+            "{{\"a\": {seed}}}");
+}
+
+TEST(ConfigRcssTest, ExpandPlaceholdersSubstitutesInsideOneArgument) {
+  const std::map<std::string, std::string, std::less<>> values = {{"port", "20003"},
+                                                                  {"design", "11 2 3"}};
+  EXPECT_EQ(ExpandPlaceholders("--port={port}", values), "--port=20003");
+  EXPECT_EQ(ExpandPlaceholders("{design}", values), "11 2 3");
+  EXPECT_EQ(ExpandPlaceholders("{{port}}", values), "{port}");
+  EXPECT_THROW(ExpandPlaceholders("{seed}", values), std::invalid_argument);
+}
+
+TEST(ConfigRcssTest, TeamsAndOpponentsMustMatch) {
+  ExpectError(Without(RcssConfig(), "/rcss/opponents/HELIOS2018"), "rcss.opponents.HELIOS2018",
+              "missing; every opponent needs its team's command");
+  ExpectError(With(RcssConfig(), "/rcss/opponents/Nobody", {{"command", "x"}}),
+              "rcss.opponents.Nobody", "no opponent of that name in opponents");
+  // "Cyrus.2021" holds a '.', which no rcssserver team name may.
+  ExpectError(Without(RcssConfig(), "/rcss/opponents/Cyrus.2021/name"),
+              "rcss.opponents.Cyrus.2021.name", "is no valid rcssserver team name");
+  ExpectError(With(RcssConfig(), "/rcss/team/name", "a_much_too_long_name"), "rcss.team.name",
+              "must be 1..15 characters of [A-Za-z0-9+_-]");
+  ExpectError(With(RcssConfig(), "/rcss/opponents/Cyrus.2021/name", "dca_team"),
+              "rcss.opponents.Cyrus.2021.name", "also rcss.team.name");
+  ExpectError(With(RcssConfig(), "/rcss/team/command", json::array()), "rcss.team.command",
+              "must name a program");
+}
+
+TEST(ConfigRcssTest, TheRunnersParametersAreNotTheConfigs) {
+  ExpectError(With(RcssConfig(), "/rcss/server/parameters/server::port", 6000),
+              "rcss.server.parameters.server::port", "set by the rcss runner for every game");
+  ExpectError(With(RcssConfig(), "/rcss/server/parameters/player::random_seed", 5),
+              "rcss.server.parameters.player::random_seed", "set by the rcss runner");
+  ExpectError(With(RcssConfig(), "/rcss/server/parameters/half_time", 5),
+              "rcss.server.parameters.half_time", "expected a parameter name module::name");
+  ExpectError(With(RcssConfig(), "/rcss/server/parameters/server::half_time", json::array()),
+              "rcss.server.parameters.server::half_time", "a number, a boolean or a string");
+  ExpectError(With(RcssConfig(), "/rcss/team/env/DCA_DESIGN", "x"), "rcss.team.env.DCA_DESIGN",
+              "set by the rcss runner");
+}
+
+TEST(ConfigRcssTest, SidesPortsAndPolicies) {
+  ExpectError(With(RcssConfig(), "/rcss/side", "left"), "rcss.side",
+              "needs evaluation.alternate_sides false");
+  const Config right = ParseConfig(
+      With(With(RcssConfig(), "/rcss/side", "right"), "/evaluation/alternate_sides", false), {});
+  EXPECT_EQ(right.rcss.side, "right");
+  ExpectError(With(RcssConfig(), "/rcss/side", "middle"), "rcss.side", "expected one of");
+  ExpectError(With(RcssConfig(), "/rcss/ports", {{"first", 20000}, {"last", 20001}}),
+              "rcss.ports.last", "must hold at least 3 ports");
+  ExpectError(With(RcssConfig(), "/rcss/ports", {{"first", 80}}), "rcss.ports.first",
+              "must be between 1024 and 65535");
+  ExpectError(With(RcssConfig(), "/rcss/logs", {{"keep", "some"}}), "rcss.logs.keep",
+              "expected one of \"none\", \"failed\", \"all\"");
+  ExpectError(With(RcssConfig(), "/rcss/isolation", "docker"), "rcss.isolation", "expected one of");
+  ExpectError(With(RcssConfig(), "/rcss/timeouts/game_s", 0), "rcss.timeouts.game_s",
+              "must be > 0");
+  ExpectError(With(RcssConfig(), "/rcss/cores", 2), "rcss.cores", "unknown key");
+}
+
+TEST(ConfigRcssTest, ExampleConfigsParse) {
+  for (const char* name : {"rcss-helios.json", "rcss-short.json"}) {
+    const fs::path file = fs::path(DCA_SOURCE_DIR) / "configs" / name;
+    const Config config = LoadConfig(file);
+    EXPECT_EQ(config.evaluation_kind, "rcss") << name;
+  }
 }
 
 TEST(ConfigTest, BadLogLevel) {

@@ -2,11 +2,18 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstring>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "master/query/matches.h"
+#include "master/query/text.h"
 
 namespace dca {
 namespace {
@@ -291,6 +298,120 @@ TEST(ParseFormatTest, NamesTheChoicesWhenWrong) {
   EXPECT_EQ(ParseFormatError("CSV", {Format::kCsv, Format::kJson}),
             "--format: expected one of csv, json, got 'CSV'");
   EXPECT_EQ(ParseFormatError("", {Format::kTable}), "--format: expected one of table, got ''");
+}
+
+TEST(TextTest, HumanDurations) {
+  using Seconds = std::chrono::duration<double>;
+  EXPECT_EQ(HumanDuration(Seconds(0.4)), "0s");
+  EXPECT_EQ(HumanDuration(Seconds(-5)), "0s");
+  EXPECT_EQ(HumanDuration(Seconds(45)), "45s");
+  EXPECT_EQ(HumanDuration(Seconds(59.7)), "1m 00s");
+  EXPECT_EQ(HumanDuration(Seconds(725)), "12m 05s");
+  EXPECT_EQ(HumanDuration(Seconds(3 * 3600 + 7 * 60 + 20)), "3h 07m");
+  EXPECT_EQ(HumanDuration(Seconds(2 * 86400 + 4 * 3600)), "2d 04h");
+}
+
+TEST(TextTest, AlignedColumnsMeasureFirstThenWrite) {
+  AlignedColumns table({{"name", false}, {"n", true}, {"note", false}});
+  table.Measure({"alpha", "1", ""});
+  table.Measure({"b", "12345", "x"});
+  EXPECT_EQ(table.Header(), "name       n  note\n");
+  EXPECT_EQ(table.Line({"alpha", "1", ""}), "alpha      1\n");  // no trailing blanks
+  EXPECT_EQ(table.Line({"b", "12345", "x"}), "b      12345  x\n");
+  EXPECT_EQ(AlignedTable({{"a", true}}, {{"10"}, {"2"}}), " a\n10\n 2\n");
+}
+
+TEST(TextTest, CellsAndFields) {
+  EXPECT_EQ(OneLine("a\nb\r\nc\td"), "a b  c d");
+  EXPECT_EQ(CsvLine({"a", "b,c", "d\"e", "", "f\ng"}), "a,\"b,c\",\"d\"\"e\",,\"f\ng\"\n");
+  EXPECT_EQ(MarkdownLine({"a|b", ""}), "| a\\|b |  |\n");
+  EXPECT_EQ(Shortest(0.1 + 0.2), "0.30000000000000004");
+  EXPECT_EQ(Shortest(600.0), "600");
+  EXPECT_EQ(Shortest(std::optional<double>()), "");
+  EXPECT_EQ(Fixed(598.25, 1), "598.2");  // the nearest double is 598.25 exactly: to even
+}
+
+TEST(TextTest, JsonArraysStayValidWithInvalidUtf8) {
+  std::ostringstream out;
+  JsonArrayWriter writer(out);
+  writer.Add({{"worker", std::string("w\xff")}});
+  writer.Add({{"n", 1}});
+  writer.Finish();
+  EXPECT_EQ(out.str(), "[\n  {\"worker\":\"w\xEF\xBF\xBD\"},\n  {\"n\":1}\n]\n");
+  EXPECT_NO_THROW(nlohmann::json::parse(out.str()));
+  EXPECT_EQ(JsonLines(nlohmann::ordered_json::array()), "[]\n");
+}
+
+JobRecord DoneJob() {
+  JobRecord job;
+  job.id = 7;
+  job.match.test = 3;
+  job.match.opponent = 1;
+  job.match.game_index = 4;
+  job.match.seed = 4294967295u;
+  job.match.side = Side::kRight;
+  job.state = "done";
+  job.attempts = 2;
+  job.outcome = GameOutcome{2, 5, 0.1 + 0.2};
+  job.worker = "node\n7";
+  job.finished_at = "2019-07-02T08:15:30.125Z";
+  job.last_failure = AttemptRecord{7, 1, "w2", "runner_error", "two\nlines"};
+  return job;
+}
+
+std::string Matches(const std::vector<JobRecord>& jobs, Format format) {
+  std::ostringstream out;
+  WriteMatches(
+      [&](const std::function<void(const JobRecord&)>& visit) {
+        for (const JobRecord& job : jobs) {
+          visit(job);
+        }
+      },
+      {"HELIOS2018"}, format, out);
+  return out.str();
+}
+
+TEST(MatchesTest, ProgramsGetValuesExactlyPeopleGetOneTidyLine) {
+  const std::vector<JobRecord> jobs = {DoneJob()};
+  EXPECT_EQ(Matches(jobs, Format::kCsv),
+            "job,test,opponent,game,seed,side,worker,attempts,status,goals_for,goals_against,"
+            "goal_diff,duration_s,finished_at,failure,failure_detail\n"
+            "7,3,#1,4,4294967295,right,\"node\n7\",2,done,2,5,-3,0.30000000000000004,"
+            "2019-07-02T08:15:30.125Z,runner_error,\"two\nlines\"\n");
+  EXPECT_EQ(Matches(jobs, Format::kJson),
+            "[\n  {\"job\":7,\"test\":3,\"opponent\":\"#1\",\"game\":4,\"seed\":4294967295,"
+            "\"side\":\"right\",\"worker\":\"node\\n7\",\"attempts\":2,\"status\":\"done\","
+            "\"goals_for\":2,\"goals_against\":5,\"goal_diff\":-3,"
+            "\"duration_s\":0.30000000000000004,\"finished_at\":\"2019-07-02T08:15:30.125Z\","
+            "\"failure\":\"runner_error\",\"failure_detail\":\"two\\nlines\"}\n]\n");
+  EXPECT_EQ(Matches(jobs, Format::kTable),
+            "job  test  opponent  game        seed  side   worker  attempts  status  for  against  "
+            "diff  duration_s  finished_at           last_failure\n"
+            "  7     3  #1           4  4294967295  right  node 7         2  done      2        5  "
+            "  -3         0.3  2019-07-02T08:15:30Z  runner_error: two lines\n");
+  EXPECT_EQ(Matches({}, Format::kTable),
+            "job  test  opponent  game  seed  side  worker  attempts  status  for  against  diff  "
+            "duration_s  finished_at  last_failure\n");
+  EXPECT_EQ(Matches({}, Format::kMarkdown),
+            "| job | test | opponent | game | seed | side | worker | attempts | status | for | "
+            "against | diff | duration_s | finished_at | last_failure |\n"
+            "|---:|---:|:---|---:|---:|:---|:---|---:|:---|---:|---:|---:|---:|:---|:---|\n");
+  EXPECT_THROW(Matches(jobs, Format::kDot), std::invalid_argument);
+}
+
+TEST(MatchesTest, FailureReasonsReadAsOneSentence) {
+  EXPECT_EQ(FailureReason({1, 1, "w", "lost", "lost: worker w went silent"}),
+            "lost: worker w went silent");
+  EXPECT_EQ(FailureReason({1, 1, "w", "runner_error", "player 7 died"}),
+            "runner_error: player 7 died");
+  EXPECT_EQ(FailureReason({1, 1, "w", "timeout", ""}), "timeout");
+}
+
+TEST(MatchesTest, OpponentNamesComeFromTheStoredConfig) {
+  EXPECT_EQ(OpponentNames(nlohmann::json::parse(
+                R"({"opponents": [{"name": "HELIOS2018"}, {"weight": 1}, {"name": "MT2018"}]})")),
+            (std::vector<std::string>{"HELIOS2018", "", "MT2018"}));
+  EXPECT_TRUE(OpponentNames(nlohmann::json::object()).empty());
 }
 
 }  // namespace

@@ -4,16 +4,21 @@
 #include <sqlite3.h>
 #include <stdlib.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <map>
+#include <memory>
 #include <optional>
 #include <regex>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <variant>
 #include <vector>
 
 namespace dca {
@@ -519,6 +524,352 @@ TEST_F(RunStoreTest, IsMovable) {
 TEST_F(RunStoreTest, FailsInADirectoryThatDoesNotExistCreatingNothing) {
   EXPECT_THROW(RunStore::Open(dir_ / "missing" / "run.db", Mode::kReadWrite), StoreError);
   EXPECT_TRUE(DirectoryListing().empty());
+}
+
+// A clock the test moves: 2019-07-02 at the given time of day.
+class FakeClock {
+ public:
+  FakeClock() : time_(std::make_shared<std::chrono::system_clock::time_point>()) {
+    Set("08:00:00.000");
+  }
+  void Set(const std::string& time_of_day) {
+    *time_ = *ParseTimestamp("2019-07-02T" + time_of_day + "Z");
+  }
+  StoreClock clock() const {
+    return [time = time_] { return *time; };
+  }
+
+ private:
+  std::shared_ptr<std::chrono::system_clock::time_point> time_;
+};
+
+MatchJob Job(int64_t test, int opponent, int game) {
+  MatchJob job;
+  job.test = test;
+  job.opponent = opponent;
+  job.game_index = game;
+  job.seed = static_cast<uint64_t>(1000 + 10 * opponent + game);
+  job.side = game % 2 == 1 ? Side::kRight : Side::kLeft;
+  job.design = DesignPoint({2, 3, 4});
+  return job;
+}
+
+// Two tests of two opponents and two games each: jobs 1..8.
+std::vector<MatchJob> TwoTests() {
+  std::vector<MatchJob> jobs;
+  for (int test = 0; test < 2; ++test) {
+    for (int opponent = 0; opponent < 2; ++opponent) {
+      for (int game = 0; game < 2; ++game) {
+        jobs.push_back(Job(test, opponent, game));
+      }
+    }
+  }
+  return jobs;
+}
+
+void Lease(RunStore& store, int64_t job, int attempt, const std::string& worker) {
+  JobWrites writes;
+  writes.leased.push_back({job, attempt, worker, "", ""});
+  store.Commit(writes);
+}
+
+void End(RunStore& store, int64_t job, int attempt, const std::string& worker,
+         const std::string& result, const std::string& detail) {
+  JobWrites writes;
+  writes.ended.push_back({job, attempt, worker, result, detail});
+  store.Commit(writes);
+}
+
+void Done(RunStore& store, int64_t job, int attempt, const std::string& worker, int goals_for,
+          int goals_against) {
+  JobWrites writes;
+  writes.ended.push_back({job, attempt, worker, "ok", ""});
+  writes.done.push_back({job, attempt, worker, {goals_for, goals_against, 600.25}});
+  store.Commit(writes);
+}
+
+JobFilter Filter(std::optional<int64_t> test, std::optional<int> opponent = {},
+                 std::optional<std::string> state = {}, std::optional<std::string> worker = {}) {
+  JobFilter filter;
+  filter.test = test;
+  filter.opponent = opponent;
+  filter.state = std::move(state);
+  filter.worker = std::move(worker);
+  return filter;
+}
+
+std::vector<int64_t> Ids(const std::vector<JobRecord>& jobs) {
+  std::vector<int64_t> ids;
+  for (const JobRecord& job : jobs) {
+    ids.push_back(job.id);
+  }
+  return ids;
+}
+
+TEST(TimestampTest, FormatsAndParsesIsoUtcWithMilliseconds) {
+  using std::chrono::milliseconds;
+  const std::chrono::system_clock::time_point epoch{};
+  EXPECT_EQ(FormatTimestamp(epoch), "1970-01-01T00:00:00.000Z");
+  const auto time = epoch + milliseconds(1562055330125);  // 2019-07-02T08:15:30.125Z
+  EXPECT_EQ(FormatTimestamp(time), "2019-07-02T08:15:30.125Z");
+  EXPECT_EQ(ParseTimestamp("2019-07-02T08:15:30.125Z"), time);
+  EXPECT_EQ(FormatTimestamp(*ParseTimestamp("2024-02-29T23:59:59.999Z")),
+            "2024-02-29T23:59:59.999Z");
+  // Sub-millisecond parts are cut, never rounded up into the next second.
+  EXPECT_EQ(FormatTimestamp(time + std::chrono::microseconds(999)), "2019-07-02T08:15:30.125Z");
+  for (const char* bad :
+       {"", "2019-07-02T08:15:30Z", "2019-07-02T08:15:30.125", "2019-13-02T08:15:30.125Z",
+        "2019-02-30T08:15:30.125Z", "2019-07-02T24:00:00.000Z", "2019-07-02 08:15:30.125Z",
+        "2019-07-02T08:15:3x.125Z"}) {
+    EXPECT_FALSE(ParseTimestamp(bad).has_value()) << bad;
+  }
+}
+
+TEST_F(RunStoreTest, EveryTimestampComesFromTheInjectedClock) {
+  FakeClock clock;
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite, clock.clock());
+  EXPECT_EQ(store.CreatedAt(), "2019-07-02T08:00:00.000Z");
+  EXPECT_EQ(store.UpdatedAt(), "2019-07-02T08:00:00.000Z");
+  clock.Set("08:01:00.000");
+  store.SaveTest(FixtureTests()[0]);
+  EXPECT_EQ(store.UpdatedAt(), "2019-07-02T08:01:00.000Z");
+  clock.Set("08:02:00.000");
+  store.LogEvent("info", "x");
+  EXPECT_EQ(store.LoadEvents()[0].at, "2019-07-02T08:02:00.000Z");
+  clock.Set("08:03:00.000");
+  store.EnsureJobs({Job(0, 0, 0)});
+  Lease(store, 1, 1, "w1");
+  EXPECT_EQ(store.UpdatedAt(), "2019-07-02T08:03:00.000Z");  // games count as updates
+  clock.Set("08:04:00.000");
+  Done(store, 1, 1, "w1", 1, 0);
+  EXPECT_EQ(store.LoadJob(1)->finished_at, "2019-07-02T08:04:00.000Z");
+  clock.Set("08:05:00.000");
+  store.PutInfo("progress", {{"test", 0}});
+  EXPECT_EQ(store.UpdatedAt(), "2019-07-02T08:05:00.000Z");  // so is the master's progress
+  EXPECT_EQ(store.CreatedAt(), "2019-07-02T08:00:00.000Z");
+
+  std::vector<std::string> attempt;
+  store.ReadTable(
+      "attempts", [](const std::vector<std::string>&) {},
+      [&](const std::vector<StoredValue>& row) {
+        attempt = {std::get<std::string>(row[3]), std::get<std::string>(row[4])};
+      });
+  EXPECT_EQ(attempt,
+            (std::vector<std::string>{"2019-07-02T08:03:00.000Z", "2019-07-02T08:04:00.000Z"}));
+}
+
+TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  store.EnsureJobs(TwoTests());
+  // Attempts in an order unlike the jobs', as a broker writes them.
+  Lease(store, 8, 1, "w2");
+  Lease(store, 1, 1, "w1");
+  End(store, 8, 1, "w2", "lost", "lost: worker w2 went silent");
+  Lease(store, 8, 2, "w1");
+  End(store, 8, 2, "w1", "abandoned", "abandoned: worker stopping");
+  Lease(store, 8, 3, "w3");
+  End(store, 8, 3, "w3", "runner_error", "player 7 died");
+  Lease(store, 8, 4, "w1");
+  Done(store, 8, 4, "w1", 3, 1);
+  Done(store, 1, 1, "w1", 0, 2);
+  Lease(store, 5, 1, "w3");
+  End(store, 5, 1, "w3", "timeout", "timeout: killed");
+  {
+    JobWrites writes;
+    writes.failed.push_back(5);
+    store.Commit(writes);
+  }
+  Lease(store, 6, 1, "w2");  // still out
+
+  const std::vector<JobRecord> jobs = store.LoadJobs({});
+  ASSERT_EQ(Ids(jobs), (std::vector<int64_t>{1, 2, 3, 4, 5, 6, 7, 8}));
+  for (const JobRecord& job : jobs) {
+    SCOPED_TRACE("job " + std::to_string(job.id));
+    const std::optional<JobRecord> one = store.LoadJob(job.id);
+    ASSERT_TRUE(one.has_value());
+    EXPECT_EQ(job.attempts, one->attempts);
+    EXPECT_EQ(job.failures, one->failures);
+    EXPECT_EQ(job.leased_to, one->leased_to);
+    EXPECT_EQ(job.state, one->state);
+    EXPECT_EQ(job.finished_at, one->finished_at);
+    EXPECT_EQ(job.last_failure.has_value(), one->last_failure.has_value());
+  }
+  const JobRecord& eight = jobs[7];
+  EXPECT_EQ(eight.state, "done");
+  EXPECT_EQ(eight.worker, "w1");
+  EXPECT_EQ(eight.attempts, 4);
+  EXPECT_EQ(eight.failures, 2);  // lost and runner_error; abandoned does not count
+  EXPECT_EQ(eight.leased_to,
+            (std::map<int, std::string>{{1, "w2"}, {2, "w1"}, {3, "w3"}, {4, "w1"}}));
+  ASSERT_TRUE(eight.last_failure.has_value());
+  EXPECT_EQ(eight.last_failure->attempt, 3);
+  EXPECT_EQ(eight.last_failure->worker, "w3");
+  EXPECT_EQ(eight.last_failure->result, "runner_error");
+  EXPECT_EQ(eight.last_failure->detail, "player 7 died");
+  ASSERT_TRUE(eight.outcome.has_value());
+  EXPECT_EQ(eight.outcome->goals_for, 3);
+  EXPECT_EQ(eight.outcome->duration_s, 600.25);
+  EXPECT_EQ(jobs[4].state, "failed");
+  EXPECT_EQ(jobs[4].last_failure->result, "timeout");
+  EXPECT_EQ(jobs[5].attempts, 1);
+  EXPECT_FALSE(jobs[5].last_failure.has_value());
+  EXPECT_EQ(jobs[5].leased_to, (std::map<int, std::string>{{1, "w2"}}));
+  EXPECT_EQ(jobs[1].attempts, 0);
+  EXPECT_TRUE(jobs[1].finished_at.empty());
+
+  // Filters, alone and together; the attempts stay with their jobs.
+  EXPECT_EQ(Ids(store.LoadJobs(Filter(1))), (std::vector<int64_t>{5, 6, 7, 8}));
+  EXPECT_EQ(Ids(store.LoadJobs(Filter({}, 1))), (std::vector<int64_t>{3, 4, 7, 8}));
+  EXPECT_EQ(Ids(store.LoadJobs(Filter({}, {}, "done"))), (std::vector<int64_t>{1, 8}));
+  EXPECT_EQ(Ids(store.LoadJobs(Filter({}, {}, {}, "w1"))), (std::vector<int64_t>{1, 8}));
+  const std::vector<JobRecord> filtered = store.LoadJobs(Filter(1, 1, "done", "w1"));
+  ASSERT_EQ(Ids(filtered), (std::vector<int64_t>{8}));
+  EXPECT_EQ(filtered[0].leased_to.size(), 4u);
+  EXPECT_TRUE(store.LoadJobs(Filter(7)).empty());
+
+  // ForEachJob yields the same, one at a time.
+  std::vector<int64_t> visited;
+  store.ForEachJob(Filter({}, 0), [&](const JobRecord& job) { visited.push_back(job.id); });
+  EXPECT_EQ(visited, (std::vector<int64_t>{1, 2, 5, 6}));
+}
+
+TEST_F(RunStoreTest, CountsForStatus) {
+  FakeClock clock;
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite, clock.clock());
+  EXPECT_FALSE(store.TestsWithJobs().has_value());
+  EXPECT_EQ(store.CountJobsByState().total, 0);
+  EXPECT_TRUE(store.WorkerNames().empty());
+  store.EnsureJobs(TwoTests());
+  clock.Set("08:10:00.000");
+  Lease(store, 1, 1, "w1");
+  Lease(store, 2, 1, "w2");
+  Lease(store, 5, 1, "w2");
+  clock.Set("08:20:00.000");
+  Done(store, 1, 1, "w1", 1, 0);
+  End(store, 2, 1, "w2", "lost", "lost: worker w2 went silent");
+  End(store, 5, 1, "w2", "lost", "lost: worker w2 went silent");
+  Lease(store, 2, 2, "w1");
+  clock.Set("08:29:00.000");
+  Done(store, 2, 2, "w1", 0, 0);
+  Lease(store, 5, 2, "w3");
+  End(store, 5, 2, "w3", "runner_error", "x");
+  {
+    JobWrites writes;
+    writes.failed.push_back(5);
+    store.Commit(writes);
+  }
+
+  const JobCounts all = store.CountJobsByState();
+  EXPECT_EQ(all.total, 8);
+  EXPECT_EQ(all.done, 2);
+  EXPECT_EQ(all.failed, 1);
+  EXPECT_EQ(all.queued(), 5);
+  const JobCounts second = store.CountJobsByState(1);
+  EXPECT_EQ(second.total, 4);
+  EXPECT_EQ(second.done, 0);
+  EXPECT_EQ(second.failed, 1);
+  EXPECT_EQ(store.CountJobsByState(9).total, 0);
+  EXPECT_EQ(store.TestsWithJobs(), std::make_pair(int64_t{0}, int64_t{1}));
+  EXPECT_EQ(store.CountGamesFinishedSince({"2019-07-02T08:29:00.000Z", "2019-07-02T08:20:00.000Z",
+                                           "2019-07-02T08:29:00.001Z"}),
+            (std::vector<int64_t>{1, 2, 0}));
+  EXPECT_EQ(store.CountFailedAttempts(),
+            (std::map<std::string, int64_t>{{"lost", 2}, {"runner_error", 1}}));
+
+  const std::vector<WorkerActivity> active = store.WorkersActiveSince("2019-07-02T08:20:00.000Z");
+  ASSERT_EQ(active.size(), 2u);
+  EXPECT_EQ(active[0].worker, "w1");
+  EXPECT_EQ(active[0].leases, 1);
+  EXPECT_EQ(active[0].games, 2);  // both its results were stored since
+  EXPECT_EQ(active[0].games_total, 2);
+  EXPECT_EQ(active[0].last_leased_at, "2019-07-02T08:20:00.000Z");
+  EXPECT_EQ(active[1].worker, "w3");
+  EXPECT_EQ(active[1].games, 0);
+  EXPECT_EQ(store.WorkersActiveSince("2019-07-02T08:29:00.001Z").size(), 0u);
+
+  EXPECT_TRUE(store.HasWorker("w2"));  // leased, never counted
+  EXPECT_FALSE(store.HasWorker("w4"));
+  EXPECT_EQ(store.WorkerNames(), (std::vector<std::string>{"w1", "w2", "w3"}));
+}
+
+TEST_F(RunStoreTest, ReadTableGivesEveryColumnAsStored) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  store.SaveTest(FixtureTests()[2]);
+  store.SaveTest(FixtureTests()[0]);
+  std::vector<std::string> columns;
+  std::vector<std::vector<StoredValue>> rows;
+  store.ReadTable(
+      "tests", [&](const std::vector<std::string>& names) { columns = names; },
+      [&](const std::vector<StoredValue>& row) { rows.push_back(row); });
+  EXPECT_EQ(columns, (std::vector<std::string>{"test", "phase", "assignment", "games", "goal_diff",
+                                               "std_error", "points", "temperature", "acceptance",
+                                               "mark", "note", "recorded_at"}));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(std::get<int64_t>(rows[0][0]), 0);  // primary key order
+  EXPECT_TRUE(std::holds_alternative<std::monostate>(rows[0][7]));
+  EXPECT_EQ(std::get<double>(rows[0][4]), -4.17144);
+  EXPECT_EQ(std::get<double>(rows[1][5]), std::numeric_limits<double>::denorm_min());
+  EXPECT_EQ(std::get<std::string>(rows[1][2]), "2 5 3 4 7 8 6 10 11 9");
+  EXPECT_EQ(std::get<double>(rows[1][7]), 0.07);
+
+  for (const std::string& table : RunStore::TableNames()) {
+    bool header = false;
+    store.ReadTable(
+        table, [&](const std::vector<std::string>& names) { header = !names.empty(); },
+        [](const std::vector<StoredValue>&) {});
+    EXPECT_TRUE(header) << table;
+  }
+  EXPECT_THROW(store.ReadTable(
+                   "sqlite_master", [](const std::vector<std::string>&) {},
+                   [](const std::vector<StoredValue>&) {}),
+               std::invalid_argument);
+}
+
+TEST_F(RunStoreTest, ReadConsistentlyReadsOneSnapshotWithoutHoldingTheWriterUp) {
+  RunStore writer = RunStore::Open(db_path_, Mode::kReadWrite);
+  writer.SaveTest(FixtureTests()[0]);
+  const RunStore reader = RunStore::Open(db_path_, Mode::kReadOnly);
+  reader.ReadConsistently([&] {
+    EXPECT_EQ(reader.LoadTests().size(), 1u);
+    writer.SaveTest(FixtureTests()[1]);  // does not wait for the reader
+    writer.EnsureJobs({Job(3, 0, 0)});
+    EXPECT_EQ(reader.LoadTests().size(), 1u);
+    reader.ReadConsistently([&] { EXPECT_EQ(reader.CountJobsByState().total, 0); });  // nests
+    EXPECT_TRUE(reader.LoadJobs({}).empty());
+  });
+  EXPECT_EQ(reader.LoadTests().size(), 2u);
+  EXPECT_EQ(reader.LoadJobs({}).size(), 1u);
+  // An exception inside ends the snapshot too.
+  EXPECT_THROW(reader.ReadConsistently([] { throw std::runtime_error("x"); }), std::runtime_error);
+  writer.SaveTest(FixtureTests()[2]);
+  EXPECT_EQ(reader.LoadTests().size(), 3u);
+}
+
+TEST_F(RunStoreTest, ReadOnlyQueriesOfAClosedRunCreateNoSideFiles) {
+  {
+    RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+    store.EnsureJobs(TwoTests());
+    Lease(store, 1, 1, "w1");
+    Done(store, 1, 1, "w1", 1, 1);
+    store.PutInfo("progress", {{"test", 0}});
+  }
+  const std::string bytes = ReadBytes(db_path_);
+  {
+    RunStore store = RunStore::Open(db_path_, Mode::kReadOnly);
+    store.ReadConsistently([&] {
+      EXPECT_EQ(store.LoadJobs({}).size(), 8u);
+      EXPECT_EQ(store.CountJobsByState().done, 1);
+      EXPECT_EQ(store.CountGamesFinishedSince({""}), std::vector<int64_t>{1});
+      EXPECT_EQ(store.CountFailedAttempts().size(), 0u);
+      EXPECT_EQ(store.WorkersActiveSince("").size(), 1u);
+      store.ReadTable(
+          "jobs", [](const std::vector<std::string>&) {}, [](const std::vector<StoredValue>&) {});
+    });
+    EXPECT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+    EXPECT_THROW(store.PutInfo("progress", {}), StoreError);
+  }
+  EXPECT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+  EXPECT_EQ(ReadBytes(db_path_), bytes);
 }
 
 TEST(Fnv1a64HexTest, MatchesTheReferenceVectors) {

@@ -1,0 +1,4 @@
+# Test doubles for the rcss runner's tests (tests/rcss): rcssserver at the process and protocol
+# level, and a team of minimal players that also plays real rcssserver games.
+add_executable(fake_rcssserver fake_rcssserver.cpp)
+add_executable(fake_team fake_team.cpp)

@@ -1,0 +1,109 @@
+// Two dca-worker processes with 4 slots each on one machine play 40 fast fake games for one
+// master: no two games ever share a port (no game fails, and no server ever found its ports
+// taken), and no process of any game is left.
+#include <chrono>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "common/config.h"
+#include "common/random.h"
+#include "common/wire/messages.h"
+#include "tests/rcss/rcss_test_support.h"
+#include "tests/worker/child_process.h"
+#include "tests/worker/fake_master.h"
+
+namespace dca {
+namespace {
+
+using std::chrono::milliseconds;
+
+TEST(RcssWorkersTest, TwoWorkersOfFourSlotsPlayFortyGamesWithoutAClash) {
+  testing::ScratchDir dir;
+  const std::string tag = testing::UniqueTag();
+  nlohmann::json doc = testing::FakeRcssConfig(dir.path(), tag);
+  // A narrow range, so that eight games at once really compete for the blocks.
+  doc["rcss"]["ports"] = {{"first", 23000}, {"last", 23029}};
+  const Config config = ParseConfig(doc, dir.path());
+  const nlohmann::json runner = {
+      {"kind", "rcss"}, {"cores_per_game", 1.5}, {"config", config.effective}};
+
+  testing::FakeMaster master;
+  std::vector<std::unique_ptr<testing::ChildProcess>> workers;
+  for (int w = 0; w < 2; ++w) {
+    workers.push_back(std::make_unique<testing::ChildProcess>(
+        DCA_WORKER_BINARY,
+        std::vector<std::string>{"--connect", master.endpoint(), "--slots", "4", "--name",
+                                 "w" + std::to_string(w), "--log-level", "info"},
+        dir.path() + "/worker" + std::to_string(w) + ".log"));
+  }
+  std::map<std::string, int> credit;  // routing id -> slots free
+  constexpr int kGames = 40;
+  int next = 0;
+  std::map<int64_t, wire::Result> results;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  const auto started = std::chrono::steady_clock::now();
+  while (static_cast<int>(results.size()) < kGames && std::chrono::steady_clock::now() < deadline) {
+    for (auto& worker : workers) {
+      ASSERT_TRUE(worker->Running()) << "a worker exited:\n" << worker->Log();
+    }
+    const std::optional<testing::FromWorker> got = master.Receive(milliseconds(500));
+    if (!got) {
+      continue;
+    }
+    if (std::holds_alternative<wire::Hello>(got->message)) {
+      master.KeepAlive(got->id);
+      master.Send(got->id, wire::Welcome{wire::kProtocolVersion, "rcss-test", runner, 100, 50});
+    } else if (const auto* ready = std::get_if<wire::Ready>(&got->message)) {
+      credit[got->id] = ready->slots;
+    } else if (const auto* result = std::get_if<wire::Result>(&got->message)) {
+      results[result->job] = *result;
+      ++credit[got->id];
+      master.Send(got->id, wire::Ack{{result->job}});
+    }
+    for (auto& [id, slots] : credit) {
+      while (slots > 0 && next < kGames) {
+        wire::Job job;
+        job.job = next;
+        job.attempt = 1;
+        job.match.test = 1;
+        job.match.opponent = 0;
+        job.match.game_index = next;
+        job.match.seed = GameSeed(config.seed, 0, next);
+        job.match.side = next % 2 == 0 ? Side::kLeft : Side::kRight;
+        job.match.design = config.initial;
+        master.Send(id, job);
+        --slots;
+        ++next;
+      }
+    }
+  }
+  ASSERT_EQ(static_cast<int>(results.size()), kGames);
+  EXPECT_EQ(credit.size(), 2U);  // both workers played
+  std::cout << kGames << " games in "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()
+            << " s\n";
+  for (const auto& [id, result] : results) {
+    ASSERT_TRUE(result.outcome) << "job " << id << ": " << result.failure->kind << ": "
+                                << result.failure->detail;
+    const uint64_t seed = GameSeed(config.seed, 0, static_cast<int>(id));
+    const bool left = id % 2 == 0;
+    EXPECT_EQ(result.outcome->goals_for,
+              left ? testing::FakeLeftGoals(seed) : testing::FakeRightGoals(seed));
+  }
+  for (auto& [id, slots] : credit) {
+    master.Send(id, wire::Stop{"done"});
+  }
+  for (auto& worker : workers) {
+    EXPECT_EQ(worker->Wait(milliseconds(10000)), 0);
+    EXPECT_EQ(worker->Log().find("trying other ports"), std::string::npos) << worker->Log();
+  }
+  EXPECT_TRUE(testing::ProcessesTagged(tag).empty());
+}
+
+}  // namespace
+}  // namespace dca

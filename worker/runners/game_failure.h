@@ -1,0 +1,31 @@
+// A game that could not be played, with the class of its failure. The slot pool reports it as
+// result.failure {kind, detail}; the master retries it up to transport.max_attempts, except
+// kBadServerParameter, which stops the run (the config is wrong; retrying cannot help).
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace dca::worker {
+
+namespace failure {
+inline constexpr const char* kServerFailedToStart = "server_failed_to_start";
+inline constexpr const char* kBadServerParameter = "bad_server_parameter";
+inline constexpr const char* kTeamNotConnected = "team_not_connected";
+inline constexpr const char* kPlayerDisconnected = "player_disconnected";
+inline constexpr const char* kTimeout = "timeout";
+inline constexpr const char* kServerCrashed = "server_crashed";
+inline constexpr const char* kUnparseable = "unparseable";
+}  // namespace failure
+
+class GameFailure : public std::runtime_error {
+ public:
+  GameFailure(std::string kind, const std::string& detail)
+      : std::runtime_error(detail), kind_(std::move(kind)) {}
+  const std::string& kind() const { return kind_; }
+
+ private:
+  std::string kind_;
+};
+
+}  // namespace dca::worker
