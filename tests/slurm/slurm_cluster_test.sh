@@ -1,0 +1,253 @@
+#!/usr/bin/env bash
+# slurm/dca.sbatch on a real one-node Slurm cluster (scripts/slurm-test-cluster.sh sets it up):
+#
+#  1. resubmit mode: submit, send the time-limit signal (USR1 to the batch shell) once a few
+#     tests are stored, check that the job stopped the master cleanly and submitted its
+#     successor, and that the successor finished the run;
+#  2. requeue mode with the database staged to node-local storage and the link of a multi-node
+#     allocation (every interface, CURVE keys): the same, with `scontrol requeue` and the file
+#     copied back and forth;
+#  3. a finished run submitted again says so, exits 0 and submits nothing;
+#  4. workers that cannot play make the job stop the master and fail, submitting nothing;
+#
+# and that both runs give exactly the per-test table (`dca-master tests --format csv`) of an
+# uninterrupted --in-process run of the same config.
+#
+# Usage: slurm_cluster_test.sh DCA_MASTER DCA_WORKER SOURCE_DIR WORK_DIR
+# Exit codes: 0 passed, 1 failed, 77 skipped (no usable Slurm here; the reason is printed).
+set -euo pipefail
+
+master=$(realpath "$1")
+worker=$(realpath "$2")
+src=$(realpath "$3")
+work=$(realpath "$4")/slurm-cluster-test
+config=$src/tests/slurm/slurm-demo.json
+script=$src/slurm/dca.sbatch
+name="dca-test-$$"
+t0=$(date +%s)
+
+skip() {
+  echo "SKIP: $*"
+  exit 77
+}
+say() { echo "[slurm test +$(($(date +%s) - t0))s] $*"; }
+
+# --- is there a cluster? A root run with the packages installed brings it up (idempotent, about
+# a second when it is up already); anything else is a skip with the reason.
+for tool in sbatch squeue scontrol scancel sinfo; do
+  command -v "$tool" >/dev/null || skip "no $tool: run scripts/slurm-test-cluster.sh as root to install and start a test cluster"
+done
+# A node that is up: idle, or running jobs (of another run of this test, say).
+node_up() { sinfo -h -o %t 2>/dev/null | grep -qE '^(idle|mix|alloc|comp)'; }
+if ! node_up; then
+  if [ "$(id -u)" -eq 0 ] && command -v slurmctld >/dev/null && [ -x "$src/scripts/slurm-test-cluster.sh" ]; then
+    setup_log=$("$src/scripts/slurm-test-cluster.sh" 2>&1) || skip "the test cluster could not be set up: $setup_log"
+  fi
+fi
+node_up || skip "no Slurm node up (sinfo: $(sinfo -h -o '%P %t' 2>&1 | tr '\n' ' ')); run scripts/slurm-test-cluster.sh as root"
+if [ ! -x "$master" ] || [ ! -x "$worker" ]; then skip "dca binaries not built: $master $worker"; fi
+
+# One run of this test at a time on a machine (two build trees, say): the jobs ask for a whole
+# node, so a second run would only queue behind the first and its waits would run out.
+exec 9>"/tmp/dca-slurm-cluster-test.lock"
+if ! flock -n 9; then
+  say "waiting for another run of this test to finish"
+  flock -w 400 9 || skip "another run of this test held the cluster for 400 s"
+fi
+
+rm -rf "$work"
+mkdir -p "$work"
+build_dir=$(dirname "$(dirname "$master")")
+
+# No job of this test may outlive it, whatever happens.
+cleanup() {
+  local rc=$?
+  scancel --name="$name" 2>/dev/null || true
+  for _ in $(seq 60); do
+    [ -z "$(squeue -h -n "$name" -o %i 2>/dev/null)" ] && break
+    sleep 0.5
+  done
+  if [ -n "$(squeue -h -n "$name" -o %i 2>/dev/null)" ]; then
+    echo "FAIL: jobs of $name still in the queue after scancel"
+    rc=1
+  fi
+  exit "$rc"
+}
+trap cleanup EXIT
+
+fail() {
+  echo "FAIL: $*"
+  for out in "$work"/slurm-*.out; do
+    [ -e "$out" ] || continue
+    echo "----- $out (last 40 lines)"
+    tail -n 40 "$out"
+  done
+  squeue -a 2>/dev/null || true
+  exit 1
+}
+
+field() { scontrol show job "$1" -o 2>/dev/null | tr ' ' '\n' | sed -n "s/^$2=//p" | head -n 1; }
+in_queue() { squeue -h -j "$1" -o %i 2>/dev/null | grep -q .; }
+tests_in() { "$master" tests --db "$1" --format csv 2>/dev/null | tail -n +2 | wc -l; }
+
+# A free TCP port on loopback for the master (other tests may run at the same time).
+port=""
+for _ in $(seq 50); do
+  candidate=$((15000 + RANDOM % 5000))
+  if ! (: </dev/tcp/127.0.0.1/"$candidate") 2>/dev/null; then
+    port=$candidate
+    break
+  fi
+done
+[ -n "$port" ] || fail "no free port found"
+
+# Submits the script as a user would, with the variables in the environment (sbatch passes them
+# on). Prints the job id.
+submit() {
+  (cd "$work" && env DCA_CONFIG="$config" DCA_BIN="$build_dir" DCA_SLOTS=32 DCA_PORT="$port" "$@" \
+    sbatch --parsable --job-name="$name" --time=10 --output="$work/slurm-%j.out" "$script")
+}
+
+# Waits until job $1 has left the queue (at most $2 seconds).
+wait_gone() {
+  local id=$1 limit=$2
+  for _ in $(seq $((limit * 2))); do
+    in_queue "$id" || return 0
+    sleep 0.5
+  done
+  fail "job $id still in the queue after ${limit}s (state $(field "$id" JobState))"
+}
+
+# Waits until database $1 holds at least $2 tests, while job $3 runs (after it started: it may
+# queue behind jobs that are not this test's).
+wait_tests() {
+  local db=$1 want=$2 id=$3
+  for _ in $(seq 240); do
+    [ "$(field "$id" JobState)" = PENDING ] || break
+    sleep 0.5
+  done
+  [ "$(field "$id" JobState)" != PENDING ] || fail "job $id still pending after 120 s: $(field "$id" Reason)"
+  for _ in $(seq 120); do
+    if [ -e "$db" ] && [ "$(tests_in "$db")" -ge "$want" ]; then return 0; fi
+    in_queue "$id" || fail "job $id ended before $want tests were stored"
+    sleep 0.5
+  done
+  fail "fewer than $want tests in $db after 60 s"
+}
+
+expect_completed() {
+  local id=$1 state code
+  state=$(field "$id" JobState)
+  code=$(field "$id" ExitCode)
+  if [ "$state" != COMPLETED ] || [ "$code" != 0:0 ]; then
+    fail "job $id: state $state, exit code $code (want COMPLETED 0:0)"
+  fi
+}
+
+expect_in_output() {
+  grep -qF -- "$2" "$work/slurm-$1.out" || fail "job $1's output lacks: $2"
+}
+
+# --- the reference: the same config, uninterrupted, without workers.
+"$master" run --config "$config" --db "$work/reference.db" --in-process >/dev/null 2>&1 ||
+  fail "the --in-process reference run failed"
+"$master" tests --db "$work/reference.db" --format csv >"$work/reference.csv"
+say "reference: $(($(wc -l <"$work/reference.csv") - 1)) tests (--in-process)"
+
+same_as_reference() {
+  "$master" tests --db "$1" --format csv >"$work/$2.csv"
+  diff -u "$work/reference.csv" "$work/$2.csv" >"$work/$2.diff" ||
+    fail "$2: the per-test table differs from the uninterrupted run: $(head -c 3000 "$work/$2.diff")"
+}
+
+# --- 1. resubmit mode.
+db1=$work/resubmit.db
+job1=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit)
+say "resubmit mode: job $job1 submitted"
+wait_tests "$db1" 5 "$job1"
+stored=$(tests_in "$db1")
+scancel --signal=USR1 --batch "$job1"
+say "resubmit mode: USR1 sent to job $job1 with $stored tests stored"
+wait_gone "$job1" 60
+expect_completed "$job1"
+expect_in_output "$job1" "SIGUSR1: stopping the master cleanly"
+expect_in_output "$job1" "stopped after"
+successor=$(sed -n 's/.*submitted successor job \([0-9]*\).*/\1/p' "$work/slurm-$job1.out" | head -n 1)
+[ -n "$successor" ] || fail "job $job1 submitted no successor"
+interrupted=$(tests_in "$db1")
+[ "$interrupted" -lt "$(($(wc -l <"$work/reference.csv") - 1))" ] ||
+  fail "job $job1 was interrupted only after the search had ended ($interrupted tests)"
+say "resubmit mode: job $job1 stopped after $interrupted tests, successor $successor"
+wait_gone "$successor" 240
+expect_completed "$successor"
+expect_in_output "$successor" "resuming"
+expect_in_output "$successor" "the search has ended; not continuing"
+[ -z "$(squeue -h -n "$name" -o %i)" ] || fail "a job is queued after the run finished: $(squeue -h -n "$name")"
+same_as_reference "$db1" resubmit
+say "resubmit mode: finished by job $successor, per-test table identical to the reference"
+
+# --- 2. requeue mode, database staged to node-local storage and copied back.
+db2=$work/kept/requeue.db
+local_dir=$work/node-local
+mkdir -p "$local_dir"
+# DCA_LINK=network takes the path of a multi-node allocation: bind every interface, CURVE keys
+# made on first use.
+keys=$work/keys
+job2=$(submit DCA_DB="$db2" DCA_ON_TIME_LIMIT=requeue DCA_DB_STAGE=yes DCA_LOCAL_DIR="$local_dir" \
+  DCA_LINK=network DCA_KEYS="$keys")
+say "requeue mode: job $job2 submitted (staged database, network link with CURVE keys)"
+staged="$local_dir/dca-$job2/requeue.db"
+wait_tests "$staged" 5 "$job2"
+scancel --signal=USR1 --batch "$job2"
+say "requeue mode: USR1 sent to job $job2 with $(tests_in "$staged") tests stored"
+for _ in $(seq 120); do
+  [ "$(field "$job2" Restarts)" = 1 ] && break
+  sleep 0.5
+done
+[ "$(field "$job2" Restarts)" = 1 ] || fail "job $job2 was not requeued (state $(field "$job2" JobState))"
+kept=$(tests_in "$db2")
+[ "$kept" -ge 5 ] || fail "the copied-back database holds $kept tests, fewer than were stored"
+say "requeue mode: job $job2 requeued, $kept tests copied back to $db2"
+wait_gone "$job2" 240
+expect_completed "$job2"
+expect_in_output "$job2" "requeueing job $job2"
+expect_in_output "$job2" "(number 2 of this chain)"
+expect_in_output "$job2" "the search has ended; not continuing"
+expect_in_output "$job2" "--bind tcp://*:$port --keys $keys"
+expect_in_output "$job2" "--connect tcp://127.0.0.1:$port --slots 32 --keys $keys"
+[ "$(grep -c "made CURVE keys in $keys" "$work/slurm-$job2.out")" = 1 ] ||
+  fail "job $job2 did not make the keys exactly once"
+[ "$(stat -c %a "$keys")" = 700 ] || fail "key directory $keys has mode $(stat -c %a "$keys"), not 700"
+[ "$(field "$job2" Restarts)" = 1 ] || fail "job $job2 was requeued more than once"
+[ ! -e "$local_dir/dca-$job2" ] || fail "the node-local copy $local_dir/dca-$job2 was left behind"
+same_as_reference "$db2" requeue
+say "requeue mode: finished after one requeue, per-test table identical to the reference"
+
+# --- 3. a finished run, submitted again.
+job3=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit)
+wait_gone "$job3" 60
+expect_completed "$job3"
+expect_in_output "$job3" "run already finished"
+expect_in_output "$job3" "the search has ended; not continuing"
+if grep -q "submitted successor" "$work/slurm-$job3.out"; then fail "job $job3 submitted a successor"; fi
+[ -z "$(squeue -h -n "$name" -o %i)" ] || fail "a job is queued after resubmitting a finished run"
+same_as_reference "$db1" finished-again
+say "finished run: job $job3 said so and exited 0"
+
+# --- 4. workers that cannot play (here: exit 3 at once, as one refused by the master would):
+# the job stops the master instead of waiting for games until the time limit, fails, and
+# submits nothing.
+mkdir -p "$work/broken-bin"
+ln -sf "$master" "$work/broken-bin/dca-master"
+printf '#!/bin/sh\necho "fake dca-worker: cannot play here" >&2\nexit 3\n' >"$work/broken-bin/dca-worker"
+chmod +x "$work/broken-bin/dca-worker"
+job4=$(submit DCA_DB="$work/broken.db" DCA_ON_TIME_LIMIT=resubmit DCA_BIN="$work/broken-bin")
+wait_gone "$job4" 60
+[ "$(field "$job4" ExitCode)" = 1:0 ] || fail "job $job4: exit code $(field "$job4" ExitCode), want 1:0"
+expect_in_output "$job4" "the workers ended (srun exit 3) while the master still runs: stopping it"
+expect_in_output "$job4" "the workers failed"
+if grep -q "submitted successor" "$work/slurm-$job4.out"; then fail "job $job4 submitted a successor"; fi
+[ -z "$(squeue -h -n "$name" -o %i)" ] || fail "a job is queued after the workers failed"
+say "failing workers: job $job4 stopped the master and failed without a successor"
+
+say "passed"
