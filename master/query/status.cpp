@@ -237,7 +237,9 @@ std::string StatusTable(const RunStatus& s) {
                    : HumanDuration(std::chrono::duration<double>(s.window_s[i]))) +
              ")";
   }
-  line("games/s", rates);
+  if (s.state != "finished") {
+    line("games/s", rates);
+  }
   if (s.eta) {
     const PhaseEstimate& e = *s.eta;
     const std::string phase = "phase " + std::to_string(e.phase);
@@ -258,7 +260,9 @@ std::string StatusTable(const RunStatus& s) {
   if (s.broker && s.broker->is_object()) {
     const nlohmann::json& b = *s.broker;
     const int64_t slots = Counter(b, "slots"), busy = Counter(b, "busy");
-    line("broker", std::to_string(Counter(b, "workers")) + " workers, " + std::to_string(busy) +
+    // The counters of a finished run are those the master wrote last, before it stopped.
+    line("broker", std::string(s.state == "finished" ? "when it stopped: " : "") +
+                       std::to_string(Counter(b, "workers")) + " workers, " + std::to_string(busy) +
                        " of " + std::to_string(slots) + " slots busy (" +
                        std::to_string(std::max<int64_t>(0, slots - busy)) + " free); results " +
                        std::to_string(Counter(b, "results")) + ", duplicates " +

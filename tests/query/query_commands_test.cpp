@@ -474,7 +474,6 @@ TEST_F(QueryCommandsTest, StatusOfAFinishedRunTable) {
             "tests     4 stored (2 in phase 1, 2 in phase 2)\n"
             "games     none stored\n"
             "failures  none\n"
-            "games/s   0.000 (1 min), 0.000 (5 min), 0.000 (15 min)\n"
             "best      test 3 [2 3 4]: +0.30000 ± 0.25000 over 6 games\n"
             "updated   25m 00s ago (2019-07-02T08:05:00.000Z)\n"
             "workers   0 active in the last 5 min\n");
