@@ -4,6 +4,7 @@ add_library(dca_common
   design_point.cpp
   logging.cpp
   random.cpp
+  sequential.cpp
   statistics.cpp
   surrogate.cpp
   transport/curve.cpp

@@ -597,6 +597,24 @@ void ParseSearch(const json& value, Config* config) {
   config->phase2 = ParsePhase2(phase2 ? *phase2 : empty, static_cast<int>(config->elements.size()));
 }
 
+std::string OneOf(const Section& section, std::string_view key, const std::string& fallback,
+                  std::initializer_list<std::string_view> allowed) {
+  const json* value = section.Find(key);
+  if (value == nullptr) {
+    return fallback;
+  }
+  const std::string path = section.PathOf(key);
+  const std::string text = ReadString(*value, path);
+  if (std::find(allowed.begin(), allowed.end(), text) == allowed.end()) {
+    std::vector<std::string> names;
+    for (std::string_view a : allowed) {
+      names.push_back("\"" + std::string(a) + "\"");
+    }
+    Fail(path, "expected one of " + Join(names) + ", got \"" + text + "\"");
+  }
+  return text;
+}
+
 TransportConfig ParseTransport(const json& value) {
   const Section transport(value, "transport",
                           {"heartbeat_ms", "liveness", "max_attempts", "allow_failed_games"});
@@ -610,17 +628,14 @@ TransportConfig ParseTransport(const json& value) {
 
 std::string ParseLogging(const json& value) {
   const Section logging(value, "logging", {"level"});
-  const json* level = logging.Find("level");
-  if (level == nullptr) {
-    return "info";
-  }
-  const std::string path = logging.PathOf("level");
-  const std::string text = ReadString(*level, path);
-  constexpr std::string_view kLevels[] = {"trace", "debug", "info", "warn", "error"};
-  if (std::find(std::begin(kLevels), std::end(kLevels), text) == std::end(kLevels)) {
-    Fail(path, "expected one of trace, debug, info, warn, error, got \"" + text + "\"");
-  }
-  return text;
+  return OneOf(logging, "level", "info", {"trace", "debug", "info", "warn", "error"});
+}
+
+StoreConfig ParseStore(const json& value) {
+  const Section store(value, "store", {"synchronous"});
+  StoreConfig out;
+  out.synchronous = OneOf(store, "synchronous", out.synchronous, {"normal", "full"});
+  return out;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -873,24 +888,6 @@ double SecondsOr(const Section& section, std::string_view key, double fallback) 
   return section.NumberOr(key, fallback, Sign::kPositive);
 }
 
-std::string OneOf(const Section& section, std::string_view key, const std::string& fallback,
-                  std::initializer_list<std::string_view> allowed) {
-  const json* value = section.Find(key);
-  if (value == nullptr) {
-    return fallback;
-  }
-  const std::string path = section.PathOf(key);
-  const std::string text = ReadString(*value, path);
-  if (std::find(allowed.begin(), allowed.end(), text) == allowed.end()) {
-    std::vector<std::string> names;
-    for (std::string_view a : allowed) {
-      names.push_back("\"" + std::string(a) + "\"");
-    }
-    Fail(path, "expected one of " + Join(names) + ", got \"" + text + "\"");
-  }
-  return text;
-}
-
 std::string NonEmptyStringOr(const Section& section, std::string_view key,
                              const std::string& fallback) {
   const json* value = section.Find(key);
@@ -1064,6 +1061,7 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
                 {"liveness", config.transport.liveness},
                 {"max_attempts", config.transport.max_attempts},
                 {"allow_failed_games", config.transport.allow_failed_games}}},
+              {"store", {{"synchronous", config.store.synchronous}}},
               {"logging", {{"level", config.log_level}}}};
   // Only real-game runs have the section, so the effective config (and the hash) of every
   // other run stays what it was before rcss existed.
@@ -1187,12 +1185,13 @@ std::vector<double> Config::OpponentWeights() const {
 Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& base_dir) {
   const Section root(document, "",
                      {"run", "design", "opponents", "evaluation", "surrogate", "rcss", "search",
-                      "transport", "logging"});
+                      "transport", "store", "logging"});
   const json empty = json::object();
   const json* surrogate = root.Find("surrogate");
   const json* search = root.Find("search");
   const json* transport = root.Find("transport");
   const json* logging = root.Find("logging");
+  const json* store = root.Find("store");
 
   // Order matters: opponents and the surrogate depend on the kind, the surrogate and the
   // search on the elements.
@@ -1220,6 +1219,7 @@ Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& 
   }
   ParseSearch(search ? *search : empty, &config);
   config.transport = ParseTransport(transport ? *transport : empty);
+  config.store = ParseStore(store ? *store : empty);
   config.log_level = ParseLogging(logging ? *logging : empty);
   config.effective = EffectiveJson(config, table);
   return config;

@@ -133,6 +133,12 @@ struct TransportConfig {
   bool allow_failed_games = false;  // evaluate a test without its failed jobs, or stop
 };
 
+// How the master writes its SQLite file (docs/schema.md). "normal" survives a crash of the
+// master; "full" also the machine's power loss, at the cost of an fsync per commit.
+struct StoreConfig {
+  std::string synchronous = "normal";  // or "full"
+};
+
 struct Config {
   std::string name;
   uint64_t seed = 1;
@@ -147,6 +153,7 @@ struct Config {
   Phase1Config phase1;
   Phase2Config phase2;
   TransportConfig transport;
+  StoreConfig store;
   std::string log_level = "info";
 
   // The configuration with every default filled in: what is stored with a run and hashed.

@@ -33,6 +33,10 @@ class MatchRunner {
   virtual ~MatchRunner() = default;
   // Throws std::runtime_error when the game could not be played.
   virtual GameOutcome Play(const MatchJob& job) = 0;
+  // The one call allowed from another thread while Play runs: ends the game in progress as
+  // soon as it can be ended cleanly (every process of it gone) and refuses every later one.
+  // Play then throws. For a worker that stops without waiting for its games.
+  virtual void Cancel() {}
 };
 
 }  // namespace dca

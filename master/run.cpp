@@ -1,6 +1,7 @@
 #include "master/run.h"
 
 #include <chrono>
+#include <cmath>
 #include <memory>
 #include <stdexcept>
 
@@ -148,8 +149,8 @@ std::vector<std::string> DifferingPaths(const nlohmann::json& a, const nlohmann:
 bool IsOperationalPath(const std::string& path) {
   // How games are carried out, not what they compute: ports, timeouts, logs, slots.
   for (const char* prefix :
-       {"transport.", "logging.", "rcss.cores_per_game", "rcss.host", "rcss.ports", "rcss.lock_dir",
-        "rcss.work_dir", "rcss.isolation", "rcss.timeouts.", "rcss.logs."}) {
+       {"transport.", "logging.", "store", "rcss.cores_per_game", "rcss.host", "rcss.ports",
+        "rcss.lock_dir", "rcss.work_dir", "rcss.isolation", "rcss.timeouts.", "rcss.logs."}) {
     if (path.starts_with(prefix)) {
       return true;
     }
@@ -269,8 +270,12 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
                          std::chrono::milliseconds(2000));
       throw;
     }
-    broker.StopWorkers(reason, std::chrono::milliseconds(5000));
-    workers.StopAndWait(std::chrono::milliseconds(5000));
+    // Workers cancel their games in progress on a stop; give an rcss game the time to end
+    // (SIGTERM, kill_grace_s, SIGKILL, the sweep) before a local worker is killed.
+    const auto grace = std::chrono::milliseconds(
+        5000 + static_cast<int64_t>(std::ceil(config.rcss.kill_grace_s * 1000.0)));
+    broker.StopWorkers(reason, grace);
+    workers.StopAndWait(grace);
   }
   summary.tests = static_cast<int>(store.LoadTests().size());
   return summary;

@@ -7,6 +7,7 @@ add_executable(dca_unit_tests
   unit/phase1_test.cpp
   unit/phase2_test.cpp
   unit/query_test.cpp
+  unit/sequential_test.cpp
   unit/statistics_test.cpp
   unit/store_test.cpp
   unit/surrogate_test.cpp

@@ -1,5 +1,7 @@
 #include "worker/runner_factory.h"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <stdexcept>
 #include <string>
@@ -7,6 +9,7 @@
 
 #include "common/config.h"
 #include "common/surrogate.h"
+#include "worker/runners/game_failure.h"
 #include "worker/runners/rcss_runner.h"
 
 namespace dca::worker {
@@ -41,12 +44,24 @@ class PacedSurrogateRunner : public MatchRunner {
                                   std::to_string(games_->opponents) + " opponents");
     }
     GameOutcome outcome = games_->model.Play(job);
-    std::this_thread::sleep_until(start + games_->game_time);
-    return outcome;
+    // Sleeps out the game in short steps, so that a cancelled game ends at once.
+    const auto end = start + games_->game_time;
+    while (!cancelled_.load()) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= end) {
+        return outcome;
+      }
+      std::this_thread::sleep_for(
+          std::min<std::chrono::steady_clock::duration>(end - now, std::chrono::milliseconds(20)));
+    }
+    throw GameFailure(failure::kAbandoned, "cancelled: the worker is stopping");
   }
+
+  void Cancel() override { cancelled_.store(true); }
 
  private:
   std::shared_ptr<const SurrogateGames> games_;
+  std::atomic<bool> cancelled_{false};
 };
 
 class SurrogateFactory : public RunnerFactory {

@@ -182,7 +182,9 @@ void Session::OnFrame(const Connection::Received& received) {
   } else if (std::holds_alternative<wire::Heartbeat>(message)) {
     // Liveness only; TryReceive noted the time.
   } else if (const auto* stop = std::get_if<wire::Stop>(&message)) {
-    BeginShutdown(Stopping::kFinish, "the master says stop: " + stop->reason);
+    // The master accepts no result once it has gone: a game still running is lost anyway, so
+    // end it now rather than leave rcssserver and its teams running behind the worker.
+    BeginShutdown(Stopping::kAbandon, "the master says stop: " + stop->reason);
   } else {
     spdlog::warn("dropped an unexpected {} from the master", wire::TypeName(message));
   }
@@ -347,8 +349,9 @@ void Session::BeginShutdown(Stopping mode, const std::string& why) {
       in_pool_.erase({job.job, job.attempt});
       Report(Abandoned(job));
     }
-    spdlog::info("{}; abandoning {} jobs not started, waiting for {} games in progress", why,
-                 queued.size(), in_pool_.size());
+    const int cancelled = pool_->CancelGames();
+    spdlog::info("{}; abandoning {} jobs not started, cancelling {} games in progress", why,
+                 queued.size(), cancelled);
   } else if (!in_pool_.empty() || !unacknowledged_.empty()) {
     spdlog::info("{}; finishing {} games, then waiting up to {} s for acknowledgements", why,
                  in_pool_.size(), kAckWait.count());

@@ -43,6 +43,7 @@ SlotPool::SlotPool(zmq::context_t& context, int slots)
   results_.set(zmq::sockopt::rcvhwm, 0);
   results_.set(zmq::sockopt::linger, 0);
   results_.bind(endpoint_);
+  playing_.assign(static_cast<size_t>(slots), nullptr);
   threads_.reserve(static_cast<size_t>(slots));
   for (int i = 0; i < slots; ++i) {
     threads_.emplace_back([this, i] { Serve(i); });
@@ -79,6 +80,19 @@ std::vector<wire::Job> SlotPool::TakeQueued() {
   return jobs;
 }
 
+int SlotPool::CancelGames() {
+  std::lock_guard lock(mutex_);
+  cancelling_ = true;
+  int running = 0;
+  for (MatchRunner* runner : playing_) {
+    if (runner != nullptr) {
+      runner->Cancel();
+      ++running;
+    }
+  }
+  return running;
+}
+
 void SlotPool::Serve(int index) {
   BlockStopSignalsInThisThread();  // signals belong to the main thread's loop
   zmq::socket_t push(context_, zmq::socket_type::push);
@@ -105,7 +119,16 @@ void SlotPool::Serve(int index) {
         runner = task.factory->NewRunner();
         factory = task.factory;
       }
+      {
+        std::lock_guard lock(mutex_);
+        if (cancelling_) {
+          runner->Cancel();
+        }
+        playing_[static_cast<size_t>(index)] = runner.get();
+      }
       result = Play(*runner, task.job);
+      std::lock_guard lock(mutex_);
+      playing_[static_cast<size_t>(index)] = nullptr;
     } catch (const std::exception& e) {
       runner.reset();
       factory.reset();

@@ -37,6 +37,9 @@ class SlotPool {
 
   // Removes and returns the jobs no thread has started yet.
   std::vector<wire::Job> TakeQueued();
+  // Cancels the games in progress (MatchRunner::Cancel) and every later one: each reports a
+  // failure of kind "abandoned" once its processes are gone. Returns how many were running.
+  int CancelGames();
 
   zmq::socket_t& results() { return results_; }
 
@@ -55,6 +58,8 @@ class SlotPool {
   std::condition_variable wake_;
   std::deque<Task> queue_;
   bool stopping_ = false;
+  bool cancelling_ = false;
+  std::vector<MatchRunner*> playing_;  // per thread: the runner of its game in progress, or null
   std::vector<std::thread> threads_;
 };
 

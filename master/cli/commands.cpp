@@ -88,6 +88,8 @@ int Run(const std::string& config_file, const std::string& db_file, const std::s
                      ": not a directory (make one with dca-master keygen --out DIR)");
   }
   RunStore store = RunStore::Open(db_file, RunStore::Mode::kReadWrite);
+  store.SetSynchronous(config.store.synchronous);
+  spdlog::debug("database {}: WAL, synchronous={}", db_file, store.Synchronous());
   InstallStopHandlers();
   const RunSummary summary = RunSearch(config, store, options, g_stop_requested);
   if (summary.interrupted) {

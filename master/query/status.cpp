@@ -445,9 +445,9 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
     for (const TestRecord& test : tests) {
       s.phase1_tests += test.phase == 1;
       s.phase2_tests += test.phase == 2;
-      if (!s.best || test.fitness.BetterThan(s.best->fitness)) {
-        s.best = test;
-      }
+    }
+    if (const TestRecord* best = BestOfLatestPhase(tests)) {
+      s.best = *best;
     }
 
     if (s.state != "finished") {

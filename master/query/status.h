@@ -69,7 +69,7 @@ struct RunStatus {
   std::array<double, 3> games_per_s{};   // games_in_window / window_s
   std::optional<PhaseEstimate> eta;      // while running
   std::optional<nlohmann::json> broker;  // info "broker" as the master wrote it
-  std::optional<TestRecord> best;        // the best stored test, as the search ranks them
+  std::optional<TestRecord> best;        // the search's answer so far: BestOfLatestPhase
 };
 
 // Reads everything in one snapshot of the store.

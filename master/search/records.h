@@ -4,6 +4,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/constraint.h"
 #include "common/design_point.h"
@@ -23,6 +24,19 @@ struct TestRecord {
   std::string mark;                   // "*", "a", "r" in phase 2; "*" for a new phase-1 best
   std::string note;                   // why it was evaluated, e.g. "insert 11 at rank 4"
 };
+
+// The search's answer among `tests` (in index order): the best test of the latest phase, as
+// RunDcaSearch returns it. Phase 2 re-evaluates with more games, so a phase-1 number is never
+// compared with a phase-2 one. nullptr when there are no tests.
+inline const TestRecord* BestOfLatestPhase(const std::vector<TestRecord>& tests) {
+  const TestRecord* best = nullptr;
+  for (const TestRecord& test : tests) {
+    if (!best || test.phase > best->phase || test.fitness.BetterThan(best->fitness)) {
+      best = &test;
+    }
+  }
+  return best;
+}
 
 // rho(constraint.before) < rho(constraint.after), induced by comparing two tests.
 struct InducedConstraint {

@@ -222,6 +222,33 @@ static int64_t PragmaInt(Connection& connection, const char* pragma) {
   return statement.Int(0);
 }
 
+// Refuses a damaged file before anything is written to it: a master writing into it would
+// spread the damage, and a query would print wrong numbers. quick_check reads every page but
+// skips the index-content checks of integrity_check, so it costs one read of the file.
+static void RefuseIfCorrupt(Connection& connection) {
+  std::string problems;
+  try {
+    Statement check(connection, "PRAGMA quick_check(5)");
+    while (check.Step()) {
+      if (const std::string line = check.Text(0); line != "ok") {
+        problems += "\n  " + line;
+      }
+    }
+  } catch (const StoreError& e) {
+    const int code = sqlite3_errcode(connection.handle()) & 0xff;
+    if (code != SQLITE_CORRUPT && code != SQLITE_NOTADB) {
+      throw;  // busy, out of memory, unreadable: not a verdict on the file
+    }
+    problems = std::string("\n  ") + e.what();
+  }
+  if (!problems.empty()) {
+    Throw(connection.path(),
+          "is corrupt (SQLite's quick_check failed); nothing was written to it. Restore a copy "
+          "or start a new --db:" +
+              problems);
+  }
+}
+
 }  // namespace sqlite
 
 namespace {
@@ -666,6 +693,9 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
   if (sqlite3_busy_timeout(db->handle(), kBusyTimeoutMs) != SQLITE_OK) {
     db->Fail("cannot set busy_timeout");
   }
+  if (!header.empty) {
+    sqlite::RefuseIfCorrupt(*db);
+  }
 
   // The header on disk may be older than the one in the WAL; ask SQLite for the current one.
   const int64_t application_id = sqlite::PragmaInt(*db, "PRAGMA application_id");
@@ -696,6 +726,28 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
   db->Exec("PRAGMA synchronous=NORMAL");
   db->RestoreRollbackJournalOnClose();
   return RunStore(path, mode, std::move(db));
+}
+
+void RunStore::SetSynchronous(const std::string& mode) {
+  RequireWritable("set synchronous");
+  if (mode != "normal" && mode != "full") {
+    throw std::invalid_argument("synchronous: expected \"normal\" or \"full\", got \"" + mode +
+                                "\"");
+  }
+  db_->Exec(mode == "full" ? "PRAGMA synchronous=FULL" : "PRAGMA synchronous=NORMAL");
+}
+
+std::string RunStore::Synchronous() const {
+  switch (sqlite::PragmaInt(*db_, "PRAGMA synchronous")) {
+    case 0:
+      return "off";
+    case 1:
+      return "normal";
+    case 2:
+      return "full";
+    default:
+      return "extra";
+  }
 }
 
 void RunStore::RequireWritable(const char* what) const {

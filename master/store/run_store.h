@@ -153,6 +153,12 @@ class RunStore {
   ~RunStore();
 
   const std::filesystem::path& path() const { return path_; }
+
+  // SQLite's synchronous setting of this connection: "normal" (the default a read-write store
+  // opens with: durable across a crash of the master) or "full" (also across power loss, an
+  // fsync per commit). Set throws std::invalid_argument for anything else.
+  void SetSynchronous(const std::string& mode);
+  std::string Synchronous() const;
   Mode mode() const { return mode_; }
 
   // The effective config saved by SaveConfig, if any.

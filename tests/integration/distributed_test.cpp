@@ -8,6 +8,7 @@
 #include <map>
 
 #include <gtest/gtest.h>
+#include <spdlog/fmt/fmt.h>
 #include <nlohmann/json.hpp>
 #include <zmq.hpp>
 
@@ -130,20 +131,6 @@ TEST(Distributed, AWorkerKilledMidTestLosesNoGame) {
   victim->Signal(SIGKILL);
   run.ExpectTheInProcessResult();
   EXPECT_TRUE(run.LogSays("silent for more than")) << run.log();
-}
-
-TEST(Distributed, AStoppedWorkerLosesItsLeasesAndItsLateResultsAreDropped) {
-  // Long games on many slots: when the worker is stopped, some of its games are surely running.
-  BoundRun run(0.05);
-  auto sleeper = run.Worker("sleeper", 8);
-  auto steady = run.Worker("steady", 2);
-  ASSERT_TRUE(run.WaitForLog("test   3"));
-  sleeper->Signal(SIGSTOP);
-  ASSERT_TRUE(run.WaitForLog("silent for more than"));
-  sleeper->Signal(SIGCONT);
-  run.ExpectTheInProcessResult();
-  // The stopped worker's games were re-leased; whichever copy of each ended second is dropped.
-  EXPECT_TRUE(run.LogSays("dropped a late result")) << run.log();
 }
 
 TEST(Distributed, TwoWorkersWithOneNameKeepTheirOwnLeases) {
@@ -313,6 +300,37 @@ class ScriptedWorker {
     return failures;
   }
 
+  // Takes `slots` games and then falls silent, as a worker stopped by SIGSTOP does: no result,
+  // no heartbeat. Returns the jobs it holds.
+  std::vector<wire::Job> TakeJobsAndFallSilent(int slots) {
+    std::vector<wire::Job> held;
+    while (static_cast<int>(held.size()) < slots) {
+      zmq::message_t frame;
+      if (!socket_.recv(frame)) {
+        Send(wire::Heartbeat{});
+        continue;
+      }
+      const wire::Message message = wire::Decode(frame.to_string_view());
+      if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
+        config_ = std::make_unique<Config>(ParseConfig(welcome->runner["config"], "."));
+        model_ = std::make_unique<SurrogateModel>(config_->surrogate, config_->opponents);
+        Send(wire::Ready{slots});
+      } else if (const auto* job = std::get_if<wire::Job>(&message)) {
+        held.push_back(*job);
+      }
+    }
+    return held;
+  }
+
+  // Wakes up as a stopped worker does when continued: says hello again on its connection and
+  // sends the results of the games it held.
+  void WakeUpAndAnswer(const std::vector<wire::Job>& held) {
+    Send(wire::Hello{wire::kProtocolVersion, "scripted", "test", 1, {"surrogate"}});
+    for (const wire::Job& job : held) {
+      Send(wire::Result{job.job, job.attempt, model_->Play(job.match), std::nullopt});
+    }
+  }
+
  private:
   void Send(const wire::Message& message) {
     socket_.send(zmq::buffer(wire::Encode(message)), zmq::send_flags::none);
@@ -325,6 +343,22 @@ class ScriptedWorker {
   std::unique_ptr<Config> config_;
   std::unique_ptr<SurrogateModel> model_;
 };
+
+TEST(Distributed, AStoppedWorkerLosesItsLeasesAndItsLateResultsAreDropped) {
+  BoundRun run(0.02);
+  auto steady = run.Worker("steady", 2);
+  ScriptedWorker stopped(run.port(), [](const wire::Job&) { return false; });
+  const std::vector<wire::Job> held = stopped.TakeJobsAndFallSilent(4);
+  ASSERT_TRUE(run.WaitForLog("scripted (test:1) silent for more than")) << run.log();
+  // By the time the held games' test is over, the other worker has played them again.
+  ASSERT_TRUE(run.WaitForLog(fmt::format("test {:>3} phase", held.back().match.test))) << run.log();
+  stopped.WakeUpAndAnswer(held);
+  run.ExpectTheInProcessResult();
+  for (const wire::Job& job : held) {
+    EXPECT_TRUE(run.LogSays(fmt::format("dropped a late result of job {} from scripted", job.job)))
+        << run.log();
+  }
+}
 
 TEST(Distributed, AJobFailingMaxAttemptsStopsTheRunWithItsReasons) {
   BoundRun run(0.0);

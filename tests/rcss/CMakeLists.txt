@@ -6,7 +6,7 @@ add_executable(dca_rcss_tests
   rcss_workers_test.cpp
   real_rcssserver_test.cpp
   rcss_test_support.cpp
-  ${PROJECT_SOURCE_DIR}/tests/worker/child_process.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/process.cpp
   ${PROJECT_SOURCE_DIR}/tests/worker/fake_master.cpp
 )
 target_link_libraries(dca_rcss_tests PRIVATE dca_worker_lib GTest::gtest_main)
@@ -14,7 +14,8 @@ target_include_directories(dca_rcss_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(dca_rcss_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DCA_WORKER_BINARY="$<TARGET_FILE:dca-worker>"
+  DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"
   FAKE_RCSSSERVER="$<TARGET_FILE:fake_rcssserver>"
   FAKE_TEAM="$<TARGET_FILE:fake_team>")
-add_dependencies(dca_rcss_tests dca-worker fake_rcssserver fake_team)
+add_dependencies(dca_rcss_tests dca-master dca-worker fake_rcssserver fake_team)
 gtest_discover_tests(dca_rcss_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -25,7 +25,7 @@ namespace dca::worker {
 namespace {
 
 using testing::ProcessesTagged;
-using testing::ScratchDir;
+using testing::TempDir;
 using testing::UniqueTag;
 
 ServerOutput Read(const std::vector<std::string>& lines) {
@@ -163,7 +163,7 @@ TEST(GameLogNameTest, RejectsOtherShapesAndOtherTeams) {
 }
 
 TEST(PortBlockTest, BlocksOfOneMachineNeverOverlapAndBusyPortsAreSkipped) {
-  ScratchDir dir;
+  TempDir dir;
   // A port of the first block is in use by someone outside dca.
   const int outsider = socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in address{};
@@ -268,8 +268,40 @@ TEST(GameNamespaceTest, ANamespaceEndsEverythingInItWhenItGoes) {
       testing::WaitFor([&] { return ProcessesTagged(tag).empty(); }, std::chrono::seconds(5)));
 }
 
+TEST(GameNamespaceTest, ANamespaceDiesWithAWorkerKilledWithSigkill) {
+  try {
+    GameNamespace::Create();
+  } catch (const std::exception& e) {
+    GTEST_SKIP() << "no namespaces here: " << e.what();
+  }
+  const std::string tag = UniqueTag();
+  const pid_t worker = fork();
+  ASSERT_GE(worker, 0);
+  if (worker == 0) {
+    // The "worker": a game in its namespace, then it waits to be killed.
+    const std::unique_ptr<GameNamespace> space = GameNamespace::Create();
+    SpawnOptions options;
+    options.argv = {"/bin/sh", "-c", "setsid sleep 60 & exec sleep 60"};
+    options.env = {"PATH=/usr/bin:/bin", "DCA_TEST_TAG=" + tag};
+    options.namespace_holder = space->holder();
+    Spawn(options);
+    pause();
+    _exit(0);
+  }
+  ASSERT_TRUE(
+      testing::WaitFor([&] { return ProcessesTagged(tag).size() >= 2; }, std::chrono::seconds(5)));
+  kill(worker, SIGKILL);
+  int status = 0;
+  EXPECT_EQ(waitpid(worker, &status, 0), worker);
+  // No destructor ran: the kernel ended the game's processes (they were not this test's
+  // children, so they leave no zombie here).
+  const bool gone =
+      testing::WaitFor([&] { return ProcessesTagged(tag).empty(); }, std::chrono::seconds(5));
+  EXPECT_TRUE(gone) << ProcessesTagged(tag).front();
+}
+
 TEST(GameLogsTest, KeepsFilesCompressedInAFreshDirectoryEachTime) {
-  ScratchDir dir;
+  TempDir dir;
   const std::filesystem::path from = dir.path() + "/game";
   std::filesystem::create_directories(from / "logs");
   std::filesystem::create_directories(from / "conf");

@@ -24,7 +24,7 @@ using nlohmann::json;
 using testing::FakeLeftGoals;
 using testing::FakeRightGoals;
 using testing::ProcessesTagged;
-using testing::ScratchDir;
+using testing::TempDir;
 
 std::string ReadText(const fs::path& file) {
   std::ifstream in(file);
@@ -86,7 +86,7 @@ class RcssRunnerTest : public ::testing::Test {
            ("Opp-game-" + std::to_string(game));
   }
 
-  ScratchDir dir_;
+  TempDir dir_;
   std::string tag_;
   json doc_;
   std::string detail_;
@@ -181,6 +181,33 @@ TEST_F(RcssRunnerTest, APlayerLostMidGameIsPlayerDisconnected) {
   OpponentArgs({"--fault", "crash", "--at", "5"});
   EXPECT_EQ(FailureOf(Job(0)), failure::kPlayerDisconnected);
   EXPECT_NE(detail_.find("player Opp "), std::string::npos) << detail_;
+}
+
+TEST_F(RcssRunnerTest, ACancelledGameEndsAtOnceAndLeavesNothing) {
+  // A server stuck mid-match (and a team that ignores SIGTERM) would hold the slot for game_s.
+  ServerEnv("FAKE_RCSS_FAULT", "hang");
+  OpponentArgs({"--fault", "hang", "--at", "5"});
+  rcss()["timeouts"]["game_s"] = 60;
+  const std::unique_ptr<RcssRunner> runner = Runner();
+  std::string kind;
+  std::thread slot([&] {
+    try {
+      runner->Play(Job(0));
+    } catch (const GameFailure& failure) {
+      kind = failure.kind();
+    }
+  });
+  // Cancel once the game is under way: the server and both teams are up.
+  EXPECT_TRUE(testing::WaitFor([&] { return ProcessesTagged(tag_).size() >= 3; },
+                               std::chrono::seconds(10)));
+  const auto cancelled = std::chrono::steady_clock::now();
+  runner->Cancel();
+  slot.join();
+  EXPECT_EQ(kind, failure::kAbandoned);
+  EXPECT_LT(std::chrono::steady_clock::now() - cancelled, std::chrono::seconds(5));
+  EXPECT_FALSE(fs::exists(Kept(0)));  // a cancelled game is no failure to look at
+  // And every later game is refused before it starts anything.
+  EXPECT_THROW(runner->Play(Job(1)), GameFailure);
 }
 
 TEST_F(RcssRunnerTest, AHangingTeamIsATimeoutAndIsKilled) {

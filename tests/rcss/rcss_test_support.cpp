@@ -16,19 +16,6 @@ namespace dca::testing {
 
 namespace fs = std::filesystem;
 
-ScratchDir::ScratchDir() {
-  std::string pattern = ::testing::TempDir() + "dca-rcss-test-XXXXXX";
-  if (mkdtemp(pattern.data()) == nullptr) {
-    throw std::runtime_error("mkdtemp failed");
-  }
-  path_ = pattern;
-}
-
-ScratchDir::~ScratchDir() {
-  std::error_code error;
-  fs::remove_all(path_, error);
-}
-
 std::string UniqueTag() {
   std::random_device entropy;
   return std::to_string(getpid()) + "-" + std::to_string(entropy());
@@ -88,17 +75,6 @@ std::vector<std::string> ProcessesTagged(const std::string& tag) {
     }
   }
   return found;
-}
-
-bool WaitFor(const std::function<bool()>& predicate, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (!predicate()) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      return false;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return true;
 }
 
 int FakeLeftGoals(uint64_t seed) {

@@ -12,20 +12,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/support/process.h"
+
 namespace dca::testing {
-
-// A fresh directory under the test temp dir, removed with everything in it by the destructor.
-class ScratchDir {
- public:
-  ScratchDir();
-  ~ScratchDir();
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
 
 // A value no other test process uses, for DCA_TEST_TAG.
 std::string UniqueTag();
@@ -37,9 +26,6 @@ nlohmann::json FakeRcssConfig(const std::string& dir, const std::string& tag);
 
 // Processes whose environment holds DCA_TEST_TAG=`tag`, zombies included, as "pid (name)".
 std::vector<std::string> ProcessesTagged(const std::string& tag);
-
-// Polls `predicate` every 20 ms until it holds or `timeout` passes.
-bool WaitFor(const std::function<bool()>& predicate, std::chrono::milliseconds timeout);
 
 // The score fake_rcssserver plays for a seed when FAKE_RCSS_SCORE is not set.
 int FakeLeftGoals(uint64_t seed);

@@ -1,6 +1,8 @@
 // Two dca-worker processes with 4 slots each on one machine play 40 fast fake games for one
 // master: no two games ever share a port (no game fails, and no server ever found its ports
 // taken), and no process of any game is left.
+#include <signal.h>
+
 #include <chrono>
 #include <iostream>
 #include <map>
@@ -14,7 +16,7 @@
 #include "common/random.h"
 #include "common/wire/messages.h"
 #include "tests/rcss/rcss_test_support.h"
-#include "tests/worker/child_process.h"
+#include "tests/support/process.h"
 #include "tests/worker/fake_master.h"
 
 namespace dca {
@@ -23,7 +25,7 @@ namespace {
 using std::chrono::milliseconds;
 
 TEST(RcssWorkersTest, TwoWorkersOfFourSlotsPlayFortyGamesWithoutAClash) {
-  testing::ScratchDir dir;
+  testing::TempDir dir;
   const std::string tag = testing::UniqueTag();
   nlohmann::json doc = testing::FakeRcssConfig(dir.path(), tag);
   // A narrow range, so that eight games at once really compete for the blocks.
@@ -36,9 +38,8 @@ TEST(RcssWorkersTest, TwoWorkersOfFourSlotsPlayFortyGamesWithoutAClash) {
   std::vector<std::unique_ptr<testing::ChildProcess>> workers;
   for (int w = 0; w < 2; ++w) {
     workers.push_back(std::make_unique<testing::ChildProcess>(
-        DCA_WORKER_BINARY,
-        std::vector<std::string>{"--connect", master.endpoint(), "--slots", "4", "--name",
-                                 "w" + std::to_string(w), "--log-level", "info"},
+        std::vector<std::string>{DCA_WORKER_BINARY, "--connect", master.endpoint(), "--slots", "4",
+                                 "--name", "w" + std::to_string(w), "--log-level", "info"},
         dir.path() + "/worker" + std::to_string(w) + ".log"));
   }
   std::map<std::string, int> credit;  // routing id -> slots free
@@ -103,6 +104,38 @@ TEST(RcssWorkersTest, TwoWorkersOfFourSlotsPlayFortyGamesWithoutAClash) {
     EXPECT_EQ(worker->Log().find("trying other ports"), std::string::npos) << worker->Log();
   }
   EXPECT_TRUE(testing::ProcessesTagged(tag).empty());
+}
+
+// What a user does with Ctrl-C in the middle of real games: the master stops, tells its local
+// worker to stop, and the worker cancels its games; no server or team outlives the master.
+TEST(RcssWorkersTest, AMasterStoppedMidGameLeavesNoGameBehind) {
+  testing::TempDir dir;
+  const std::string tag = testing::UniqueTag();
+  nlohmann::json doc = testing::FakeRcssConfig(dir.path(), tag);
+  // Servers stuck mid-match with a team that ignores SIGTERM: only a cancel ends them early.
+  doc["rcss"]["server"]["env"]["FAKE_RCSS_FAULT"] = "hang";
+  doc["rcss"]["opponents"]["Opp"]["command"].push_back("--fault");
+  doc["rcss"]["opponents"]["Opp"]["command"].push_back("hang");
+  doc["rcss"]["opponents"]["Opp"]["command"].push_back("--at");
+  doc["rcss"]["opponents"]["Opp"]["command"].push_back("5");
+  doc["rcss"]["timeouts"]["game_s"] = 120;
+  testing::WriteFile(dir.File("config.json"), doc.dump());
+  testing::ChildProcess master(
+      {DCA_MASTER_BINARY, "run", "--config", dir.File("config.json"), "--db", dir.File("run.db"),
+       "--local-workers", "1", "--worker-slots", "2", "--log-level", "info"},
+      dir.File("master.log"));
+  // Two games under way: two servers and their four teams.
+  ASSERT_TRUE(testing::WaitFor([&] { return testing::ProcessesTagged(tag).size() >= 6; },
+                               std::chrono::seconds(20)))
+      << testing::ReadFile(dir.File("master.log"));
+  const auto stopped = std::chrono::steady_clock::now();
+  master.Signal(SIGINT);
+  EXPECT_EQ(master.Wait(std::chrono::seconds(20)), 0) << master.Log();
+  EXPECT_LT(std::chrono::steady_clock::now() - stopped, std::chrono::seconds(10));
+  EXPECT_NE(master.Log().find("Resume with the same command"), std::string::npos) << master.Log();
+  const std::vector<std::string> left = testing::ProcessesTagged(tag);
+  EXPECT_TRUE(left.empty()) << left.size() << " processes outlived the master, e.g. "
+                            << left.front();
 }
 
 }  // namespace

@@ -45,7 +45,7 @@ TEST(RealRcssserverTest, PlaysShortGamesAndReadsTheScoreRcssserverLogged) {
   if (server.empty()) {
     GTEST_SKIP() << "no rcssserver: set RCSSSERVER=/path/to/rcssserver or put it on PATH";
   }
-  testing::ScratchDir dir;
+  testing::TempDir dir;
   const std::string tag = testing::UniqueTag();
   nlohmann::json doc = testing::FakeRcssConfig(dir.path(), tag);
   nlohmann::json& rcss = doc["rcss"];

@@ -61,7 +61,8 @@ extern char** environ;
 
 namespace dca::testing {
 
-ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::string& log_file) {
+ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::string& log_file)
+    : log_file_(log_file) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, log_file.c_str(), O_WRONLY | O_CREAT | O_APPEND,
@@ -81,7 +82,7 @@ ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::stri
 }
 
 ChildProcess::~ChildProcess() {
-  if (running()) {
+  if (Running()) {
     kill(pid_, SIGCONT);
     kill(pid_, SIGKILL);
     Wait(std::chrono::seconds(10));
@@ -92,7 +93,7 @@ void ChildProcess::Signal(int signal) const {
   kill(pid_, signal);
 }
 
-bool ChildProcess::running() {
+bool ChildProcess::Running() {
   if (exit_code_ >= 0) {
     return false;
   }
@@ -106,7 +107,7 @@ bool ChildProcess::running() {
 }
 
 int ChildProcess::Wait(std::chrono::milliseconds timeout) {
-  WaitFor([&] { return !running(); }, timeout);
+  WaitFor([&] { return !Running(); }, timeout);
   return exit_code_;
 }
 

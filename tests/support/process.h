@@ -54,11 +54,14 @@ class ChildProcess {
   void Signal(int signal) const;
   // The exit code (128 + signal if killed), or -1 if it did not exit within `timeout`.
   int Wait(std::chrono::milliseconds timeout);
-  bool running();
+  bool Running();
+  // What it has written to its log file so far.
+  std::string Log() const { return ReadFile(log_file_); }
 
  private:
   pid_t pid_ = -1;
   int exit_code_ = -1;
+  std::string log_file_;
 };
 
 // A TCP port on 127.0.0.1 that was free a moment ago.

@@ -219,7 +219,7 @@ TEST(ConfigTest, RootMustBeAnObject) {
 TEST(ConfigTest, UnknownTopLevelKey) {
   ExpectError(With(Minimal(), "/foo", 1), "foo",
               "unknown key (expected one of: run, design, opponents, evaluation, surrogate, "
-              "rcss, search, transport, logging)");
+              "rcss, search, transport, store, logging)");
 }
 
 TEST(ConfigTest, UnknownNestedKey) {
@@ -469,8 +469,9 @@ TEST(ConfigRcssTest, ExampleConfigsParse) {
 }
 
 TEST(ConfigTest, BadLogLevel) {
-  ExpectError(With(Minimal(), "/logging/level", "verbose"), "logging.level",
-              "expected one of trace, debug, info, warn, error, got \"verbose\"");
+  ExpectError(
+      With(Minimal(), "/logging/level", "verbose"), "logging.level",
+      "expected one of \"trace\", \"debug\", \"info\", \"warn\", \"error\", got \"verbose\"");
   EXPECT_EQ(ParseConfig(With(Minimal(), "/logging/level", "debug"), {}).log_level, "debug");
 }
 
@@ -705,6 +706,18 @@ TEST_F(ConfigFileTest, DuplicateKeysAreRejected) {
 TEST_F(ConfigFileTest, LoadConfigParsesAValidFile) {
   const Config config = LoadConfig(Write("ok.json", Minimal().dump()));
   EXPECT_EQ(config.effective, ParseConfig(Minimal(), {}).effective);
+}
+
+TEST(ConfigTest, StoreSynchronous) {
+  EXPECT_EQ(ParseConfig(Minimal(), {}).store.synchronous, "normal");
+  EXPECT_EQ(ParseConfig(With(Minimal(), "/store/synchronous", "full"), {}).store.synchronous,
+            "full");
+  EXPECT_EQ(ParseConfig(With(Minimal(), "/store/synchronous", "full"), {})
+                .effective["store"]["synchronous"],
+            "full");
+  ExpectError(With(Minimal(), "/store/synchronous", "off"), "store.synchronous",
+              "expected one of \"normal\", \"full\", got \"off\"");
+  ExpectError(With(Minimal(), "/store/journal", "wal"), "store.journal", "unknown key");
 }
 
 }  // namespace

@@ -144,6 +144,30 @@ TEST(Phase2, NoProposalRaisesTheViolationCount) {
   EXPECT_EQ(annealing_tests, config.phase2.tests);
 }
 
+// status and the report name the best design point from the stored tests alone; it must be the
+// one the search returns, although a phase-1 test (fewer games) may show a higher number.
+TEST(Phase2, BestOfLatestPhaseIsWhatTheSearchReturns) {
+  for (uint64_t seed : {1, 2, 3, 4, 5}) {
+    Config config = SurrogateConfigForTests(seed);
+    config.phase1.games = 100;
+    config.phase2.games = config.phase2.reevaluate_games = 400;
+    const SearchRun run = RunOnSurrogate(config);
+    const TestRecord* best = BestOfLatestPhase(run.observer.tests);
+    ASSERT_NE(best, nullptr);
+    EXPECT_EQ(best->index, run.best.index) << "seed " << seed;
+    EXPECT_EQ(best->phase, 2);
+  }
+  std::vector<TestRecord> tests(3);
+  tests[0].fitness.goal_diff = 1.0;  // phase 1, the highest number
+  tests[1].phase = tests[2].phase = 2;
+  tests[1].index = 1;
+  tests[1].fitness.goal_diff = -1.0;
+  tests[2].index = 2;
+  tests[2].fitness.goal_diff = -0.5;
+  EXPECT_EQ(BestOfLatestPhase(tests)->index, 2);
+  EXPECT_EQ(BestOfLatestPhase({}), nullptr);
+}
+
 TEST(Phase2, TemperaturesFollowTheLinearSchedule) {
   Config config = SurrogateConfigForTests(3);
   config.phase1.games = 100;

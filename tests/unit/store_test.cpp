@@ -376,6 +376,37 @@ TEST_F(RunStoreTest, RefusesAFileThatIsNotSqliteUntouched) {
   ExpectRefusedUntouched(db_path_, "not a dca database (not an SQLite file)");
 }
 
+// A run of many tests, closed, so the file spans many pages and has no side files.
+void WriteManyTests(const fs::path& path) {
+  RunStore store = RunStore::Open(path, Mode::kReadWrite);
+  TestRecord test = FixtureTests()[1];
+  for (int i = 0; i < 400; ++i) {
+    test.index = i;
+    test.note = "a note long enough to fill pages " + std::to_string(i) + std::string(80, '.');
+    store.SaveTest(test);
+  }
+}
+
+TEST_F(RunStoreTest, RefusesADatabaseWithADamagedPageUntouched) {
+  WriteManyTests(db_path_);
+  std::string bytes = ReadBytes(db_path_);
+  constexpr size_t kPage = 4096;
+  ASSERT_GT(bytes.size(), 8 * kPage);
+  // Page 4 is inside the tests table's b-tree: garbage where its cells are.
+  for (size_t i = 3 * kPage; i < 4 * kPage; ++i) {
+    bytes[i] = static_cast<char>(0xA5 ^ (i * 31));
+  }
+  WriteBytes(db_path_, bytes);
+  ExpectRefusedUntouched(db_path_, "is corrupt (SQLite's quick_check failed)");
+}
+
+TEST_F(RunStoreTest, RefusesATruncatedDatabaseUntouched) {
+  WriteManyTests(db_path_);
+  const std::string bytes = ReadBytes(db_path_);
+  WriteBytes(db_path_, bytes.substr(0, bytes.size() / 2));
+  ExpectRefusedUntouched(db_path_, "is corrupt");
+}
+
 TEST_F(RunStoreTest, RefusesADirectory) {
   fs::create_directory(db_path_);
   for (Mode mode : {Mode::kReadWrite, Mode::kReadOnly}) {
@@ -509,6 +540,19 @@ TEST_F(RunStoreTest, ReopeningReadWriteKeepsEverything) {
   ASSERT_EQ(constraints.size(), 2u);
   ExpectSameConstraint(constraints[0], FixtureConstraints()[0]);
   ExpectSameConstraint(constraints[1], FixtureConstraints()[1]);
+}
+
+TEST_F(RunStoreTest, SynchronousIsNormalUnlessSetToFull) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  EXPECT_EQ(store.Synchronous(), "normal");
+  store.SetSynchronous("full");
+  EXPECT_EQ(store.Synchronous(), "full");
+  store.SetSynchronous("normal");
+  EXPECT_EQ(store.Synchronous(), "normal");
+  EXPECT_THROW(store.SetSynchronous("off"), std::invalid_argument);
+  EXPECT_EQ(store.Synchronous(), "normal");
+  const RunStore reader = RunStore::Open(db_path_, Mode::kReadOnly);
+  EXPECT_THROW(const_cast<RunStore&>(reader).SetSynchronous("full"), StoreError);
 }
 
 TEST_F(RunStoreTest, IsMovable) {

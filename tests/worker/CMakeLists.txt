@@ -1,6 +1,6 @@
 # The real dca-worker binary against a fake master (a ROUTER socket in the test) on loopback.
 add_executable(dca_worker_tests
-  child_process.cpp
+  ../support/process.cpp
   fake_master.cpp
   worker_test.cpp
 )

@@ -19,7 +19,7 @@
 #include "common/config.h"
 #include "common/surrogate.h"
 #include "common/wire/messages.h"
-#include "tests/worker/child_process.h"
+#include "tests/support/process.h"
 #include "tests/worker/fake_master.h"
 #include "worker/cores.h"
 
@@ -56,7 +56,8 @@ class WorkerTest : public ::testing::Test {
 
   void StartWorker(const std::string& endpoint, std::vector<std::string> args) {
     args.insert(args.begin(), {"--connect", endpoint});
-    worker_ = std::make_unique<ChildProcess>(kWorker, args, log_);
+    args.insert(args.begin(), kWorker);
+    worker_ = std::make_unique<ChildProcess>(args, log_);
   }
 
   nlohmann::json Runner(double game_seconds = 0.0, double cores_per_game = 1.0) const {
@@ -95,6 +96,29 @@ class WorkerTest : public ::testing::Test {
 
   wire::Result ExpectResult(FakeMaster& master, milliseconds timeout = kWait) {
     return std::get<wire::Result>(master.Expect("result", timeout).message);
+  }
+
+  // The results of `count` jobs, in the order they come, and the worker's bye among them (a
+  // stopping worker says bye while its cancelled games are still ending).
+  std::vector<wire::Result> ExpectResultsAndBye(FakeMaster& master, int count) {
+    std::vector<wire::Result> results;
+    bool bye = false;
+    const auto deadline = std::chrono::steady_clock::now() + kWait;
+    while ((static_cast<int>(results.size()) < count || !bye) &&
+           std::chrono::steady_clock::now() < deadline) {
+      const std::optional<FromWorker> got = master.Receive(milliseconds(100));
+      if (!got) {
+        continue;
+      }
+      if (const auto* result = std::get_if<wire::Result>(&got->message)) {
+        results.push_back(*result);
+      } else {
+        bye = bye || std::holds_alternative<wire::Bye>(got->message);
+      }
+    }
+    EXPECT_TRUE(bye);
+    EXPECT_EQ(static_cast<int>(results.size()), count);
+    return results;
   }
 
   // The model's outcome; a paced game reports the game_seconds it lasted.
@@ -345,15 +369,41 @@ TEST_F(WorkerTest, SigtermFinishesGamesSendsByeAndExitsZero) {
   EXPECT_EQ(worker_->Wait(kWait), 0);
 }
 
-TEST_F(WorkerTest, SigtermWithAbandonReportsQueuedJobsAndExitsWhenGamesEnd) {
+TEST_F(WorkerTest, SigtermWithAbandonReportsQueuedJobsAndCancelsTheGameInProgress) {
   FakeMaster master;
   StartWorker(master.endpoint(), {"--slots", "1", "--on-term", "abandon"});
-  const std::string id = Handshake(master, Welcome(50, 1.0), 1);
+  const std::string id = Handshake(master, Welcome(50, 30.0), 1);
   master.KeepAlive(id);
   master.Send(id, Job(30, 0));
   master.Send(id, Job(31, 1));
   master.Send(id, Job(32, 2));
   std::this_thread::sleep_for(milliseconds(300));
+  const auto signalled = std::chrono::steady_clock::now();
+  worker_->Signal(SIGTERM);
+  std::set<int64_t> abandoned;
+  for (const wire::Result& result : ExpectResultsAndBye(master, 3)) {
+    ASSERT_TRUE(result.failure.has_value()) << wire::Encode(result);
+    EXPECT_EQ(result.failure->kind, "abandoned");
+    abandoned.insert(result.job);
+  }
+  EXPECT_EQ(abandoned, (std::set<int64_t>{30, 31, 32}));
+  EXPECT_EQ(worker_->Wait(kWait), 0);  // no ack needed
+  // The 30 s game did not run out.
+  EXPECT_LT(std::chrono::steady_clock::now() - signalled, std::chrono::seconds(10));
+  EXPECT_NE(worker_->Log().find("cancelling 1 games in progress"), std::string::npos)
+      << worker_->Log();
+}
+
+TEST_F(WorkerTest, SecondSigtermAbandonsTheQueueAndCancelsTheGame) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1"});
+  const std::string id = Handshake(master, Welcome(50, 30.0), 1);
+  master.KeepAlive(id);
+  master.Send(id, Job(40, 0));
+  master.Send(id, Job(41, 1));
+  std::this_thread::sleep_for(milliseconds(300));
+  worker_->Signal(SIGTERM);
+  master.Expect("bye", kWait);
   worker_->Signal(SIGTERM);
   std::set<int64_t> abandoned;
   for (int i = 0; i < 2; ++i) {
@@ -362,28 +412,23 @@ TEST_F(WorkerTest, SigtermWithAbandonReportsQueuedJobsAndExitsWhenGamesEnd) {
     EXPECT_EQ(result.failure->kind, "abandoned");
     abandoned.insert(result.job);
   }
-  EXPECT_EQ(abandoned, (std::set<int64_t>{31, 32}));
-  master.Expect("bye", kWait);
-  ExpectPlayed(ExpectResult(master), Job(30, 0), 1.0);
-  EXPECT_EQ(worker_->Wait(kWait), 0);  // no ack needed
+  EXPECT_EQ(abandoned, (std::set<int64_t>{40, 41}));
+  EXPECT_EQ(worker_->Wait(kWait), 0);
 }
 
-TEST_F(WorkerTest, SecondSigtermAbandonsTheQueue) {
+TEST_F(WorkerTest, StopFromTheMasterCancelsTheGamesInProgress) {
   FakeMaster master;
-  StartWorker(master.endpoint(), {"--slots", "1"});
-  const std::string id = Handshake(master, Welcome(50, 1.0), 1);
+  StartWorker(master.endpoint(), {"--slots", "2"});
+  const std::string id = Handshake(master, Welcome(50, 30.0), 2);
   master.KeepAlive(id);
-  master.Send(id, Job(40, 0));
-  master.Send(id, Job(41, 1));
+  master.Send(id, Job(50, 0));
+  master.Send(id, Job(51, 1));
   std::this_thread::sleep_for(milliseconds(300));
-  worker_->Signal(SIGTERM);
-  master.Expect("bye", kWait);
-  worker_->Signal(SIGTERM);
-  const wire::Result abandoned = ExpectResult(master);
-  EXPECT_EQ(abandoned.job, 41);
-  ASSERT_TRUE(abandoned.failure.has_value());
-  EXPECT_EQ(abandoned.failure->kind, "abandoned");
-  ExpectPlayed(ExpectResult(master), Job(40, 0), 1.0);
+  master.Send(id, wire::Stop{"the master was asked to stop"});
+  for (const wire::Result& result : ExpectResultsAndBye(master, 2)) {
+    ASSERT_TRUE(result.failure.has_value()) << wire::Encode(result);
+    EXPECT_EQ(result.failure->kind, "abandoned");
+  }
   EXPECT_EQ(worker_->Wait(kWait), 0);
 }
 

@@ -16,6 +16,9 @@ inline constexpr const char* kPlayerDisconnected = "player_disconnected";
 inline constexpr const char* kTimeout = "timeout";
 inline constexpr const char* kServerCrashed = "server_crashed";
 inline constexpr const char* kUnparseable = "unparseable";
+// Not the game's fault: the worker cancelled it (it is stopping). The master re-queues the job
+// without counting the attempt against it.
+inline constexpr const char* kAbandoned = "abandoned";
 }  // namespace failure
 
 class GameFailure : public std::runtime_error {

@@ -5,6 +5,7 @@
 #include <sched.h>
 #include <signal.h>
 #include <sys/ioctl.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -68,7 +69,13 @@ bool LoopbackUp() {
 }
 
 // Runs in the forked child: only async-signal-safe calls, with strings made before the fork.
-[[noreturn]] void MakeNamespaces(int fd, const char* uid_map, const char* gid_map) {
+[[noreturn]] void MakeNamespaces(int fd, const char* uid_map, const char* gid_map, pid_t worker) {
+  // A worker killed with SIGKILL takes this process with it, and this one the namespace's
+  // init, whose death makes the kernel kill every process of the game.
+  prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (getppid() != worker) {
+    _exit(1);  // the worker died before the line above
+  }
   // These processes never exec: keep no copy of the worker's descriptors (other games' pipes
   // and port locks), only the report pipe, as descriptor 3.
   if (fd != 3) {
@@ -94,6 +101,7 @@ bool LoopbackUp() {
     Fail(fd, 4);
   }
   if (holder == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
     close(fd);
     // As the namespace's init it inherits orphans: reap them, else wait.
     while (true) {
@@ -118,6 +126,7 @@ std::unique_ptr<GameNamespace> GameNamespace::Create(ChildRegistry* registry) {
   // Root inside maps to this process's own ids outside: files the game writes stay ours.
   const std::string uid_map = "0 " + std::to_string(geteuid()) + " 1\n";
   const std::string gid_map = "0 " + std::to_string(getegid()) + " 1\n";
+  const pid_t worker = getpid();
   int pipe_fds[2];
   if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
     throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
@@ -131,7 +140,7 @@ std::unique_ptr<GameNamespace> GameNamespace::Create(ChildRegistry* registry) {
   }
   if (middle == 0) {
     close(pipe_fds[0]);
-    MakeNamespaces(pipe_fds[1], uid_map.c_str(), gid_map.c_str());
+    MakeNamespaces(pipe_fds[1], uid_map.c_str(), gid_map.c_str(), worker);
   }
   close(pipe_fds[1]);
   Report report{-1, 0};

@@ -150,8 +150,9 @@ class LineReader {
 // removes the game's directory; Play's caller ends it earlier (End) to keep the logs first.
 class Game {
  public:
-  Game(const RcssGames& games, const MatchJob& job)
+  Game(const RcssGames& games, const MatchJob& job, const std::atomic<bool>& cancelled)
       : games_(games),
+        cancelled_(cancelled),
         rcss_(games.rcss),
         job_(job),
         token_(NewToken()),
@@ -199,6 +200,7 @@ class Game {
   GameOutcome Finish(int status, Phase phase);
 
   const RcssGames& games_;
+  const std::atomic<bool>& cancelled_;
   const RcssConfig& rcss_;
   const MatchJob& job_;
   const std::string token_;
@@ -423,6 +425,9 @@ GameOutcome Game::Play() {
   Clock::time_point connect_deadline = Clock::time_point::max();
   while (true) {
     Pump();
+    if (cancelled_.load()) {
+      Fail(failure::kAbandoned, "cancelled: the worker is stopping");
+    }
     if (const std::optional<int> status = PeekExit(server_)) {
       const Clock::time_point drain_until = Clock::now() + kDrainTime;
       while ((out_->fd() >= 0 || err_->fd() >= 0) && Clock::now() < drain_until) {
@@ -638,15 +643,20 @@ GameOutcome RcssRunner::Play(const MatchJob& job) {
                                 std::to_string(games_->opponents.size()) + " opponents");
   }
   for (int attempt = 1;; ++attempt) {
-    Game game(*games_, job);
+    if (cancelled_.load()) {
+      Fail(failure::kAbandoned, "cancelled: the worker is stopping");
+    }
+    Game game(*games_, job, cancelled_);
     try {
       const GameOutcome outcome = game.Play();
       game.End();
       game.KeepLogs(&outcome, nullptr);
       return outcome;
-    } catch (const GameFailure& failure) {
+    } catch (const GameFailure& failed) {
       game.End();
-      game.KeepLogs(nullptr, &failure);
+      if (failed.kind() != failure::kAbandoned) {  // not the game's fault: nothing to look at
+        game.KeepLogs(nullptr, &failed);
+      }
       throw;
     } catch (const PortsTaken& e) {
       if (attempt == kPortAttempts) {

@@ -3,6 +3,7 @@
 // with the failure's class; either way no process of the game outlives Play.
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
@@ -36,9 +37,13 @@ class RcssRunner : public MatchRunner {
   // Throws GameFailure for a game that failed, std::invalid_argument for a job that does not
   // belong to the run (design or opponent).
   GameOutcome Play(const MatchJob& job) override;
+  // The game in progress ends within a tick (its processes as after any game) with a
+  // GameFailure of kind "abandoned".
+  void Cancel() override { cancelled_.store(true); }
 
  private:
   std::shared_ptr<const RcssGames> games_;
+  std::atomic<bool> cancelled_{false};
 };
 
 }  // namespace dca::worker
