@@ -342,12 +342,15 @@ GoalLine ParseGoalLine(const json& value, const std::string& path) {
 }
 
 SurrogateOpponent ParseOpponentSurrogate(const json& value, const std::string& path) {
-  const Section surrogate(value, path, {"goals_for", "goals_against"});
+  const Section surrogate(value, path, {"goals_for", "goals_against", "strength"});
   constexpr std::string_view kLine = "two numbers [at_weakest, at_strongest]";
   SurrogateOpponent out;
   out.goals_for = ParseGoalLine(surrogate.Get("goals_for", kLine), surrogate.PathOf("goals_for"));
   out.goals_against =
       ParseGoalLine(surrogate.Get("goals_against", kLine), surrogate.PathOf("goals_against"));
+  if (const json* strength = surrogate.Find("strength")) {
+    out.strength = ReadNumber(*strength, surrogate.PathOf("strength"));
+  }
   return out;
 }
 
@@ -520,6 +523,14 @@ void CheckGoalLine(const GoalLine& line, const StrengthRange& range, int chances
   }
 }
 
+// A team strength must lie where the goal lines are valid binomial means.
+void CheckStrength(double strength, const StrengthRange& range, const std::string& path) {
+  if (strength < range.lo || strength > range.hi) {
+    Fail(path, "must lie within the model's strength range [" + FormatNumber(range.lo) + ", " +
+                   FormatNumber(range.hi) + "], got " + FormatNumber(strength));
+  }
+}
+
 void CheckGoalLines(const Config& config) {
   const StrengthRange range = SurrogateStrengthRange(config.surrogate);
   for (size_t i = 0; i < config.opponents.size(); ++i) {
@@ -528,6 +539,9 @@ void CheckGoalLines(const Config& config) {
     CheckGoalLine(lines.goals_for, range, config.surrogate.chances, KeyPath(path, "goals_for"));
     CheckGoalLine(lines.goals_against, range, config.surrogate.chances,
                   KeyPath(path, "goals_against"));
+    if (lines.strength) {
+      CheckStrength(*lines.strength, range, KeyPath(path, "strength"));
+    }
   }
 }
 
@@ -806,8 +820,9 @@ Placeholders TeamPlaceholders(bool optimised, const std::string& delivery) {
   return set;
 }
 
-RcssTeam ParseOptimisedTeam(const json& value, RcssConfig* rcss) {
-  const Section team(value, "rcss.team", {"name", "command", "env", "cwd", "design"});
+RcssTeam ParseOptimisedTeam(const json& value, RcssConfig* rcss,
+                            const std::string& team_path = "rcss.team") {
+  const Section team(value, team_path, {"name", "command", "env", "cwd", "design"});
   if (const json* design = team.Find("design")) {
     const std::string path = team.PathOf("design");
     rcss->design_delivery = ReadString(*design, path);
@@ -998,6 +1013,85 @@ json RcssJson(const RcssConfig& rcss) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Batch evaluation and tournaments (docs/evaluation.md)
+
+BatchVariant ParseVariant(const json& value, const std::string& path, const Config& config) {
+  const Section variant(value, path, {"name", "design", "surrogate", "rcss"});
+  BatchVariant out;
+  out.name = ReadName(variant.Get("name", "a string (the variant's name)"), variant.PathOf("name"),
+                      "_.+-");
+  out.design = config.initial;
+  if (const json* design = variant.Find("design")) {
+    const std::string design_path = variant.PathOf("design");
+    out.design = DesignPoint(ReadElementArray(*design, design_path));
+    try {
+      out.design.Validate(config.elements);
+    } catch (const std::invalid_argument& e) {
+      Fail(design_path, std::string("must be a permutation of design.elements (") +
+                            ElementList(config.elements) + "): " + e.what());
+    }
+  }
+  if (const json* surrogate = variant.Find("surrogate")) {
+    const Section s(*surrogate, variant.PathOf("surrogate"), {"strength"});
+    if (const json* strength = s.Find("strength")) {
+      out.strength = ReadNumber(*strength, s.PathOf("strength"));
+      if (config.evaluation_kind == "surrogate") {
+        CheckStrength(*out.strength, SurrogateStrengthRange(config.surrogate),
+                      s.PathOf("strength"));
+      }
+    }
+  }
+  if (const json* team = variant.Find("rcss")) {
+    const std::string team_path = variant.PathOf("rcss");
+    if (config.evaluation_kind != "rcss") {
+      Fail(team_path, "only allowed when evaluation.kind is \"rcss\"");
+    }
+    RcssConfig delivery;
+    out.team = ParseOptimisedTeam(*team, &delivery, team_path);
+    out.design_delivery = delivery.design_delivery;
+    for (const auto& [name, opponent] : config.rcss.opponents) {
+      if (opponent.name == out.team->name) {
+        Fail(KeyPath(team_path, "name"), "team name \"" + out.team->name +
+                                             "\" is also the team name of opponent " + name +
+                                             "; the two teams of a game need different names");
+      }
+    }
+  }
+  return out;
+}
+
+EvaluateConfig ParseEvaluate(const json& value, const Config& config) {
+  const Section evaluate(value, "evaluate", {"games", "variants"});
+  EvaluateConfig out = EvaluateOrDefault(config);
+  out.games = evaluate.IntOr("games", out.games, 2);
+  if (const json* variants = evaluate.Find("variants")) {
+    const std::string path = evaluate.PathOf("variants");
+    const json& array = ArrayAt(*variants, path);
+    if (array.empty()) {
+      Fail(path, "must hold at least one variant");
+    }
+    out.variants.clear();
+    std::set<std::string> names;
+    for (size_t i = 0; i < array.size(); ++i) {
+      BatchVariant variant = ParseVariant(array[i], IndexPath(path, i), config);
+      if (!names.insert(variant.name).second) {
+        Fail(KeyPath(IndexPath(path, i), "name"),
+             "variant name \"" + variant.name + "\" appears twice; names must be unique");
+      }
+      out.variants.push_back(std::move(variant));
+    }
+  }
+  return out;
+}
+
+TournamentConfig ParseTournament(const json& value) {
+  const Section tournament(value, "tournament", {"games"});
+  TournamentConfig out;
+  out.games = tournament.IntOr("games", out.games, 2);
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
 // The effective configuration: rebuilt from the parsed values rather than copied from the
 // input, so that 1 and 1.0, or an omitted key and its default, give the same JSON (and hash).
 
@@ -1008,11 +1102,12 @@ json GoalLineJson(const GoalLine& line) {
 json OpponentsJson(const std::vector<OpponentConfig>& opponents) {
   json out = json::array();
   for (const OpponentConfig& o : opponents) {
-    out.push_back({{"name", o.name},
-                   {"weight", o.weight},
-                   {"surrogate",
-                    {{"goals_for", GoalLineJson(o.surrogate.goals_for)},
-                     {"goals_against", GoalLineJson(o.surrogate.goals_against)}}}});
+    json surrogate = {{"goals_for", GoalLineJson(o.surrogate.goals_for)},
+                      {"goals_against", GoalLineJson(o.surrogate.goals_against)}};
+    if (o.surrogate.strength) {  // only when given: older effective configs stay as they were
+      surrogate["strength"] = *o.surrogate.strength;
+    }
+    out.push_back({{"name", o.name}, {"weight", o.weight}, {"surrogate", surrogate}});
   }
   return out;
 }
@@ -1069,6 +1164,13 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
   // other run stays what it was before rcss existed.
   if (config.evaluation_kind == "rcss") {
     out["rcss"] = RcssJson(config.rcss);
+  }
+  // Likewise the batch sections, present only when the config has them.
+  if (config.evaluate) {
+    out["evaluate"] = EvaluateJson(*config.evaluate);
+  }
+  if (config.tournament) {
+    out["tournament"] = TournamentJson(*config.tournament);
   }
   return out;
 }
@@ -1176,6 +1278,69 @@ std::string ExpandPlaceholders(std::string_view text,
   return out;
 }
 
+EvaluateConfig EvaluateOrDefault(const Config& config) {
+  if (config.evaluate) {
+    return *config.evaluate;
+  }
+  EvaluateConfig out;
+  BatchVariant initial;
+  initial.name = "initial";
+  initial.design = config.initial;
+  out.variants.push_back(std::move(initial));
+  return out;
+}
+
+nlohmann::json EvaluateJson(const EvaluateConfig& evaluate) {
+  json variants = json::array();
+  for (const BatchVariant& v : evaluate.variants) {
+    json variant = {{"name", v.name}, {"design", v.design.order()}};
+    if (v.strength) {
+      variant["surrogate"] = {{"strength", *v.strength}};
+    }
+    if (v.team) {
+      json team = CommandJson(v.team->command);
+      team["name"] = v.team->name;
+      team["design"] = v.design_delivery;
+      variant["rcss"] = team;
+    }
+    variants.push_back(std::move(variant));
+  }
+  return {{"games", evaluate.games}, {"variants", variants}};
+}
+
+nlohmann::json TournamentJson(const TournamentConfig& tournament) {
+  return {{"games", tournament.games}};
+}
+
+void CheckTournament(const Config& config) {
+  if (config.evaluation_kind == "table") {
+    Fail("evaluation.kind", "a tournament plays games: \"surrogate\" or \"rcss\", not \"table\"");
+  }
+  if (config.opponents.size() < 2) {
+    Fail("opponents",
+         "a tournament needs at least 2 teams, got " + std::to_string(config.opponents.size()));
+  }
+  if (config.evaluation_kind == "surrogate") {
+    for (size_t i = 0; i < config.opponents.size(); ++i) {
+      if (!config.opponents[i].surrogate.strength) {
+        Fail(KeyPath(KeyPath(IndexPath("opponents", i), "surrogate"), "strength"),
+             "missing; a tournament on the surrogate needs every team's strength");
+      }
+    }
+  }
+  if (config.evaluation_kind == "rcss") {
+    std::map<std::string, std::string> by_team_name;
+    for (const auto& [name, team] : config.rcss.opponents) {
+      const auto [it, inserted] = by_team_name.emplace(team.name, name);
+      if (!inserted) {
+        Fail(KeyPath(KeyPath("rcss.opponents", name), "name"),
+             "team name \"" + team.name + "\" is also the team name of opponent " + it->second +
+                 "; in a tournament they meet, and the two teams of a game need different names");
+      }
+    }
+  }
+}
+
 std::vector<double> Config::OpponentWeights() const {
   std::vector<double> weights;
   for (const OpponentConfig& o : opponents) {
@@ -1187,7 +1352,7 @@ std::vector<double> Config::OpponentWeights() const {
 Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& base_dir) {
   const Section root(document, "",
                      {"run", "design", "opponents", "evaluation", "surrogate", "rcss", "search",
-                      "transport", "logging"});
+                      "transport", "logging", "evaluate", "tournament"});
   const json empty = json::object();
   const json* surrogate = root.Find("surrogate");
   const json* search = root.Find("search");
@@ -1221,6 +1386,13 @@ Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& 
   ParseSearch(search ? *search : empty, &config);
   config.transport = ParseTransport(transport ? *transport : empty);
   config.log_level = ParseLogging(logging ? *logging : empty);
+  if (const json* evaluate = root.Find("evaluate")) {
+    config.evaluate = ParseEvaluate(*evaluate, config);
+  }
+  if (const json* tournament = root.Find("tournament")) {
+    config.tournament = ParseTournament(*tournament);
+    CheckTournament(config);
+  }
   config.effective = EffectiveJson(config, table);
   return config;
 }

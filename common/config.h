@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -38,6 +39,9 @@ struct GoalLine {
 struct SurrogateOpponent {
   GoalLine goals_for;      // goals the optimised team scores against this opponent
   GoalLine goals_against;  // goals it concedes
+  // Its own strength on the model's scale, for round-robin tournaments among the opponents
+  // (SurrogateModel::PlayDuel); absent unless the config gives it.
+  std::optional<double> strength;
 };
 
 struct OpponentConfig {
@@ -133,6 +137,27 @@ struct TransportConfig {
   bool allow_failed_games = false;  // evaluate a test without its failed jobs, or stop
 };
 
+// A team variant of a batch evaluation (`dca-master evaluate`): a version of the optimised team
+// played against every opponent of the pool.
+struct BatchVariant {
+  std::string name;
+  DesignPoint design;                    // what {design} and the surrogate's strength get
+  std::optional<double> strength;        // surrogate: a fixed team strength instead of the design's
+  std::optional<RcssTeam> team;          // rcss: its start command; absent: rcss.team
+  std::string design_delivery = "both";  // of `team`, as rcss.team.design
+};
+
+// `evaluate`: variants x opponents, `games` games per pair.
+struct EvaluateConfig {
+  int games = 2000;
+  std::vector<BatchVariant> variants;  // default: one variant "initial", design.initial
+};
+
+// `tournament`: a round robin among the opponents, `games` games per pair.
+struct TournamentConfig {
+  int games = 1000;
+};
+
 struct Config {
   std::string name;
   uint64_t seed = 1;
@@ -148,6 +173,9 @@ struct Config {
   Phase2Config phase2;
   TransportConfig transport;
   std::string log_level = "info";
+  // Present only when the config has the section: it is not part of a search's identity.
+  std::optional<EvaluateConfig> evaluate;
+  std::optional<TournamentConfig> tournament;
 
   // The configuration with every default filled in: what is stored with a run and hashed.
   nlohmann::json effective;
@@ -158,6 +186,16 @@ struct Config {
 // Validates `document` and fills in defaults. `base_dir` resolves relative file names.
 // Throws ConfigError on the first bad value.
 Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& base_dir);
+
+// The `evaluate` section with its defaults when the config has none (what `dca-master evaluate`
+// plays), and its effective JSON.
+EvaluateConfig EvaluateOrDefault(const Config& config);
+nlohmann::json EvaluateJson(const EvaluateConfig& evaluate);
+nlohmann::json TournamentJson(const TournamentConfig& tournament);
+// Throws ConfigError (naming the JSON path) unless the config can play a round robin among its
+// opponents: at least two, each with surrogate.strength on the surrogate, with distinct team
+// names on rcss.
+void CheckTournament(const Config& config);
 
 // Reads and parses a config file; a file that is not valid JSON is a ConfigError too.
 Config LoadConfig(const std::filesystem::path& file);

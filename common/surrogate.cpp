@@ -113,6 +113,58 @@ GameOutcome SurrogateModel::Play(const MatchJob& job) const {
   return outcome;
 }
 
+GameOutcome SurrogateModel::PlayAtStrength(const MatchJob& job, double strength) const {
+  const SurrogateOpponent& opponent = opponents_.at(job.opponent).surrogate;
+  const double chances = config_.chances;
+  Rng noise(HashSeed(Stream::kGoals, {job.seed, static_cast<uint64_t>(job.test)}));
+  GameOutcome outcome;
+  outcome.goals_for = noise.Binomial(config_.chances, opponent.goals_for.At(strength) / chances);
+  outcome.goals_against =
+      noise.Binomial(config_.chances, opponent.goals_against.At(strength) / chances);
+  outcome.duration_s = config_.game_seconds;
+  return outcome;
+}
+
+double SurrogateModel::TrueGoalDiffAtStrength(double strength, int opponent) const {
+  const SurrogateOpponent& o = opponents_.at(opponent).surrogate;
+  return o.goals_for.At(strength) - o.goals_against.At(strength);
+}
+
+namespace {
+
+// Expected goals of opponent a against opponent b in a duel (see PlayDuel).
+double DuelGoals(const SurrogateOpponent& a, const SurrogateOpponent& b) {
+  return (b.goals_for.At(*a.strength) + a.goals_against.At(*b.strength)) / 2.0;
+}
+
+void RequireStrengths(const SurrogateOpponent& a, const SurrogateOpponent& b) {
+  if (!a.strength || !b.strength) {
+    throw std::invalid_argument("a duel between two opponents needs both their surrogate.strength");
+  }
+}
+
+}  // namespace
+
+GameOutcome SurrogateModel::PlayDuel(const MatchJob& job) const {
+  const SurrogateOpponent& a = opponents_.at(static_cast<size_t>(job.test)).surrogate;
+  const SurrogateOpponent& b = opponents_.at(job.opponent).surrogate;
+  RequireStrengths(a, b);
+  const double chances = config_.chances;
+  Rng noise(HashSeed(Stream::kGoals, {job.seed, static_cast<uint64_t>(job.test)}));
+  GameOutcome outcome;
+  outcome.goals_for = noise.Binomial(config_.chances, DuelGoals(a, b) / chances);
+  outcome.goals_against = noise.Binomial(config_.chances, DuelGoals(b, a) / chances);
+  outcome.duration_s = config_.game_seconds;
+  return outcome;
+}
+
+double SurrogateModel::TrueDuelGoalDiff(int a, int b) const {
+  const SurrogateOpponent& x = opponents_.at(a).surrogate;
+  const SurrogateOpponent& y = opponents_.at(b).surrogate;
+  RequireStrengths(x, y);
+  return DuelGoals(x, y) - DuelGoals(y, x);
+}
+
 double SurrogateModel::ExpectedStrength(const DesignPoint& design) const {
   const std::vector<Element>& order = design.order();
   double strength = 0.0;

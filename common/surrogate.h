@@ -39,6 +39,20 @@ class SurrogateModel {
   // job always has the same outcome and different tests of one candidate get fresh noise.
   GameOutcome Play(const MatchJob& job) const;
 
+  // One game of a team of fixed strength (a batch variant's surrogate.strength) against opponent
+  // job.opponent; the design point plays no part. Noise as in Play.
+  GameOutcome PlayAtStrength(const MatchJob& job, double strength) const;
+  double TrueGoalDiffAtStrength(double strength, int opponent) const;
+
+  // One game of a round robin among the opponents: opponent a = job.test against opponent
+  // b = job.opponent, goals from a's side. Each plays at its surrogate.strength, and a's
+  // expected goals are the mean of what a team of a's strength scores against b
+  // (b.goals_for(s_a)) and what a scores against a team of b's strength (a.goals_against(s_b)),
+  // so swapping a and b swaps the goals. Throws std::invalid_argument without the strengths.
+  GameOutcome PlayDuel(const MatchJob& job) const;
+  // Exact expected goal difference of opponent a against opponent b.
+  double TrueDuelGoalDiff(int a, int b) const;
+
   // Exact expected strength E[Q] of a design point.
   double ExpectedStrength(const DesignPoint& design) const;
   // Exact expected goal difference against opponent o.

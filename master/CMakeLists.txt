@@ -1,6 +1,11 @@
 # Everything of the master but main(), so tests link the same code the binary runs.
 add_library(dca_master_lib
+  batch/evaluate.cpp
+  batch/plan.cpp
+  batch/table.cpp
+  batch/workers.cpp
   broker/broker.cpp
+  cli/batch_commands.cpp
   cli/commands.cpp
   cli/query_commands.cpp
   cli/report_command.cpp
@@ -25,8 +30,12 @@ add_library(dca_master_lib
   search/phase2.cpp
   search/propose.cpp
   store/run_store.cpp
+  tournament/format.cpp
+  tournament/nash.cpp
+  tournament/results.cpp
+  tournament/tournament.cpp
 )
-target_link_libraries(dca_master_lib PUBLIC dca_common SQLite::SQLite3 CLI11::CLI11)
+target_link_libraries(dca_master_lib PUBLIC dca_common SQLite::SQLite3 CLI11::CLI11 GLPK::GLPK)
 
 add_executable(dca-master main.cpp)
 target_link_libraries(dca-master PRIVATE dca_master_lib)

@@ -157,13 +157,23 @@ bool IsOperationalPath(const std::string& path) {
   return false;
 }
 
-namespace {
-
-void CheckSameRun(const Config& config, RunStore& store) {
+void CheckSameRun(const Config& config, RunStore& store, const std::string& kind) {
   const std::optional<nlohmann::json> stored = store.StoredConfig();
   if (!stored) {
     store.SaveConfig(config.effective);
+    if (kind != "search") {
+      store.PutInfo("kind", kind);  // searches, older than the mark, carry none
+    }
     return;
+  }
+  const std::optional<nlohmann::json> mark = store.Info("kind");
+  const std::string stored_kind = mark && mark->is_string() ? mark->get<std::string>() : "search";
+  if (stored_kind != kind) {
+    const auto noun = [](const std::string& k) {
+      return k == "evaluate" ? std::string("a batch evaluation") : "a " + k;
+    };
+    throw std::runtime_error("the database holds " + noun(stored_kind) + ", not " + noun(kind) +
+                             "; use another --db");
   }
   std::string refused, allowed;
   for (const std::string& path : DifferingPaths(*stored, config.effective)) {
@@ -189,8 +199,6 @@ nlohmann::json RunnerSpec(const Config& config) {
   // many per core: enough to hide the round trip to the master.
   return {{"kind", "surrogate"}, {"cores_per_game", 1.0 / 16}, {"config", config.effective}};
 }
-
-}  // namespace
 
 RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& options,
                      const std::atomic<bool>& stop) {

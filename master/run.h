@@ -38,6 +38,14 @@ std::vector<std::string> DifferingPaths(const nlohmann::json& a, const nlohmann:
 // Config paths that may change between a run and its resumption (how, not what, is computed).
 bool IsOperationalPath(const std::string& path);
 
+// Stores the config in a new store (marking a batch run's kind in meta info.kind); in one
+// holding a run, throws unless it is the same kind of run ("search", "evaluate",
+// "tournament") of the same config (only operational paths may differ).
+void CheckSameRun(const Config& config, RunStore& store, const std::string& kind = "search");
+
+// The runner spec workers get in their welcome: kind, cores per game and the effective config.
+nlohmann::json RunnerSpec(const Config& config);
+
 // Runs the search with the config's evaluation kind, writing every test, constraint and game
 // to the store as it goes. A store that holds part of this run resumes it: stored tests are
 // replayed and stored games reused, never played again. Returns early, resumable, when `stop`

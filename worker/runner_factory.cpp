@@ -22,7 +22,25 @@ struct SurrogateGames {
   std::vector<Element> elements;
   int opponents = 0;
   std::chrono::steady_clock::duration game_time{};  // surrogate.game_seconds
+  BatchGames batch = BatchGames::kSearch;
+  std::vector<BatchVariant> variants;  // kEvaluate: by test index
 };
+
+// The job's test index must name a variant (evaluate) or a team of the pool (tournament) that
+// is not its opponent: anything else does not belong to the run.
+void CheckBatchJob(BatchGames batch, const MatchJob& job, size_t teams) {
+  if (batch == BatchGames::kSearch) {
+    return;
+  }
+  if (job.test < 0 || static_cast<size_t>(job.test) >= teams) {
+    throw std::invalid_argument("test " + std::to_string(job.test) +
+                                " does not exist; the run has " + std::to_string(teams) +
+                                (batch == BatchGames::kEvaluate ? " variants" : " teams"));
+  }
+  if (batch == BatchGames::kTournament && job.test == job.opponent) {
+    throw std::invalid_argument("team " + std::to_string(job.test) + " cannot play itself");
+  }
+}
 
 // A surrogate game that lasts game_seconds of wall time, as a real game would.
 class PacedSurrogateRunner : public MatchRunner {
@@ -40,7 +58,18 @@ class PacedSurrogateRunner : public MatchRunner {
                                   " does not exist; the run has " +
                                   std::to_string(games_->opponents) + " opponents");
     }
-    GameOutcome outcome = games_->model.Play(job);
+    const SurrogateGames& g = *games_;
+    CheckBatchJob(
+        g.batch, job,
+        g.batch == BatchGames::kEvaluate ? g.variants.size() : static_cast<size_t>(g.opponents));
+    GameOutcome outcome;
+    if (g.batch == BatchGames::kTournament) {
+      outcome = g.model.PlayDuel(job);
+    } else if (g.batch == BatchGames::kEvaluate && g.variants[job.test].strength) {
+      outcome = g.model.PlayAtStrength(job, *g.variants[job.test].strength);
+    } else {
+      outcome = g.model.Play(job);
+    }
     std::this_thread::sleep_until(start + games_->game_time);
     return outcome;
   }
@@ -51,13 +80,14 @@ class PacedSurrogateRunner : public MatchRunner {
 
 class SurrogateFactory : public RunnerFactory {
  public:
-  SurrogateFactory(double cores_per_game, const Config& config)
+  SurrogateFactory(double cores_per_game, const Config& config, BatchGames batch)
       : cores_per_game_(cores_per_game),
         games_(std::make_shared<const SurrogateGames>(
             SurrogateGames{SurrogateModel(config.surrogate, config.opponents), config.elements,
                            static_cast<int>(config.opponents.size()),
                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                               std::chrono::duration<double>(config.surrogate.game_seconds))})) {}
+                               std::chrono::duration<double>(config.surrogate.game_seconds)),
+                           batch, EvaluateOrDefault(config).variants})) {}
 
   const std::string& kind() const override { return kind_; }
   double cores_per_game() const override { return cores_per_game_; }
@@ -71,14 +101,57 @@ class SurrogateFactory : public RunnerFactory {
   std::shared_ptr<const SurrogateGames> games_;
 };
 
+// Batch games on rcss: the same games, but the team of the job's test index in the place of
+// the optimised team (a variant's command, or a team of the pool in a tournament).
+class BatchRcssRunner : public MatchRunner {
+ public:
+  BatchRcssRunner(BatchGames batch, const std::vector<std::shared_ptr<const RcssGames>>& games)
+      : batch_(batch) {
+    for (const auto& g : games) {
+      runners_.emplace_back(g);
+    }
+  }
+
+  GameOutcome Play(const MatchJob& job) override {
+    CheckBatchJob(batch_, job, runners_.size());
+    return runners_[job.test].Play(job);
+  }
+
+ private:
+  BatchGames batch_;
+  std::vector<RcssRunner> runners_;
+};
+
 class RcssFactory : public RunnerFactory {
  public:
-  RcssFactory(double cores_per_game, std::shared_ptr<const RcssGames> games)
-      : cores_per_game_(cores_per_game), games_(std::move(games)) {}
+  RcssFactory(double cores_per_game, std::shared_ptr<const RcssGames> games, const Config& config,
+              BatchGames batch)
+      : cores_per_game_(cores_per_game), games_(std::move(games)), batch_(batch) {
+    // Copies share the child registry (a shared_ptr), so the worker still reaps every game.
+    if (batch == BatchGames::kEvaluate) {
+      for (const BatchVariant& variant : EvaluateOrDefault(config).variants) {
+        auto g = std::make_shared<RcssGames>(*games_);
+        if (variant.team) {
+          g->rcss.team = *variant.team;
+          g->rcss.design_delivery = variant.design_delivery;
+        }
+        by_test_.push_back(std::move(g));
+      }
+    } else if (batch == BatchGames::kTournament) {
+      for (const OpponentConfig& o : config.opponents) {
+        auto g = std::make_shared<RcssGames>(*games_);
+        g->rcss.team = config.rcss.opponents.at(o.name);
+        by_test_.push_back(std::move(g));
+      }
+    }
+  }
 
   const std::string& kind() const override { return kind_; }
   double cores_per_game() const override { return cores_per_game_; }
   std::unique_ptr<MatchRunner> NewRunner() const override {
+    if (batch_ != BatchGames::kSearch) {
+      return std::make_unique<BatchRcssRunner>(batch_, by_test_);
+    }
     return std::make_unique<RcssRunner>(games_);
   }
 
@@ -86,6 +159,8 @@ class RcssFactory : public RunnerFactory {
   std::string kind_ = "rcss";
   double cores_per_game_;
   std::shared_ptr<const RcssGames> games_;
+  BatchGames batch_;
+  std::vector<std::shared_ptr<const RcssGames>> by_test_;
 };
 
 // The effective config of the run; its file names mean nothing on this machine, so "." is
@@ -114,6 +189,21 @@ double CoresPerGame(const json& spec, double fallback) {
   return it->get<double>();
 }
 
+BatchGames ParseBatchGames(const json& spec) {
+  const auto games = spec.find("games");
+  if (games == spec.end()) {
+    return BatchGames::kSearch;
+  }
+  if (*games == "evaluate") {
+    return BatchGames::kEvaluate;
+  }
+  if (*games == "tournament") {
+    return BatchGames::kTournament;
+  }
+  throw RunnerSpecError("runner.games: expected \"evaluate\" or \"tournament\", got " +
+                        games->dump());
+}
+
 }  // namespace
 
 std::vector<std::string> RunnerKinds() {
@@ -128,10 +218,11 @@ std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const json& spec) {
   if (kind == spec.end() || !kind->is_string()) {
     throw RunnerSpecError("runner.kind: expected a string");
   }
+  const BatchGames batch = ParseBatchGames(spec);
   if (*kind == "surrogate") {
     const double cores_per_game = CoresPerGame(spec, 1.0);
     try {
-      return std::make_shared<SurrogateFactory>(cores_per_game, ParseRunConfig(spec));
+      return std::make_shared<SurrogateFactory>(cores_per_game, ParseRunConfig(spec), batch);
     } catch (const RunnerSpecError&) {
       throw;
     } catch (const std::exception& e) {
@@ -146,7 +237,7 @@ std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const json& spec) {
     }
     const double cores_per_game = CoresPerGame(spec, config.rcss.cores_per_game);
     try {
-      return std::make_shared<RcssFactory>(cores_per_game, MakeRcssGames(config));
+      return std::make_shared<RcssFactory>(cores_per_game, MakeRcssGames(config), config, batch);
     } catch (const std::exception& e) {
       throw RunnerSpecError(std::string("runner.config: ") + e.what());
     }

@@ -30,6 +30,11 @@ class RunnerFactory {
   virtual std::unique_ptr<MatchRunner> NewRunner() const = 0;
 };
 
+// Which games a run plays (the spec's "games"; docs/evaluation.md): a search's (absent), a batch
+// evaluation's (the job's test index is the variant) or a tournament's (the job's test index is
+// the team of the pool that plays the job's opponent).
+enum class BatchGames { kSearch, kEvaluate, kTournament };
+
 // The runner kinds this worker can play, for its hello.
 std::vector<std::string> RunnerKinds();
 

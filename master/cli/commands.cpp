@@ -15,6 +15,7 @@
 #include "common/logging.h"
 #include "common/surrogate.h"
 #include "common/transport/curve.h"
+#include "master/cli/batch_commands.h"
 #include "master/cli/query_commands.h"
 #include "master/cli/report_command.h"
 #include "master/query/formats.h"
@@ -228,6 +229,7 @@ int MasterMain(int argc, char** argv) {
 
   AddQueryCommands(app, action);
   AddReportCommand(app, action);
+  AddBatchCommands(app, action, {&g_stop_requested, InstallStopHandlers, CommandLine(argc, argv)});
 
   try {
     app.parse(argc, argv);

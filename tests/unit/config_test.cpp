@@ -219,7 +219,7 @@ TEST(ConfigTest, RootMustBeAnObject) {
 TEST(ConfigTest, UnknownTopLevelKey) {
   ExpectError(With(Minimal(), "/foo", 1), "foo",
               "unknown key (expected one of: run, design, opponents, evaluation, surrogate, "
-              "rcss, search, transport, logging)");
+              "rcss, search, transport, logging, evaluate, tournament)");
 }
 
 TEST(ConfigTest, UnknownNestedKey) {

@@ -1,0 +1,52 @@
+#include "master/batch/workers.h"
+
+#include <spdlog/spdlog.h>
+
+namespace dca {
+
+void WithWorkers(const Config& config, RunStore& store, const RunOptions& options,
+                 const nlohmann::json& runner, const std::function<void(Broker&)>& play) {
+  BrokerOptions broker_options;
+  broker_options.endpoint = options.bind;
+  if (options.keys) {
+    broker_options.keys = transport::LoadServerKeys(*options.keys);
+  }
+  broker_options.insecure = options.insecure;
+  broker_options.run_name = config.name;
+  broker_options.runner = runner;
+  broker_options.runner_kind = runner["kind"];
+  broker_options.heartbeat_ms = config.transport.heartbeat_ms;
+  broker_options.liveness = config.transport.liveness;
+  broker_options.max_attempts = config.transport.max_attempts;
+  broker_options.allow_failed_games = config.transport.allow_failed_games;
+
+  zmq::context_t context;
+  Broker broker(context, broker_options, store);
+  broker.Bind();
+  LocalWorkers workers;
+  if (options.local_workers > 0) {
+    std::vector<std::string> extra = {"--log-level", "warn"};
+    if (options.keys) {
+      extra.insert(extra.end(), {"--keys", options.keys->string()});
+    }
+    workers.Start(options.local_workers, broker.endpoint(), options.worker_slots, extra);
+  } else {
+    spdlog::info("waiting for workers: start them with dca-worker --connect {}", broker.endpoint());
+  }
+  std::string reason = "the batch is finished";
+  try {
+    play(broker);
+  } catch (const Interrupted&) {
+    broker.StopWorkers("the master was asked to stop", std::chrono::milliseconds(5000));
+    workers.StopAndWait(std::chrono::milliseconds(5000));
+    throw;
+  } catch (const std::exception& e) {
+    broker.StopWorkers("the master failed: " + std::string(e.what()),
+                       std::chrono::milliseconds(2000));
+    throw;
+  }
+  broker.StopWorkers(reason, std::chrono::milliseconds(5000));
+  workers.StopAndWait(std::chrono::milliseconds(5000));
+}
+
+}  // namespace dca

@@ -1,0 +1,30 @@
+// The batch subcommands of dca-master (docs/evaluation.md): evaluate (variants x opponents on
+// the workers), table (print a batch's or a tournament's tables, read-only) and tournament (a
+// round robin among the opponents, with opponent weights by points and by Nash averaging).
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <iostream>
+#include <ostream>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace dca {
+
+struct BatchContext {
+  const std::atomic<bool>* stop = nullptr;      // set by SIGINT/SIGTERM once handlers are in
+  std::function<void()> install_stop_handlers;  // called before the first game
+  std::string command_line;                     // for the "resume with" hint
+  std::ostream* out = &std::cout;
+  std::ostream* err = &std::cerr;
+};
+
+// Registers the subcommands on `app`; parsing one sets `action` to run it. The action returns
+// the exit code, having printed any error as "error: ...": 0 success, 1 a failure while running,
+// 2 bad usage or configuration (naming the option or JSON path), reported before anything is
+// written.
+void AddBatchCommands(CLI::App& app, std::function<int()>& action, BatchContext context);
+
+}  // namespace dca

@@ -1,0 +1,82 @@
+#include "master/tournament/results.h"
+
+#include <chrono>
+#include <stdexcept>
+
+#include "common/config.h"
+
+namespace dca {
+
+void AddDuel(TournamentResults& results, int a, int b, int goals_a, int goals_b) {
+  results.pairs.at(a).at(b).AddGame(goals_a, goals_b);
+  results.pairs.at(b).at(a).AddGame(goals_b, goals_a);
+}
+
+TournamentSummary Summarise(const TournamentResults& results, const NashOptions& options) {
+  const size_t n = results.teams.size();
+  TournamentSummary s;
+  s.payoff.assign(n, std::vector<double>(n, 0.0));
+  s.std_error.assign(n, std::vector<double>(n, 0.0));
+  s.records.assign(n, TeamRecord{});
+  s.complete = true;
+  int64_t total_points = 0;
+  for (size_t i = 0; i < n; ++i) {
+    TeamRecord& r = s.records[i];
+    RunningStats all;
+    for (size_t j = 0; j < n; ++j) {
+      if (i == j) {
+        continue;
+      }
+      const OpponentResult& pair = results.pairs[i][j];
+      s.payoff[i][j] = pair.goal_diff.mean();
+      s.std_error[i][j] = pair.goal_diff.std_error();
+      s.complete = s.complete && pair.games() >= results.games;
+      r.wins += pair.wins;
+      r.draws += pair.draws;
+      r.losses += pair.losses;
+      all.Merge(pair.goal_diff);
+    }
+    r.games = all.count();
+    r.goal_diff = all.mean();
+    r.points = 3 * r.wins + r.draws;
+    total_points += r.points;
+  }
+  if (total_points == 0) {
+    throw std::invalid_argument("the tournament has no game yet");
+  }
+  for (const TeamRecord& r : s.records) {
+    s.points_weights.push_back(static_cast<double>(r.points) / static_cast<double>(total_points));
+  }
+  const auto start = std::chrono::steady_clock::now();
+  s.nash = MaxEntropyNash(s.payoff, options);
+  s.nash_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return s;
+}
+
+TournamentResults ReadTournament(const RunStore& store) {
+  TournamentResults results;
+  store.ReadConsistently([&] {
+    const std::optional<nlohmann::json> kind = store.Info("kind");
+    const std::optional<nlohmann::json> stored = store.StoredConfig();
+    if (!stored || !kind || *kind != "tournament") {
+      throw StoreError(store.path().string() + ": holds no tournament (dca-master tournament)");
+    }
+    const Config config = ParseConfig(*stored, ".");
+    results.run = config.name;
+    results.games = config.tournament ? config.tournament->games : 0;
+    for (const OpponentConfig& o : config.opponents) {
+      results.teams.push_back(o.name);
+    }
+    const size_t n = results.teams.size();
+    results.pairs.assign(n, std::vector<OpponentResult>(n));
+    JobFilter done;
+    done.state = "done";
+    store.ForEachJob(done, [&](const JobRecord& job) {
+      AddDuel(results, static_cast<int>(job.match.test), job.match.opponent, job.outcome->goals_for,
+              job.outcome->goals_against);
+    });
+  });
+  return results;
+}
+
+}  // namespace dca
