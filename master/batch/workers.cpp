@@ -14,7 +14,7 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
   broker_options.insecure = options.insecure;
   broker_options.run_name = config.name;
   broker_options.runner = runner;
-  broker_options.runner_kind = runner["kind"];
+  broker_options.runner_kind = runner.at("kind").get<std::string>();
   broker_options.heartbeat_ms = config.transport.heartbeat_ms;
   broker_options.liveness = config.transport.liveness;
   broker_options.max_attempts = config.transport.max_attempts;

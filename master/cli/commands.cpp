@@ -229,7 +229,9 @@ int MasterMain(int argc, char** argv) {
 
   AddQueryCommands(app, action);
   AddReportCommand(app, action);
-  AddBatchCommands(app, action, {&g_stop_requested, InstallStopHandlers, CommandLine(argc, argv)});
+  AddBatchCommands(
+      app, action,
+      {&g_stop_requested, InstallStopHandlers, CommandLine(argc, argv), &std::cout, &std::cerr});
 
   try {
     app.parse(argc, argv);

@@ -185,10 +185,10 @@ NashResult MaxEntropyNash(const Matrix& payoff, const NashOptions& options) {
 
   // 2. The support: strategies with positive weight in some equilibrium, from max p_k over the
   // equilibrium set.
-  const double floor = result.value - options.equilibrium_tolerance * scale;
+  const double lowest = result.value - options.equilibrium_tolerance * scale;
   std::vector<bool> in_support(n, false);
   {
-    EquilibriumLp set(a, floor);
+    EquilibriumLp set(a, lowest);
     for (size_t k = 0; k < n; ++k) {
       std::vector<double> c(n, 0.0);
       c[k] = 1.0;
@@ -201,7 +201,7 @@ NashResult MaxEntropyNash(const Matrix& payoff, const NashOptions& options) {
   // (Lacoste-Julien and Jaggi 2015; linear convergence for the strongly concave entropy). It
   // starts from the mean of the support's maximisers, which are vertices of the set and give
   // every support strategy a positive weight.
-  EquilibriumLp face(a, floor);
+  EquilibriumLp face(a, lowest);
   for (size_t i = 0; i < n; ++i) {
     if (!in_support[i]) {
       face.Exclude(static_cast<int>(i));

@@ -1,6 +1,7 @@
 #include "master/tournament/results.h"
 
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 
 #include "common/config.h"
@@ -50,6 +51,17 @@ TournamentSummary Summarise(const TournamentResults& results, const NashOptions&
   const auto start = std::chrono::steady_clock::now();
   s.nash = MaxEntropyNash(s.payoff, options);
   s.nash_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  // The solver is exact to about 1e-9 (its tolerances, docs/evaluation.md); the digits below
+  // that are rounding noise that would differ between builds, so they are not reported.
+  const auto round = [](double x) { return std::round(x * 1e7) / 1e7 + 0.0; };
+  for (double& w : s.nash.weights) {
+    w = round(w);
+  }
+  for (double& r : s.nash.rating) {
+    r = round(r);
+  }
+  s.nash.entropy = round(s.nash.entropy);
+  s.nash.value = round(s.nash.value);
   return s;
 }
 

@@ -35,9 +35,11 @@ struct TournamentSummary {
   std::vector<std::vector<double>> std_error;  // of each payoff entry
   std::vector<TeamRecord> records;
   std::vector<double> points_weights;  // points / sum of points
-  NashResult nash;                     // weights: the max-entropy Nash equilibrium
-  double nash_seconds = 0.0;           // how long the solver took
-  bool complete = false;               // every pair has its games
+  // The max-entropy Nash equilibrium; weights, rating, entropy and value rounded to 7 decimals
+  // (the solver's noise lies below).
+  NashResult nash;
+  double nash_seconds = 0.0;  // how long the solver took
+  bool complete = false;      // every pair has its games
 };
 
 // Throws std::invalid_argument without a game at all.

@@ -66,18 +66,31 @@ Config FixtureConfig(bool strengths) {
     }
     opponents.push_back({{"name", name}, {"weight", weight}, {"surrogate", surrogate}});
   }
-  return ParseConfig(
-      {{"run", {{"name", "fixture"}, {"seed", 7}}},
-       {"design", {{"elements", {2, 3, 4}}, {"initial", {4, 2, 3}}}},
-       {"opponents", opponents},
-       {"evaluation", {{"kind", "surrogate"}}},
-       {"surrogate", {{"role_weights", {{"2", 1.0}, {"3", 0.5}, {"4", 0.25}}}}},
-       {"evaluate",
-        {{"games", 3},
-         {"variants",
-          {{{"name", "v1.6"}, {"design", {2, 3, 4}}}, {{"name", "v2.6"}, {"design", {4, 3, 2}}}}}}},
-       {"tournament", {{"games", 2}}}},
-      ".");
+  json document = {
+      {"run", {{"name", "fixture"}, {"seed", 7}}},
+      {"design", {{"elements", {2, 3, 4}}, {"initial", {4, 2, 3}}}},
+      {"opponents", opponents},
+      {"evaluation", {{"kind", "surrogate"}}},
+      {"surrogate", {{"role_weights", {{"2", 1.0}, {"3", 0.5}, {"4", 0.25}}}}},
+      {"evaluate",
+       {{"games", 3},
+        {"variants",
+         {{{"name", "v1.6"}, {"design", {2, 3, 4}}}, {{"name", "v2.6"}, {"design", {4, 3, 2}}}}}}},
+      {"tournament", {{"games", 2}}}};
+  if (!strengths) {
+    document.erase("tournament");  // a tournament needs the strengths
+  }
+  return ParseConfig(document, ".");
+}
+
+// The expected output is tests/batch/fixtures/<name>.txt. With DCA_UPDATE_FIXTURES set, the
+// output is written there instead (then check the diff by hand before committing it).
+void ExpectFixture(const std::string& out, const std::string& name) {
+  const std::string file = std::string(DCA_SOURCE_DIR) + "/tests/batch/fixtures/" + name + ".txt";
+  if (getenv("DCA_UPDATE_FIXTURES") != nullptr) {
+    testing::WriteFile(file, out);
+  }
+  EXPECT_EQ(out, testing::ReadFile(file)) << "fixture " << file;
 }
 
 void Done(RunStore& store, int64_t job, int goals_for, int goals_against) {
@@ -93,7 +106,7 @@ class BatchCommandsTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
     {
-      // Variant v plays opponent o in game g with goals (v + g) % 3 against (o + 2g) % 3;
+      // Variant v plays opponent o in game g with goals (v + 2g + o) % 4 against (o + g) % 3;
       // v2.6 has only two of its three games against Gliders2013 so far.
       const Config plan = EvaluatePlan(FixtureConfig(false), {});
       RunStore store = RunStore::Open(Evaluation(), RunStore::Mode::kReadWrite);
@@ -106,7 +119,7 @@ class BatchCommandsTest : public ::testing::Test {
           if (v == 1 && o == 2 && g == 2) {
             continue;
           }
-          Done(store, job.id, (v + g) % 3, (o + 2 * g) % 3);
+          Done(store, job.id, (v + 2 * g + o) % 4, (o + g) % 3);
         }
       }
     }
@@ -135,49 +148,49 @@ testing::TempDir* BatchCommandsTest::dir_ = nullptr;
 TEST_F(BatchCommandsTest, EvaluationTable) {
   const Result r = Command({"table", "--db", Evaluation()});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "evaluate.table");
 }
 
 TEST_F(BatchCommandsTest, EvaluationCsv) {
   const Result r = Command({"table", "--db", Evaluation(), "--format", "csv"});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "evaluate.csv");
 }
 
 TEST_F(BatchCommandsTest, EvaluationJson) {
   const Result r = Command({"table", "--db", Evaluation(), "--format", "json"});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "evaluate.json");
 }
 
 TEST_F(BatchCommandsTest, EvaluationMarkdownIsThePapersTableOne) {
   const Result r = Command({"table", "--db", Evaluation(), "--format", "markdown"});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "evaluate.md");
 }
 
 TEST_F(BatchCommandsTest, TournamentTable) {
   const Result r = Command({"table", "--db", Tournament()});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "tournament.table");
 }
 
 TEST_F(BatchCommandsTest, TournamentCsv) {
   const Result r = Command({"table", "--db", Tournament(), "--format", "csv"});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "tournament.csv");
 }
 
 TEST_F(BatchCommandsTest, TournamentJson) {
   const Result r = Command({"table", "--db", Tournament(), "--format", "json"});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "tournament.json");
 }
 
 TEST_F(BatchCommandsTest, TournamentMarkdown) {
   const Result r = Command({"table", "--db", Tournament(), "--format", "markdown"});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "");
+  ExpectFixture(r.out, "tournament.md");
 }
 
 TEST_F(BatchCommandsTest, TournamentNashWeightsAreThoseOfTheCycle) {

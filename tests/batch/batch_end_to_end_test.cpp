@@ -81,6 +81,23 @@ int64_t Scalar(const std::string& db_path, const std::string& sql) {
   return value;
 }
 
+// Done games while the master writes: -1 while the file is not there or is locked.
+int64_t DoneSoFar(const std::string& db_path) {
+  sqlite3* db = nullptr;
+  int64_t value = -1;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* statement = nullptr;
+    if (sqlite3_prepare_v2(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'", -1, &statement,
+                           nullptr) == SQLITE_OK &&
+        sqlite3_step(statement) == SQLITE_ROW) {
+      value = sqlite3_column_int64(statement, 0);
+    }
+    sqlite3_finalize(statement);
+  }
+  sqlite3_close(db);
+  return value;
+}
+
 // Every job done exactly once: as many jobs as the plan has, no (test, opponent, game) twice,
 // one counted attempt per job.
 void ExpectEveryJobOnce(const std::string& db, int64_t expected_jobs) {
@@ -281,9 +298,7 @@ TEST(BatchEndToEnd, TournamentResumesAfterSigtermWithTheSameTables) {
     ChildProcess master({kMaster, "tournament", "--config", config, "--db", db, "--format", "csv",
                          "--worker-slots", "4"},
                         log);
-    ASSERT_TRUE(WaitFor(
-        [&] { return Scalar(db, "SELECT COUNT(*) FROM jobs WHERE state = 'done'") > 100; }, 60s))
-        << ReadFile(log);
+    ASSERT_TRUE(WaitFor([&] { return DoneSoFar(db) > 100; }, 60s)) << ReadFile(log);
     master.Signal(SIGTERM);
     EXPECT_EQ(master.Wait(20s), 0) << ReadFile(log);
   }

@@ -1,7 +1,7 @@
 // Nash averaging: the max-entropy Nash equilibrium of antisymmetric payoff matrices whose
 // equilibria are known in closed form (rock-paper-scissors, dominated teams, redundant copies,
-// a transitive ranking), and, for random matrices, that the answer is an equilibrium whose
-// entropy no other equilibrium beats.
+// a transitive ranking), and, for random matrices, that the answer is an equilibrium with the
+// odd support that generic antisymmetric matrices have.
 #include "master/tournament/nash.h"
 
 #include <gtest/gtest.h>
@@ -146,7 +146,7 @@ TEST(Nash, SolvesTheAntisymmetricPartOfANoisyMatrix) {
   }
 }
 
-TEST(Nash, RandomMatricesGiveEquilibriaThatNoOtherEquilibriumBeatsInEntropy) {
+TEST(Nash, RandomMatricesGiveAnEquilibriumWithAnOddSupport) {
   std::mt19937_64 rng(20180601);
   for (int trial = 0; trial < 40; ++trial) {
     const size_t n = 2 + static_cast<size_t>(trial % 9);
