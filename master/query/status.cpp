@@ -486,7 +486,8 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
       s.games_in_window[i] = counts[i];
       s.games_per_s[i] = static_cast<double>(counts[i]) / s.window_s[i];
     }
-    if (s.state != "finished") {
+    // A batch evaluation or tournament (info.kind) has no search phases to estimate.
+    if (s.state != "finished" && !store.Info("kind")) {
       s.eta = EstimatePhase(config, tests, s.current, s.phase);
       // games / (count / window) as games * window / count: exact when it can be.
       if (s.eta && s.games_in_window[1] > 0) {
