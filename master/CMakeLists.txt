@@ -3,7 +3,7 @@ add_library(dca_master_lib
   batch/evaluate.cpp
   batch/plan.cpp
   batch/table.cpp
-  batch/workers.cpp
+  workers.cpp
   broker/broker.cpp
   cli/batch_commands.cpp
   cli/commands.cpp

@@ -1,7 +1,6 @@
 #include "master/run.h"
 
 #include <chrono>
-#include <cmath>
 #include <memory>
 #include <stdexcept>
 
@@ -12,8 +11,8 @@
 #include "master/evaluation/distributed_evaluator.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/evaluation/table_evaluator.h"
-#include "master/local_workers.h"
 #include "master/search/dca_search.h"
+#include "master/workers.h"
 
 namespace dca {
 
@@ -237,53 +236,16 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
       search(local);
     }
   } else {
-    BrokerOptions broker_options;
-    broker_options.endpoint = options.bind;
-    if (options.keys) {
-      broker_options.keys = transport::LoadServerKeys(*options.keys);
-    }
-    broker_options.insecure = options.insecure;
-    broker_options.run_name = config.name;
-    broker_options.runner = RunnerSpec(config);
-    broker_options.runner_kind = broker_options.runner["kind"];
-    broker_options.heartbeat_ms = config.transport.heartbeat_ms;
-    broker_options.liveness = config.transport.liveness;
-    broker_options.max_attempts = config.transport.max_attempts;
-    broker_options.allow_failed_games = config.transport.allow_failed_games;
-
-    zmq::context_t context;
-    Broker broker(context, broker_options, store);
-    broker.Bind();
-    LocalWorkers workers;
-    if (options.local_workers > 0) {
-      std::vector<std::string> extra = {"--log-level", "warn"};
-      if (options.keys) {
-        extra.insert(extra.end(), {"--keys", options.keys->string()});
-      }
-      workers.Start(options.local_workers, broker.endpoint(), options.worker_slots, extra);
-    } else {
-      spdlog::info("waiting for workers: start them with dca-worker --connect {}",
-                   broker.endpoint());
-    }
-    DistributedEvaluator distributed(config, store, broker, stop,
-                                     [&] { return observer.BestSoFar(); });
-    std::string reason = "the search is finished";
     try {
-      search(distributed);
+      WithWorkers(config, store, options, RunnerSpec(config), "the search is finished",
+                  [&](Broker& broker) {
+                    DistributedEvaluator distributed(config, store, broker, stop,
+                                                     [&] { return observer.BestSoFar(); });
+                    search(distributed);
+                  });
     } catch (const Interrupted&) {
       summary.interrupted = true;
-      reason = "the master was asked to stop";
-    } catch (const std::exception& e) {
-      broker.StopWorkers("the master failed: " + std::string(e.what()),
-                         std::chrono::milliseconds(2000));
-      throw;
     }
-    // Workers cancel their games in progress on a stop; give an rcss game the time to end
-    // (SIGTERM, kill_grace_s, SIGKILL, the sweep) before a local worker is killed.
-    const auto grace = std::chrono::milliseconds(
-        5000 + static_cast<int64_t>(std::ceil(config.rcss.kill_grace_s * 1000.0)));
-    broker.StopWorkers(reason, grace);
-    workers.StopAndWait(grace);
   }
   summary.tests = static_cast<int>(store.LoadTests().size());
   return summary;

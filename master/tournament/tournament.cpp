@@ -5,8 +5,8 @@
 #include <spdlog/spdlog.h>
 
 #include "master/batch/plan.h"
-#include "master/batch/workers.h"
 #include "master/tournament/results.h"
+#include "master/workers.h"
 
 namespace dca {
 namespace {
@@ -42,37 +42,39 @@ BatchSummary RunTournament(const Config& plan, RunStore& store, const RunOptions
     return summary;
   }
   try {
-    WithWorkers(plan, store, options, BatchRunnerSpec(plan, "tournament"), [&](Broker& broker) {
-      const std::vector<JobRecord> jobs = store.EnsureJobs(ShardTournament(plan));
-      int64_t already_done = 0;
-      for (const JobRecord& job : jobs) {
-        already_done += job.state == "done";
-      }
-      if (already_done > 0) {
-        spdlog::info("tournament: {} of {} games already in the database", already_done,
-                     jobs.size());
-      }
-      const Clock::time_point start = Clock::now();
-      const auto progress = [&](const BrokerStats& stats, int64_t done, int64_t total) {
-        // What `dca-master status` shows of the broker while the games run.
-        store.PutInfo("broker", {{"workers", stats.workers},
-                                 {"slots", stats.slots},
-                                 {"busy", stats.busy},
-                                 {"results", stats.results},
-                                 {"duplicates", stats.duplicates},
-                                 {"malformed", stats.malformed},
-                                 {"lost_leases", stats.lost_leases},
-                                 {"failures", stats.failures}});
-        const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-        const double rate = static_cast<double>(done - already_done) / std::max(seconds, 1e-9);
-        spdlog::info(
-            "tournament: {}/{} games | {} workers, {}/{} slots busy | {:.0f} games/s, ETA "
-            "{:.0f} s",
-            done, total, stats.workers, stats.busy, stats.slots, rate,
-            rate > 0 ? static_cast<double>(total - done) / rate : 0.0);
-      };
-      broker.Play(jobs, stop, progress);
-    });
+    WithWorkers(
+        plan, store, options, BatchRunnerSpec(plan, "tournament"), "the tournament is finished",
+        [&](Broker& broker) {
+          const std::vector<JobRecord> jobs = store.EnsureJobs(ShardTournament(plan));
+          int64_t already_done = 0;
+          for (const JobRecord& job : jobs) {
+            already_done += job.state == "done";
+          }
+          if (already_done > 0) {
+            spdlog::info("tournament: {} of {} games already in the database", already_done,
+                         jobs.size());
+          }
+          const Clock::time_point start = Clock::now();
+          const auto progress = [&](const BrokerStats& stats, int64_t done, int64_t total) {
+            // What `dca-master status` shows of the broker while the games run.
+            store.PutInfo("broker", {{"workers", stats.workers},
+                                     {"slots", stats.slots},
+                                     {"busy", stats.busy},
+                                     {"results", stats.results},
+                                     {"duplicates", stats.duplicates},
+                                     {"malformed", stats.malformed},
+                                     {"lost_leases", stats.lost_leases},
+                                     {"failures", stats.failures}});
+            const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+            const double rate = static_cast<double>(done - already_done) / std::max(seconds, 1e-9);
+            spdlog::info(
+                "tournament: {}/{} games | {} workers, {}/{} slots busy | {:.0f} games/s, ETA "
+                "{:.0f} s",
+                done, total, stats.workers, stats.busy, stats.slots, rate,
+                rate > 0 ? static_cast<double>(total - done) / rate : 0.0);
+          };
+          broker.Play(jobs, stop, progress);
+        });
   } catch (const Interrupted&) {
     summary.interrupted = true;
     return summary;

@@ -1,11 +1,14 @@
-#include "master/batch/workers.h"
+#include "master/workers.h"
+
+#include <cmath>
 
 #include <spdlog/spdlog.h>
 
 namespace dca {
 
 void WithWorkers(const Config& config, RunStore& store, const RunOptions& options,
-                 const nlohmann::json& runner, const std::function<void(Broker&)>& play) {
+                 const nlohmann::json& runner, const std::string& finished,
+                 const std::function<void(Broker&)>& play) {
   BrokerOptions broker_options;
   broker_options.endpoint = options.bind;
   if (options.keys) {
@@ -33,20 +36,23 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
   } else {
     spdlog::info("waiting for workers: start them with dca-worker --connect {}", broker.endpoint());
   }
-  std::string reason = "the batch is finished";
+  // Workers cancel their games in progress on a stop; give an rcss game the time to end
+  // (SIGTERM, kill_grace_s, SIGKILL, the sweep) before a local worker is killed.
+  const auto grace = std::chrono::milliseconds(
+      5000 + static_cast<int64_t>(std::ceil(config.rcss.kill_grace_s * 1000.0)));
   try {
     play(broker);
   } catch (const Interrupted&) {
-    broker.StopWorkers("the master was asked to stop", std::chrono::milliseconds(5000));
-    workers.StopAndWait(std::chrono::milliseconds(5000));
+    broker.StopWorkers("the master was asked to stop", grace);
+    workers.StopAndWait(grace);
     throw;
   } catch (const std::exception& e) {
-    broker.StopWorkers("the master failed: " + std::string(e.what()),
-                       std::chrono::milliseconds(2000));
+    broker.StopWorkers("the master failed: " + std::string(e.what()), grace);
+    workers.StopAndWait(grace);
     throw;
   }
-  broker.StopWorkers(reason, std::chrono::milliseconds(5000));
-  workers.StopAndWait(std::chrono::milliseconds(5000));
+  broker.StopWorkers(finished, grace);
+  workers.StopAndWait(grace);
 }
 
 }  // namespace dca

@@ -1,6 +1,6 @@
-// The workers of a batch evaluation or a tournament, as a search has them (master/run.cpp):
-// a broker bound for workers, the local dca-worker processes the options ask for, and a clean
-// stop that tells every worker why.
+// The workers of a run (a search, a batch evaluation, a tournament): a broker bound for
+// workers, the local dca-worker processes the options ask for, and a clean stop that tells
+// every worker why.
 #pragma once
 
 #include <chrono>
@@ -20,8 +20,9 @@ namespace dca {
 
 // Binds the broker (with the config's transport settings and `runner` as the welcome's runner
 // spec), starts the local workers, runs `play` and stops the workers with a reason that says
-// how `play` ended; rethrows what it threw.
+// how `play` ended (`finished` when it returned); rethrows what it threw.
 void WithWorkers(const Config& config, RunStore& store, const RunOptions& options,
-                 const nlohmann::json& runner, const std::function<void(Broker&)>& play);
+                 const nlohmann::json& runner, const std::string& finished,
+                 const std::function<void(Broker&)>& play);
 
 }  // namespace dca
