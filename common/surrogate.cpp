@@ -100,17 +100,7 @@ GameOutcome SurrogateModel::Play(const MatchJob& job) const {
       strength += coupling_[a][element_index_.at(order[s])] * quality[r] * quality[s];
     }
   }
-  strength /= normaliser_;
-
-  const SurrogateOpponent& opponent = opponents_.at(job.opponent).surrogate;
-  const double chances = config_.chances;
-  Rng noise(HashSeed(Stream::kGoals, {job.seed, static_cast<uint64_t>(job.test)}));
-  GameOutcome outcome;
-  outcome.goals_for = noise.Binomial(config_.chances, opponent.goals_for.At(strength) / chances);
-  outcome.goals_against =
-      noise.Binomial(config_.chances, opponent.goals_against.At(strength) / chances);
-  outcome.duration_s = config_.game_seconds;
-  return outcome;
+  return PlayAtStrength(job, strength / normaliser_);
 }
 
 GameOutcome SurrogateModel::PlayAtStrength(const MatchJob& job, double strength) const {

@@ -15,6 +15,7 @@
 #include "master/batch/evaluate.h"
 #include "master/batch/plan.h"
 #include "master/batch/table.h"
+#include "master/cli/usage.h"
 #include "master/query/formats.h"
 #include "master/run.h"
 #include "master/store/run_store.h"
@@ -24,15 +25,6 @@
 
 namespace dca {
 namespace {
-
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
-
-// Exit code 2, before anything is written; the message names the option or JSON path.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Options {
   std::string config;
@@ -51,22 +43,6 @@ struct Options {
 
 const std::vector<Format> kTableFormats = {Format::kTable, Format::kCsv, Format::kJson,
                                            Format::kMarkdown};
-
-Format FormatOrThrow(const std::string& text) {
-  try {
-    return ParseFormat(text, kTableFormats);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
-}
-
-Config LoadConfigOrThrow(const std::string& file) {
-  try {
-    return LoadConfig(file);
-  } catch (const ConfigError& e) {
-    throw UsageError("config " + file + ": " + e.what());
-  }
-}
 
 // Plan errors name an option or a JSON path: both are usage errors.
 template <typename F>
@@ -133,7 +109,7 @@ class ScratchDatabase {
 };
 
 int Evaluate(const Options& o, const BatchContext& context) {
-  const Format format = FormatOrThrow(o.format);
+  const Format format = FormatOrThrow(o.format, kTableFormats);
   const Config config = LoadConfigOrThrow(o.config);
   const Config plan = PlanOrThrow(o.config, [&] {
     return EvaluatePlan(config, {o.design, o.games});
@@ -169,7 +145,7 @@ int Evaluate(const Options& o, const BatchContext& context) {
 }
 
 int Table(const Options& o, const BatchContext& context) {
-  const Format format = FormatOrThrow(o.format);
+  const Format format = FormatOrThrow(o.format, kTableFormats);
   const RunStore store = RunStore::Open(o.db, RunStore::Mode::kReadOnly);
   const std::optional<nlohmann::json> kind = store.Info("kind");
   if (kind && *kind == "tournament") {
@@ -187,7 +163,7 @@ int Table(const Options& o, const BatchContext& context) {
 }
 
 int Tournament(const Options& o, const BatchContext& context) {
-  const Format format = FormatOrThrow(o.format);
+  const Format format = FormatOrThrow(o.format, kTableFormats);
   if (o.weights != "points" && o.weights != "nash") {
     throw UsageError("--weights: expected points or nash, got '" + o.weights + "'");
   }
@@ -226,18 +202,6 @@ int Tournament(const Options& o, const BatchContext& context) {
   return 0;
 }
 
-int Guarded(const std::function<int()>& command, const BatchContext& context) {
-  try {
-    return command();
-  } catch (const UsageError& e) {
-    *context.err << "error: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    *context.err << "error: " << e.what() << "\n";
-    return kExitFailure;
-  }
-}
-
 }  // namespace
 
 void AddBatchCommands(CLI::App& app, std::function<int()>& action, BatchContext context) {
@@ -263,7 +227,7 @@ void AddBatchCommands(CLI::App& app, std::function<int()>& action, BatchContext 
   AddRunOptions(evaluate, *o);
   evaluate->callback([o, context, evaluate, finish, &action] {
     finish(evaluate);
-    action = [o, context] { return Guarded([&] { return Evaluate(*o, context); }, context); };
+    action = [o, context] { return Guarded([&] { return Evaluate(*o, context); }, *context.err); };
   });
 
   CLI::App* table = app.add_subcommand(
@@ -271,7 +235,7 @@ void AddBatchCommands(CLI::App& app, std::function<int()>& action, BatchContext 
   table->add_option("--db", o->db, "batch or tournament database")->required();
   table->add_option("--format", o->format, "table, csv, json or markdown");
   table->callback([o, context, &action] {
-    action = [o, context] { return Guarded([&] { return Table(*o, context); }, context); };
+    action = [o, context] { return Guarded([&] { return Table(*o, context); }, *context.err); };
   });
 
   CLI::App* tournament =
@@ -291,7 +255,9 @@ void AddBatchCommands(CLI::App& app, std::function<int()>& action, BatchContext 
   AddRunOptions(tournament, *o);
   tournament->callback([o, context, tournament, finish, &action] {
     finish(tournament);
-    action = [o, context] { return Guarded([&] { return Tournament(*o, context); }, context); };
+    action = [o, context] {
+      return Guarded([&] { return Tournament(*o, context); }, *context.err);
+    };
   });
 }
 

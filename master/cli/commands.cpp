@@ -18,6 +18,7 @@
 #include "master/cli/batch_commands.h"
 #include "master/cli/query_commands.h"
 #include "master/cli/report_command.h"
+#include "master/cli/usage.h"
 #include "master/query/formats.h"
 #include "master/run.h"
 #include "master/store/run_store.h"
@@ -40,31 +41,6 @@ void InstallStopHandlers() {
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
-}
-
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
-
-// A usage or configuration error: reported with exit code 2, before anything is written.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-Config LoadConfigOrThrow(const std::string& file) {
-  try {
-    return LoadConfig(file);
-  } catch (const ConfigError& e) {
-    throw UsageError("config " + file + ": " + e.what());
-  }
-}
-
-Format FormatOrThrow(const std::string& text, const std::vector<Format>& allowed) {
-  try {
-    return ParseFormat(text, allowed);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
 }
 
 // The command line as typed, for the "resume with" hint: the same command resumes.

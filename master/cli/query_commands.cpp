@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "master/cli/usage.h"
 #include "master/query/export.h"
 #include "master/query/formats.h"
 #include "master/query/matches.h"
@@ -16,15 +17,6 @@
 
 namespace dca {
 namespace {
-
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
-
-// A bad argument: exit code 2, the message names the option.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 // The option values of all three commands; they live as long as the app's callbacks.
 struct Options {
@@ -37,14 +29,6 @@ struct Options {
   std::string out;
   bool force = false;
 };
-
-Format FormatOrThrow(const std::string& text, const std::vector<Format>& allowed) {
-  try {
-    return ParseFormat(text, allowed);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
-}
 
 // "a, b, c", or the first `limit` and how many more: a run may have hundreds of workers.
 // Worker names are free text, so they are quoted.
@@ -155,19 +139,6 @@ int Export(const Options& o, const QueryContext& context) {
   return 0;
 }
 
-// Runs a command, turning its errors into the exit codes of dca-master.
-int Guarded(const std::function<int()>& command, const QueryContext& context) {
-  try {
-    return command();
-  } catch (const UsageError& e) {
-    *context.err << "error: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    *context.err << "error: " << e.what() << "\n";
-    return kExitFailure;
-  }
-}
-
 }  // namespace
 
 void AddQueryCommands(CLI::App& app, std::function<int()>& action, QueryContext context) {
@@ -184,7 +155,7 @@ void AddQueryCommands(CLI::App& app, std::function<int()>& action, QueryContext 
                       "only games whose counted result came from this worker");
   matches->add_option("--format", o->format, "table, csv, json or markdown");
   matches->callback([o, context, &action] {
-    action = [o, context] { return Guarded([&] { return Matches(*o, context); }, context); };
+    action = [o, context] { return Guarded([&] { return Matches(*o, context); }, *context.err); };
   });
 
   CLI::App* status = app.add_subcommand(
@@ -192,7 +163,7 @@ void AddQueryCommands(CLI::App& app, std::function<int()>& action, QueryContext 
   status->add_option("--db", o->db, "run database")->required();
   status->add_option("--format", o->format, "table or json");
   status->callback([o, context, &action] {
-    action = [o, context] { return Guarded([&] { return Status(*o, context); }, context); };
+    action = [o, context] { return Guarded([&] { return Status(*o, context); }, *context.err); };
   });
 
   CLI::App* exporter = app.add_subcommand(
@@ -201,7 +172,7 @@ void AddQueryCommands(CLI::App& app, std::function<int()>& action, QueryContext 
   exporter->add_option("--out", o->out, "directory to write into (created if missing)")->required();
   exporter->add_flag("--force", o->force, "replace files an earlier export left there");
   exporter->callback([o, context, &action] {
-    action = [o, context] { return Guarded([&] { return Export(*o, context); }, context); };
+    action = [o, context] { return Guarded([&] { return Export(*o, context); }, *context.err); };
   });
 }
 

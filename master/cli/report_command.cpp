@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "master/cli/usage.h"
 #include "master/report/report.h"
 #include "master/store/run_store.h"
 
@@ -13,38 +14,29 @@ namespace dca {
 
 namespace {
 
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
-
-// What the user asked for cannot be done as asked; nothing has been read or written yet.
-class ReportUsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
 // Refuses an --out that could never be written or would destroy something, before the
 // database is even opened: writing over the run database itself, or into a directory that
 // is not there.
 void CheckOut(const std::filesystem::path& db, const std::filesystem::path& out) {
   std::error_code ec;
   if (std::filesystem::is_directory(out, ec)) {
-    throw ReportUsageError("--out " + out.string() + ": is a directory; give a file name such as " +
-                           (out / "report.html").string());
+    throw UsageError("--out " + out.string() + ": is a directory; give a file name such as " +
+                     (out / "report.html").string());
   }
   if (std::filesystem::exists(out, ec) && std::filesystem::equivalent(db, out, ec)) {
-    throw ReportUsageError("--out " + out.string() + ": is the run database itself");
+    throw UsageError("--out " + out.string() + ": is the run database itself");
   }
   const std::filesystem::path parent = out.parent_path();
   if (!parent.empty() && !std::filesystem::is_directory(parent, ec)) {
-    throw ReportUsageError("--out " + out.string() + ": directory " + parent.string() +
-                           " does not exist");
+    throw UsageError("--out " + out.string() + ": directory " + parent.string() +
+                     " does not exist");
   }
 }
 
 int Report(const std::string& db_file, const std::string& out_file) {
   try {
     CheckOut(db_file, out_file);
-  } catch (const ReportUsageError& e) {
+  } catch (const UsageError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitUsage;
   }

@@ -282,9 +282,7 @@ class ScriptedWorker {
       }
       const wire::Message message = wire::Decode(frame.to_string_view());
       if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
-        config_ = std::make_unique<Config>(ParseConfig(welcome->runner["config"], "."));
-        model_ = std::make_unique<SurrogateModel>(config_->surrogate, config_->opponents);
-        Send(wire::Ready{2});
+        Welcomed(*welcome, 2);
       } else if (const auto* job = std::get_if<wire::Job>(&message)) {
         if (fails_(*job)) {
           ++failures;
@@ -312,9 +310,7 @@ class ScriptedWorker {
       }
       const wire::Message message = wire::Decode(frame.to_string_view());
       if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
-        config_ = std::make_unique<Config>(ParseConfig(welcome->runner["config"], "."));
-        model_ = std::make_unique<SurrogateModel>(config_->surrogate, config_->opponents);
-        Send(wire::Ready{slots});
+        Welcomed(*welcome, slots);
       } else if (const auto* job = std::get_if<wire::Job>(&message)) {
         held.push_back(*job);
       }
@@ -332,6 +328,13 @@ class ScriptedWorker {
   }
 
  private:
+  // Plays the run's games from here on, and says how many it takes at once.
+  void Welcomed(const wire::Welcome& welcome, int slots) {
+    config_ = std::make_unique<Config>(ParseConfig(welcome.runner["config"], "."));
+    model_ = std::make_unique<SurrogateModel>(config_->surrogate, config_->opponents);
+    Send(wire::Ready{slots});
+  }
+
   void Send(const wire::Message& message) {
     socket_.send(zmq::buffer(wire::Encode(message)), zmq::send_flags::none);
   }
