@@ -10,6 +10,7 @@ endif()
 
 option(DCA_WERROR "Treat compiler warnings as errors" OFF)
 option(DCA_BUILD_TESTS "Build the test suite" ON)
+option(DCA_BUILD_BENCH "Build the benchmarks (bench/; never run by the tests)" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(DCA_WERROR)
@@ -34,4 +35,9 @@ if(DCA_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+
+# After tests/, whose fakes the worker benchmark uses when they are built.
+if(DCA_BUILD_BENCH)
+  add_subdirectory(bench)
 endif()

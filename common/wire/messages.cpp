@@ -1,5 +1,6 @@
 #include "common/wire/messages.h"
 
+#include <charconv>
 #include <limits>
 
 namespace dca::wire {
@@ -245,7 +246,58 @@ std::string_view SideName(Side side) {
   return side == Side::kLeft ? "left" : "right";
 }
 
+namespace {
+
+template <typename Int>
+void AppendInt(std::string& out, Int value) {
+  char digits[24];
+  const auto [end, ec] = std::to_chars(digits, digits + sizeof digits, value);
+  out.append(digits, end);
+}
+
+// The job message written directly, byte for byte what EncodeVisitor's JSON would dump (keys in
+// nlohmann's sorted order; the test in tests/unit/wire_test.cpp holds it to that). The master
+// sends one per game, and building a JSON tree for it cost more than the rest of sending it.
+std::string EncodeJob(const Job& m) {
+  std::string out;
+  out.reserve(160);
+  out += "{\"attempt\":";
+  AppendInt(out, m.attempt);
+  out += ",\"design\":[";
+  bool first = true;
+  for (const Element e : m.match.design.order()) {
+    if (!first) {
+      out += ',';
+    }
+    first = false;
+    AppendInt(out, e);
+  }
+  out += "],\"game\":";
+  AppendInt(out, m.match.game_index);
+  out += ",\"job\":";
+  AppendInt(out, m.job);
+  out += ",\"opponent\":";
+  AppendInt(out, m.match.opponent);
+  out += ",\"seed\":";
+  AppendInt(out, m.match.seed);
+  out += ",\"side\":\"";
+  out += SideName(m.match.side);
+  out += "\",\"test\":";
+  AppendInt(out, m.match.test);
+  out += ",\"type\":\"job\"}";
+  return out;
+}
+
+}  // namespace
+
 std::string Encode(const Message& message) {
+  if (const auto* job = std::get_if<Job>(&message)) {
+    return EncodeJob(*job);
+  }
+  return std::visit(EncodeVisitor{}, message).dump();
+}
+
+std::string EncodeAsJson(const Message& message) {
   return std::visit(EncodeVisitor{}, message).dump();
 }
 

@@ -96,6 +96,9 @@ struct Bye {};
 using Message = std::variant<Hello, Welcome, Refuse, Ready, Job, Result, Ack, Heartbeat, Stop, Bye>;
 
 std::string Encode(const Message& message);
+// The same bytes through a JSON tree for every type, the reference Encode's direct writers are
+// tested against.
+std::string EncodeAsJson(const Message& message);
 
 // Throws WireError naming the field and what was expected ("job.seed: expected an unsigned
 // integer"). Never throws anything else, whatever the bytes.

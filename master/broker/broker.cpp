@@ -370,6 +370,7 @@ void Broker::CommitIfDue(bool force) {
     return;
   }
   store_.Commit(pending_);
+  ++stats_.commits;
   pending_ = JobWrites();
   last_commit_ = Clock::now();
   for (auto& [peer, ids] : pending_acks_) {
@@ -474,6 +475,8 @@ void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds gr
     CommitIfDue(false);
   }
   CommitIfDue(true);
+  // The batching as it was, for bench/throughput (its SQLite floor uses the same batch size).
+  spdlog::info("broker: {} results in {} commits", stats_.results, stats_.commits);
 }
 
 void Broker::Idle(std::chrono::milliseconds duration) {

@@ -62,6 +62,7 @@ struct BrokerStats {
   int64_t malformed = 0;    // frames dropped as malformed or unexpected
   int64_t lost_leases = 0;  // leases re-queued because their worker went silent
   int64_t failures = 0;     // failure results
+  int64_t commits = 0;      // store transactions of game writes (the batches)
   int workers = 0;          // connections welcomed and alive
   int slots = 0;            // their slots
   int busy = 0;             // leased jobs

@@ -44,6 +44,9 @@ class Connection {
   }
 
   ~Connection() {
+    for (auto& [sql, stmt] : prepared_) {
+      sqlite3_finalize(stmt);
+    }
     if (restore_rollback_journal_) {
       // Fails with SQLITE_BUSY while another connection (a query) has the file open; then the
       // file simply stays in WAL mode, which is just as valid. Do not wait long for that.
@@ -62,6 +65,31 @@ class Connection {
 
   void Exec(const char* sql) {
     if (sqlite3_exec(db_, sql, nullptr, nullptr, nullptr) != SQLITE_OK) {
+      Fail(sql);
+    }
+  }
+
+  // The statement for `sql`, prepared the first time and kept until the connection closes: the
+  // broker commits a batch of games many times a second, and parsing its few statements cost
+  // more than running them (bench/throughput, docs/benchmarks.md). Callers reset it after use.
+  sqlite3_stmt* Prepared(const char* sql) {
+    auto it = prepared_.find(sql);
+    if (it != prepared_.end()) {
+      return it->second;
+    }
+    sqlite3_stmt* stmt = nullptr;
+    if (sqlite3_prepare_v3(db_, sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr) != SQLITE_OK) {
+      Fail(std::string("cannot prepare '") + sql + "'");
+    }
+    prepared_.emplace(sql, stmt);
+    return stmt;
+  }
+  // Runs a statement without rows from the cache (BEGIN IMMEDIATE, COMMIT).
+  void ExecPrepared(const char* sql) {
+    sqlite3_stmt* stmt = Prepared(sql);
+    const int rc = sqlite3_step(stmt);
+    sqlite3_reset(stmt);
+    if (rc != SQLITE_DONE) {
       Fail(sql);
     }
   }
@@ -98,7 +126,11 @@ class Connection {
   StoreClock clock_;
   sqlite3* db_ = nullptr;
   bool restore_rollback_journal_ = false;
+  std::map<std::string, sqlite3_stmt*, std::less<>> prepared_;
 };
+
+// Asks Statement for the connection's cached copy of a statement (Connection::Prepared).
+struct Cached {};
 
 // One prepared statement. Bind parameters are 1-based, columns 0-based, as in SQLite.
 class Statement {
@@ -108,7 +140,17 @@ class Statement {
       connection_.Fail(std::string("cannot prepare '") + sql + "'");
     }
   }
-  ~Statement() { sqlite3_finalize(stmt_); }
+  // The connection's cached statement for `sql`: reset, not finalized, at the end.
+  Statement(Connection& connection, const char* sql, Cached)
+      : connection_(connection), sql_(sql), stmt_(connection.Prepared(sql)), owned_(false) {}
+  ~Statement() {
+    if (owned_) {
+      sqlite3_finalize(stmt_);
+    } else {
+      sqlite3_reset(stmt_);
+      sqlite3_clear_bindings(stmt_);
+    }
+  }
   Statement(const Statement&) = delete;
   Statement& operator=(const Statement&) = delete;
 
@@ -186,6 +228,7 @@ class Statement {
   Connection& connection_;
   const char* sql_;
   sqlite3_stmt* stmt_ = nullptr;
+  bool owned_ = true;
 };
 
 // BEGIN IMMEDIATE takes the write lock up front, so a transaction that reads before it writes
@@ -194,7 +237,7 @@ class Statement {
 class Transaction {
  public:
   explicit Transaction(Connection& connection) : connection_(connection) {
-    connection_.Exec("BEGIN IMMEDIATE");
+    connection_.ExecPrepared("BEGIN IMMEDIATE");
   }
   ~Transaction() {
     if (!committed_) {
@@ -205,7 +248,7 @@ class Transaction {
   Transaction& operator=(const Transaction&) = delete;
 
   void Commit() {
-    connection_.Exec("COMMIT");
+    connection_.ExecPrepared("COMMIT");
     committed_ = true;
   }
 
@@ -388,7 +431,8 @@ std::optional<std::string> GetMeta(Connection& db, const char* key) {
 void PutMeta(Connection& db, const char* key, std::string_view value) {
   Statement upsert(db,
                    "INSERT INTO meta(key, value) VALUES (?1, ?2) "
-                   "ON CONFLICT(key) DO UPDATE SET value = excluded.value");
+                   "ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+                   sqlite::Cached{});
   upsert.Bind(1, key).Bind(2, value).Run();
 }
 
@@ -914,6 +958,15 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
         .Bind(6, assignment)
         .Run();
     insert.Reset();
+    if (sqlite3_changes(db_->handle()) == 1) {
+      // A new job: it is exactly what was inserted, and has no attempts yet, so there is
+      // nothing to read back (a run's jobs are mostly new; reading each back doubled the cost).
+      JobRecord record;
+      record.id = sqlite3_last_insert_rowid(db_->handle());
+      record.match = job;
+      records.push_back(std::move(record));
+      continue;
+    }
     select.Bind(1, job.test).Bind(2, job.opponent).Bind(3, job.game_index);
     if (!select.Step()) {
       sqlite::Throw(path_, "job of test " + std::to_string(job.test) + " vanished");
@@ -987,8 +1040,9 @@ void RunStore::Commit(const JobWrites& writes) {
   const std::string now = db_->Now();
   Transaction transaction(*db_);
   {
-    Statement lease(
-        *db_, "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES (?1, ?2, ?3, ?4)");
+    Statement lease(*db_,
+                    "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES (?1, ?2, ?3, ?4)",
+                    sqlite::Cached{});
     for (const AttemptRecord& a : writes.leased) {
       lease.Bind(1, a.job).Bind(2, a.attempt).Bind(3, a.worker).Bind(4, now).Run();
       lease.Reset();
@@ -997,7 +1051,8 @@ void RunStore::Commit(const JobWrites& writes) {
   {
     Statement end(*db_,
                   "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
-                  "WHERE job = ?1 AND attempt = ?2");
+                  "WHERE job = ?1 AND attempt = ?2",
+                  sqlite::Cached{});
     for (const AttemptRecord& a : writes.ended) {
       end.Bind(1, a.job).Bind(2, a.attempt).Bind(3, now).Bind(4, a.result).Bind(5, a.detail).Run();
       end.Reset();
@@ -1007,7 +1062,8 @@ void RunStore::Commit(const JobWrites& writes) {
     Statement done(*db_,
                    "UPDATE jobs SET state = 'done', worker = ?2, attempt = ?3, goals_for = ?4, "
                    "goals_against = ?5, duration_s = ?6, finished_at = ?7 "
-                   "WHERE job = ?1 AND state = 'queued'");
+                   "WHERE job = ?1 AND state = 'queued'",
+                   sqlite::Cached{});
     for (const JobWrites::Done& d : writes.done) {
       done.Bind(1, d.job)
           .Bind(2, d.worker)
@@ -1021,7 +1077,8 @@ void RunStore::Commit(const JobWrites& writes) {
     }
   }
   {
-    Statement failed(*db_, "UPDATE jobs SET state = 'failed' WHERE job = ?1 AND state = 'queued'");
+    Statement failed(*db_, "UPDATE jobs SET state = 'failed' WHERE job = ?1 AND state = 'queued'",
+                     sqlite::Cached{});
     for (int64_t job : writes.failed) {
       failed.Bind(1, job).Run();
       failed.Reset();

@@ -37,6 +37,26 @@ TEST(Wire, RoundTripsEveryMessage) {
   EXPECT_EQ(job.match.side, Side::kRight);
 }
 
+TEST(Wire, TheDirectJobEncoderWritesWhatTheJsonTreeWould) {
+  MatchJob match;
+  match.design = DesignPoint({11, 2, 3, 10, 9, 6, 4, 5, 7, 8});
+  for (const int64_t id : {int64_t{0}, int64_t{1}, int64_t{657000}, INT64_MAX}) {
+    for (const uint64_t seed : {uint64_t{0}, uint64_t{2147483647}, UINT64_MAX}) {
+      match.test = id / 2;
+      match.opponent = static_cast<int>(id % 3);
+      match.game_index = static_cast<int>(id % 100000);
+      match.seed = seed;
+      match.side = seed % 2 == 0 ? Side::kLeft : Side::kRight;
+      const Job job{id, static_cast<int>(id % 7) + 1, match};
+      EXPECT_EQ(Encode(job), EncodeAsJson(job));
+    }
+  }
+  match.design = DesignPoint({-1, 0, 2147483647});
+  EXPECT_EQ(Encode(Job{5, 1, match}), EncodeAsJson(Job{5, 1, match}));
+  match.design = DesignPoint();
+  EXPECT_EQ(Encode(Job{5, 1, match}), EncodeAsJson(Job{5, 1, match}));
+}
+
 void ExpectError(const std::string& frame, const std::string& fragment) {
   try {
     Decode(frame);

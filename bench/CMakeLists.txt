@@ -1,0 +1,27 @@
+# Benchmarks: programs, never part of the test run (docs/benchmarks.md). They build with the rest,
+# so CI keeps them compiling under -Werror, but nothing runs them there.
+add_library(dca_bench_support STATIC support.cpp floors.cpp)
+target_link_libraries(dca_bench_support PUBLIC dca_master_lib)
+
+set(DCA_BENCH_PATHS
+  DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"
+  DCA_WORKER_BINARY="$<TARGET_FILE:dca-worker>"
+  DCA_TIMED_EXEC_BINARY="$<TARGET_FILE:dca-bench-timed-exec>")
+# The rcss runner's fakes are built with the tests.
+if(TARGET fake_rcssserver)
+  list(APPEND DCA_BENCH_PATHS DCA_FAKE_RCSSSERVER="$<TARGET_FILE:fake_rcssserver>"
+    DCA_FAKE_TEAM="$<TARGET_FILE:fake_team>")
+else()
+  list(APPEND DCA_BENCH_PATHS DCA_FAKE_RCSSSERVER="" DCA_FAKE_TEAM="")
+endif()
+
+add_executable(dca-bench-timed-exec timed_exec.cpp)
+
+foreach(name throughput scale worker_overhead)
+  string(REPLACE "_" "-" binary "dca-bench-${name}")
+  add_executable(${binary} ${name}.cpp)
+  target_link_libraries(${binary} PRIVATE dca_bench_support CLI11::CLI11)
+  target_compile_definitions(${binary} PRIVATE ${DCA_BENCH_PATHS})
+  add_dependencies(${binary} dca-master dca-worker dca-bench-timed-exec)
+endforeach()

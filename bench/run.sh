@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Runs the orchestration benchmarks of docs/benchmarks.md one after another and keeps their
+# tables, CSV and JSON in OUT (default bench-results/). Build first (scripts/build.sh, or cmake
+# and make with DCA_BUILD_BENCH=ON, the default).
+#
+#   bench/run.sh [OUT]            all three: throughput, scale, worker overhead
+#   BENCH_ONLY=scale bench/run.sh  one of them
+#   BENCH_BUILD=DIR                the build directory (default build/)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-bench-results}"
+build="${BENCH_BUILD:-build}"
+only="${BENCH_ONLY:-}"
+mkdir -p "$out"
+echo "nproc $(nproc); load $(cut -d' ' -f1-3 /proc/loadavg)" | tee "$out/machine.txt"
+
+if [ -z "$only" ] || [ "$only" = throughput ]; then
+  "$build/bench/dca-bench-throughput" --workers 1 --slots 32 \
+    --csv "$out/throughput.csv" --json "$out/throughput.json" | tee "$out/throughput.txt"
+fi
+if [ -z "$only" ] || [ "$only" = scale ]; then
+  "$build/bench/dca-bench-scale" --workers 1000 --slots 4 --game-ms 1000 \
+    --csv "$out/scale-curve.csv" --json "$out/scale.json" | tee "$out/scale.txt"
+fi
+if [ -z "$only" ] || [ "$only" = worker ]; then
+  "$build/bench/dca-bench-worker-overhead" --games 50 \
+    --csv "$out/worker-overhead.csv" --json "$out/worker-overhead.json" | tee "$out/worker-overhead.txt"
+fi
