@@ -16,6 +16,7 @@
 // config would make.
 #include <signal.h>
 #include <sqlite3.h>
+#include <sys/epoll.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -126,10 +127,57 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
   Clock::time_point next_sample = Clock::now();
   Clock::time_point next_heartbeat_scan = Clock::now();
 
-  std::vector<zmq_pollitem_t> items;
-  for (Connection& c : connections) {
-    items.push_back({c.socket.handle(), 0, ZMQ_POLLIN, 0});
+  // zmq_poll over hundreds of sockets costs a system call and a command check per socket per
+  // wake-up, which made the simulator, not the master, the slow end. epoll on the sockets'
+  // ZMQ_FD wakes only for the busy ones; a socket is drained whenever its descriptor fires,
+  // after every send (a send can consume the descriptor's signal) and, as a safety net, all of
+  // them every 100 ms.
+  const int epoll = epoll_create1(0);
+  for (size_t i = 0; i < connections.size(); ++i) {
+    epoll_event event{};
+    event.events = EPOLLIN;
+    event.data.u64 = i;
+    const int fd = connections[i].socket.get(zmq::sockopt::fd);
+    epoll_ctl(epoll, EPOLL_CTL_ADD, fd, &event);
   }
+  auto drain = [&](size_t i) {
+    Connection& c = connections[i];
+    zmq::message_t frame;
+    while (c.socket.recv(frame, zmq::recv_flags::dontwait)) {
+      const wire::Message message = wire::Decode(frame.to_string_view());
+      if (const auto* job = std::get_if<wire::Job>(&message)) {
+        const Clock::time_point got = Clock::now();
+        if (!c.waiting.empty()) {
+          const auto [sent, test] = c.waiting.front();
+          c.waiting.pop_front();
+          const double ms = std::chrono::duration<double, std::milli>(got - sent).count();
+          (test == job->match.test ? same_test_ms : next_test_ms).push_back(ms);
+        }
+        GameOutcome outcome = model->Play(job->match);
+        outcome.duration_s = game_ms / 1000.0;
+        playing.push(
+            Game{got + std::chrono::microseconds(static_cast<int64_t>(length(random) * 1000.0)), i,
+                 job->match.test, wire::Result{job->job, job->attempt, outcome, std::nullopt}});
+      } else if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
+        if (!model) {
+          const Config config = ParseConfig(welcome->runner.at("config"), fs::current_path());
+          model.emplace(config.surrogate, config.opponents);
+        }
+        heartbeat_ms = welcome->heartbeat_ms;
+        c.welcomed = true;
+        send(c, wire::Ready{slots});
+      } else if (std::holds_alternative<wire::Stop>(message)) {
+        if (!c.stopped) {
+          c.stopped = true;
+          ++stopped;
+          send(c, wire::Bye{});
+        }
+      }
+      // ack, heartbeat: nothing to do (a simulated worker never resends).
+    }
+  };
+  Clock::time_point next_sweep = Clock::now();
+  std::vector<epoll_event> events(connections.size());
   while (!g_stop && (stopped < sockets || !playing.empty())) {
     Clock::time_point now = Clock::now();
     auto timeout = milliseconds(100);
@@ -137,55 +185,27 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
       timeout = std::clamp(std::chrono::ceil<milliseconds>(playing.top().end - now),
                            milliseconds(0), timeout);
     }
-    zmq::poll(items.data(), items.size(), timeout);
-    now = Clock::now();
-    for (size_t i = 0; i < items.size(); ++i) {
-      if ((items[i].revents & ZMQ_POLLIN) == 0) {
-        continue;
-      }
-      Connection& c = connections[i];
-      zmq::message_t frame;
-      while (c.socket.recv(frame, zmq::recv_flags::dontwait)) {
-        const wire::Message message = wire::Decode(frame.to_string_view());
-        if (const auto* job = std::get_if<wire::Job>(&message)) {
-          const Clock::time_point got = Clock::now();
-          if (!c.waiting.empty()) {
-            const auto [sent, test] = c.waiting.front();
-            c.waiting.pop_front();
-            const double ms = std::chrono::duration<double, std::milli>(got - sent).count();
-            (test == job->match.test ? same_test_ms : next_test_ms).push_back(ms);
-          }
-          GameOutcome outcome = model->Play(job->match);
-          outcome.duration_s = game_ms / 1000.0;
-          playing.push(Game{
-              got + std::chrono::microseconds(static_cast<int64_t>(length(random) * 1000.0)), i,
-              job->match.test, wire::Result{job->job, job->attempt, outcome, std::nullopt}});
-        } else if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
-          if (!model) {
-            const Config config = ParseConfig(welcome->runner.at("config"), fs::current_path());
-            model.emplace(config.surrogate, config.opponents);
-          }
-          heartbeat_ms = welcome->heartbeat_ms;
-          c.welcomed = true;
-          send(c, wire::Ready{slots});
-        } else if (std::holds_alternative<wire::Stop>(message)) {
-          if (!c.stopped) {
-            c.stopped = true;
-            ++stopped;
-            send(c, wire::Bye{});
-          }
-        }
-        // ack, heartbeat: nothing to do (a simulated worker never resends).
+    const int ready = epoll_wait(epoll, events.data(), static_cast<int>(events.size()),
+                                 static_cast<int>(timeout.count()));
+    for (int e = 0; e < ready; ++e) {
+      drain(events[static_cast<size_t>(e)].data.u64);
+    }
+    if (Clock::now() >= next_sweep) {
+      next_sweep = Clock::now() + milliseconds(100);
+      for (size_t i = 0; i < connections.size(); ++i) {
+        drain(i);
       }
     }
     now = Clock::now();
     while (!playing.empty() && playing.top().end <= now) {
       const Game& game = playing.top();
       Connection& c = connections[game.connection];
+      const size_t played = game.connection;
       send(c, game.result);
       c.waiting.emplace_back(Clock::now(), game.test);
       ++games;
       playing.pop();
+      drain(played);
     }
     if (now >= next_heartbeat_scan) {
       next_heartbeat_scan = now + milliseconds(heartbeat_ms / 4);
@@ -193,6 +213,9 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
         if (c.welcomed && now - c.last_sent >= milliseconds(heartbeat_ms)) {
           send(c, wire::Heartbeat{});
         }
+      }
+      for (size_t i = 0; i < connections.size(); ++i) {
+        drain(i);
       }
     }
     if (now >= next_sample) {
@@ -205,6 +228,7 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
                               {"same_test_ms", same_test_ms},
                               {"next_test_ms", next_test_ms},
                               {"busy", busy}};
+  close(epoll);
   WriteText(out_file, out.dump());
   return 0;
 }
@@ -259,13 +283,13 @@ double Slope(const std::vector<double>& x, const std::vector<double>& y) {
 int Main(int argc, char** argv) {
   CLI::App app{"dca-bench-scale: one master, many simulated workers"};
   std::string master = DCA_MASTER_BINARY, dir, csv, json_file, endpoint, out;
-  int workers = 1000, slots = 4, processes = 2, games_per_test = 25000, sim_index = -1, sockets = 0;
+  int workers = 1000, slots = 4, processes = 2, games_per_test = 35000, sim_index = -1, sockets = 0;
   double game_ms = 1000;
   app.add_option("--workers", workers, "simulated worker connections (default 1000)");
   app.add_option("--slots", slots, "slots of each (default 4)");
   app.add_option("--game-ms", game_ms, "length of a game in ms, +-10 % (default 1000)");
   app.add_option("--processes", processes, "processes holding the connections (default 2)");
-  app.add_option("--games-per-test", games_per_test, "games of every test (default 25000)");
+  app.add_option("--games-per-test", games_per_test, "games of every test (default 35000)");
   app.add_option("--dir", dir, "scratch directory (default: a fresh one under /tmp)");
   app.add_option("--master", master, "dca-master binary");
   app.add_option("--csv", csv, "write the per-second curve here");
@@ -313,7 +337,7 @@ int Main(int argc, char** argv) {
       {"t_s", "games_stored", "master_cpu_s", "master_cpu_share", "master_rss_kib", "db_bytes"});
   std::vector<double> xs_games, ys_rss;
   ProcSample last{};
-  double last_t = 0;
+  double last_t = 0, last_wait = 0;
   int64_t peak_rss = 0;
   std::cerr << "running " << workers << " x " << slots << " slots, games of " << game_ms
             << " ms ...\n";
@@ -327,8 +351,11 @@ int Main(int argc, char** argv) {
     const int64_t stored = StoredResults(db, false);
     const int64_t bytes = FileBytes(db) + FileBytes(db + "-wal");
     const double share = (sample.cpu_seconds - last.cpu_seconds) / (t - last_t);
+    const double wait = RunQueueWaitSeconds(master_process.pid());
     curve.Add({Fixed(t, 1), std::to_string(stored), Fixed(sample.cpu_seconds, 2), Fixed(share, 3),
-               std::to_string(sample.rss_kib), std::to_string(bytes)});
+               Fixed((wait - last_wait) / (t - last_t), 3), std::to_string(sample.rss_kib),
+               std::to_string(bytes)});
+    last_wait = wait;
     peak_rss = std::max(peak_rss, sample.rss_kib);
     if (stored > 0) {
       xs_games.push_back(static_cast<double>(stored));
@@ -342,6 +369,7 @@ int Main(int argc, char** argv) {
     }
   }
   const double seconds = Seconds(Clock::now() - start);
+  const double master_wait = last_wait;
   if (master_process.Wait(milliseconds(0)) != 0) {
     throw std::runtime_error("dca-master failed; see " + (d / "master.log").string());
   }
@@ -402,6 +430,7 @@ int Main(int argc, char** argv) {
   table.Add({"samples (next test)", std::to_string(next.size())});
   table.Add({"master CPU s", Fixed(master_process.cpu_seconds(), 1)});
   table.Add({"master CPU share of a core", Fixed(cpu_share, 3)});
+  table.Add({"master threads' runqueue wait s", Fixed(master_wait, 1)});
   table.Add({"master CPU s per 1000 games",
              Fixed(master_process.cpu_seconds() * 1000.0 / static_cast<double>(stored), 4)});
   table.Add({"master peak RSS MiB (wait4)",

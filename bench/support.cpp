@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -116,6 +117,20 @@ ProcSample SampleProcess(pid_t pid) {
     }
   }
   return sample;
+}
+
+double RunQueueWaitSeconds(pid_t pid) {
+  double total = 0;
+  std::error_code error;
+  const std::filesystem::path tasks = "/proc/" + std::to_string(pid) + "/task";
+  for (const auto& task : std::filesystem::directory_iterator(tasks, error)) {
+    std::istringstream fields(ReadText((task.path() / "schedstat").string()));
+    long long run = 0, wait = 0;
+    if (fields >> run >> wait) {
+      total += static_cast<double>(wait) * 1e-9;
+    }
+  }
+  return total;
 }
 
 double SelfCpuSeconds() {

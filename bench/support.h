@@ -51,6 +51,10 @@ struct ProcSample {
 };
 ProcSample SampleProcess(pid_t pid);
 
+// Seconds the process's threads (all of them) have spent runnable but waiting for a CPU, from
+// /proc/PID/task/*/schedstat. On a shared machine this, not the work, can set the latency.
+double RunQueueWaitSeconds(pid_t pid);
+
 // This process's own CPU seconds (user + system) and peak RSS.
 double SelfCpuSeconds();
 int64_t SelfMaxRssKib();
