@@ -1,6 +1,7 @@
 #include "master/evaluation/distributed_evaluator.h"
 
 #include <chrono>
+#include <utility>
 
 #include <spdlog/spdlog.h>
 
@@ -10,7 +11,7 @@ namespace dca {
 
 Fitness DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
   using Clock = std::chrono::steady_clock;
-  const std::vector<JobRecord> stored = store_.EnsureJobs(ShardTest(config_, request));
+  std::vector<JobRecord> stored = store_.EnsureJobs(ShardTest(config_, request));
   int64_t already_done = 0;
   for (const JobRecord& job : stored) {
     already_done += job.state == "done";
@@ -49,17 +50,16 @@ Fitness DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
         request.test, done, total, stats.workers, stats.busy, stats.slots, rate, eta,
         best_so_far_());
   };
-  const std::vector<JobRecord> finished = broker_.Play(stored, stop_, progress);
-
-  std::vector<MatchJob> jobs;
-  std::vector<GameOutcome> outcomes;
+  // A phase-2 test holds tens of thousands of jobs: hand them over and pool them in place
+  // rather than copy them (and their design points) again.
+  const std::vector<JobRecord> finished = broker_.Play(std::move(stored), stop_, progress);
+  std::vector<OpponentResult> results(config_.opponents.size());
   for (const JobRecord& job : finished) {
     if (job.outcome) {
-      jobs.push_back(job.match);
-      outcomes.push_back(*job.outcome);
+      results.at(job.match.opponent).AddGame(job.outcome->goals_for, job.outcome->goals_against);
     }
   }
-  return Aggregate(config_, jobs, outcomes);
+  return PoolFitness(results, config_.OpponentWeights());
 }
 
 }  // namespace dca

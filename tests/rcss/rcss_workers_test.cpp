@@ -4,6 +4,7 @@
 #include <signal.h>
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -136,6 +137,51 @@ TEST(RcssWorkersTest, AMasterStoppedMidGameLeavesNoGameBehind) {
   const std::vector<std::string> left = testing::ProcessesTagged(tag);
   EXPECT_TRUE(left.empty()) << left.size() << " processes outlived the master, e.g. "
                             << left.front();
+}
+
+// A batch evaluation plays real-game variants on the workers: each variant's own start
+// command, the job's seed, sides alternating, the score read as for a search.
+TEST(RcssWorkersTest, ABatchEvaluationPlaysEachVariantsOwnTeam) {
+  testing::TempDir dir;
+  const std::string tag = testing::UniqueTag();
+  nlohmann::json doc = testing::FakeRcssConfig(dir.path(), tag);
+  nlohmann::json variant_team = doc["rcss"]["team"];
+  variant_team["name"] = "Variant";
+  constexpr int kGames = 4;
+  doc["rcss"]["logs"]["keep"] = "all";
+  doc["evaluate"] = {
+      {"games", kGames},
+      {"variants", {{{"name", "base"}}, {{"name", "other"}, {"rcss", variant_team}}}}};
+  testing::WriteFile(dir.File("config.json"), doc.dump());
+  const testing::CommandResult run = testing::RunCommand(
+      std::string(DCA_MASTER_BINARY) + " evaluate --config " + dir.File("config.json") + " --db " +
+      dir.File("batch.db") + " --local-workers 1 --worker-slots 2 --format json");
+  ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
+  const nlohmann::json rows = nlohmann::json::parse(run.out);
+  ASSERT_EQ(rows.size(), 2U);
+  // The fake server's score follows player::random_seed: the same games for both variants.
+  double expected = 0;
+  const Config config = ParseConfig(doc, dir.path());
+  for (int g = 0; g < kGames; ++g) {
+    const uint64_t seed = GameSeed(config.seed, 0, g);
+    const int left = testing::FakeLeftGoals(seed), right = testing::FakeRightGoals(seed);
+    expected += (g % 2 == 0 ? left - right : right - left) / static_cast<double>(kGames);
+  }
+  for (const nlohmann::json& row : rows) {
+    EXPECT_EQ(row["fitness"]["games"], kGames) << row.dump();
+    EXPECT_DOUBLE_EQ(row["fitness"]["goal_diff"].get<double>(), expected) << row.dump();
+  }
+  // Each variant's games were played by its own team: the game logs carry the team names.
+  for (const auto& [test, team] : {std::pair{0, "Optimised"}, std::pair{1, "Variant"}}) {
+    const std::filesystem::path kept = std::filesystem::path(dir.path()) / "logs" / "rcss-test" /
+                                       ("test-" + std::to_string(test)) / "Opp-game-0" / "logs";
+    std::string names;
+    for (const auto& file : std::filesystem::directory_iterator(kept)) {
+      names += file.path().filename().string() + " ";
+    }
+    EXPECT_NE(names.find(std::string("-") + team + "_"), std::string::npos) << names;
+  }
+  EXPECT_TRUE(testing::ProcessesTagged(tag).empty());
 }
 
 }  // namespace
