@@ -720,5 +720,52 @@ TEST(ConfigTest, StoreSynchronous) {
   ExpectError(With(Minimal(), "/store/journal", "wal"), "store.journal", "unknown key");
 }
 
+TEST(ConfigTest, EvaluateSection) {
+  // Absent: not part of the effective config, so a search's identity does not change.
+  EXPECT_FALSE(ParseConfig(Minimal(), {}).evaluate.has_value());
+  EXPECT_FALSE(ParseConfig(Minimal(), {}).effective.contains("evaluate"));
+
+  const json variants = {{{"name", "v1.6"}},
+                         {{"name", "v2.6"}, {"design", {5, 4, 2, 3, 7, 6, 8, 10, 11, 9}}}};
+  const Config config =
+      ParseConfig(With(Minimal(), "/evaluate", {{"games", 50}, {"variants", variants}}), {});
+  ASSERT_TRUE(config.evaluate.has_value());
+  EXPECT_EQ(config.evaluate->games, 50);
+  ASSERT_EQ(config.evaluate->variants.size(), 2U);
+  EXPECT_EQ(config.evaluate->variants[0].design, config.initial);  // the default design
+  EXPECT_EQ(config.evaluate->variants[1].design.ToString(), "5 4 2 3 7 6 8 10 11 9");
+  EXPECT_TRUE(config.effective.contains("evaluate"));
+
+  ExpectError(With(Minimal(), "/evaluate/games", 1), "evaluate.games", ">= 2");
+  ExpectError(With(Minimal(), "/evaluate/variants", json::array()), "evaluate.variants",
+              "at least one variant");
+  ExpectError(With(Minimal(), "/evaluate/variants", {{{"name", "a"}}, {{"name", "a"}}}),
+              "evaluate.variants[1].name", "appears twice");
+  ExpectError(With(Minimal(), "/evaluate/variants", {{{"name", "a"}, {"design", {2, 3}}}}),
+              "evaluate.variants[0].design", "permutation");
+  ExpectError(With(Minimal(), "/evaluate/variants", {{{"name", "a"}, {"color", "red"}}}),
+              "evaluate.variants[0].color", "unknown key");
+  ExpectError(With(Minimal(), "/evaluate/variants", {{{"name", "a"}, {"rcss", json::object()}}}),
+              "evaluate.variants[0].rcss", "only allowed when evaluation.kind is \"rcss\"");
+}
+
+TEST(ConfigTest, TournamentSection) {
+  EXPECT_FALSE(ParseConfig(Minimal(), {}).tournament.has_value());
+  json two = Minimal();
+  two["opponents"] = json::array();
+  for (const auto& [name, strength] : {std::pair{"a", 0.3}, std::pair{"b", 0.7}}) {
+    two["opponents"].push_back(
+        {{"name", name},
+         {"surrogate",
+          {{"goals_for", {0.5, 2.0}}, {"goals_against", {4.0, 1.0}}, {"strength", strength}}}});
+  }
+  const Config config = ParseConfig(With(two, "/tournament/games", 10), {});
+  ASSERT_TRUE(config.tournament.has_value());
+  EXPECT_EQ(config.tournament->games, 10);
+  ExpectError(With(two, "/tournament/games", 0), "tournament.games", ">= 2");
+  ExpectError(With(two, "/tournament/rounds", 3), "tournament.rounds", "unknown key");
+  ExpectError(With(Minimal(), "/tournament/games", 10), "opponents", "at least 2 teams");
+}
+
 }  // namespace
 }  // namespace dca
