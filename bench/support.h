@@ -86,4 +86,7 @@ class Table {
 
 std::string Fixed(double value, int decimals);
 
+// A benchmark's main: runs `run` and turns an exception into "error: ..." and exit code 1.
+int GuardedMain(int (*run)(int, char**), int argc, char** argv);
+
 }  // namespace dca::bench

@@ -224,10 +224,5 @@ int Main(int argc, char** argv) {
 }  // namespace dca::bench
 
 int main(int argc, char** argv) {
-  try {
-    return dca::bench::Main(argc, argv);
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 1;
-  }
+  return dca::bench::GuardedMain(dca::bench::Main, argc, argv);
 }

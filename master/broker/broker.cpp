@@ -457,6 +457,17 @@ std::vector<JobRecord> Broker::Play(
   return finished;
 }
 
+nlohmann::json StatusJson(const BrokerStats& stats) {
+  return {{"workers", stats.workers},
+          {"slots", stats.slots},
+          {"busy", stats.busy},
+          {"results", stats.results},
+          {"duplicates", stats.duplicates},
+          {"malformed", stats.malformed},
+          {"lost_leases", stats.lost_leases},
+          {"failures", stats.failures}};
+}
+
 void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds grace) {
   for (const auto& [peer, session] : sessions_) {
     Send(peer, wire::Stop{reason});

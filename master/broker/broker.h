@@ -68,6 +68,9 @@ struct BrokerStats {
   int busy = 0;             // leased jobs
 };
 
+// The counters as `dca-master status` reads them from the store's "broker" info.
+nlohmann::json StatusJson(const BrokerStats& stats);
+
 class Broker {
  public:
   Broker(zmq::context_t& context, BrokerOptions options, RunStore& store);

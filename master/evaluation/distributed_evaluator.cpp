@@ -29,14 +29,7 @@ Fitness DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
                                 {"design", request.design.ToString()},
                                 {"games_done", done},
                                 {"games_asked", total}});
-    store_.PutInfo("broker", {{"workers", stats.workers},
-                              {"slots", stats.slots},
-                              {"busy", stats.busy},
-                              {"results", stats.results},
-                              {"duplicates", stats.duplicates},
-                              {"malformed", stats.malformed},
-                              {"lost_leases", stats.lost_leases},
-                              {"failures", stats.failures}});
+    store_.PutInfo("broker", StatusJson(stats));
   };
   record_progress(broker_.stats(), already_done, static_cast<int64_t>(stored.size()));
   auto progress = [&](const BrokerStats& stats, int64_t done, int64_t total) {

@@ -57,14 +57,7 @@ BatchSummary RunTournament(const Config& plan, RunStore& store, const RunOptions
           const Clock::time_point start = Clock::now();
           const auto progress = [&](const BrokerStats& stats, int64_t done, int64_t total) {
             // What `dca-master status` shows of the broker while the games run.
-            store.PutInfo("broker", {{"workers", stats.workers},
-                                     {"slots", stats.slots},
-                                     {"busy", stats.busy},
-                                     {"results", stats.results},
-                                     {"duplicates", stats.duplicates},
-                                     {"malformed", stats.malformed},
-                                     {"lost_leases", stats.lost_leases},
-                                     {"failures", stats.failures}});
+            store.PutInfo("broker", StatusJson(stats));
             const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
             const double rate = static_cast<double>(done - already_done) / std::max(seconds, 1e-9);
             spdlog::info(
