@@ -129,6 +129,44 @@ TEST(Cli, ASecondRunOfAFinishedRunChangesNothing) {
   EXPECT_EQ(Master("tests --db " + db + " --format csv").out, before);
 }
 
+// A resumed run must be the same run: what it computes may not change, how it is carried out
+// (transport, store, logging) may.
+TEST(Cli, AChangedConfigIsRefusedUnlessOnlyOperationalKeysDiffer) {
+  TempDir dir;
+  const std::string db = dir.File("run.db");
+  nlohmann::json config = nlohmann::json::parse(ReadFile(kSource + "/configs/paper-replay.json"));
+  config["evaluation"]["table"] = kSource + "/configs/paper_tables.json";
+  WriteFile(dir.File("a.json"), config.dump());
+  ASSERT_EQ(Master("run --config " + dir.File("a.json") + " --db " + db).exit_code, 0);
+  const std::string tests = Master("tests --db " + db + " --format csv").out;
+  const std::string constraints = Master("constraints --db " + db + " --format csv").out;
+
+  nlohmann::json changed = config;
+  changed["search"]["phase1"]["threshold_se"] = 2.0;
+  changed["run"]["seed"] = 99;
+  changed["transport"]["heartbeat_ms"] = 250;  // operational, but the others are not
+  WriteFile(dir.File("b.json"), changed.dump());
+  const CommandResult refused = Master("run --config " + dir.File("b.json") + " --db " + db);
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("search.phase1.threshold_se"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("run.seed"), std::string::npos) << refused.err;
+  EXPECT_EQ(refused.err.find("transport.heartbeat_ms"), std::string::npos) << refused.err;
+  EXPECT_EQ(Master("tests --db " + db + " --format csv").out, tests);
+  EXPECT_EQ(Master("constraints --db " + db + " --format csv").out, constraints);
+
+  nlohmann::json operational = config;
+  operational["transport"]["heartbeat_ms"] = 250;
+  operational["store"]["synchronous"] = "full";
+  operational["logging"]["level"] = "info";
+  WriteFile(dir.File("c.json"), operational.dump());
+  const CommandResult allowed = Master("run --config " + dir.File("c.json") + " --db " + db);
+  EXPECT_EQ(allowed.exit_code, 0) << allowed.err;
+  EXPECT_NE(allowed.err.find("resuming with changed operational settings"), std::string::npos)
+      << allowed.err;
+  EXPECT_NE(allowed.err.find("store.synchronous"), std::string::npos) << allowed.err;
+  EXPECT_EQ(Master("tests --db " + db + " --format csv").out, tests);
+}
+
 TEST(Cli, ConfigErrorsExitWithCode2AndWriteNothing) {
   TempDir dir;
   const std::string config = dir.File("bad.json");
