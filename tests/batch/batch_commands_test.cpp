@@ -17,40 +17,21 @@
 #include "master/run.h"
 #include "master/store/run_store.h"
 #include "tests/support/process.h"
+#include "tests/support/subcommand.h"
 
 namespace dca {
 namespace {
 
 using nlohmann::json;
 
-struct Result {
-  int code = -1;
-  std::string out;
-  std::string err;
-};
+using Result = testing::SubcommandResult;
 
 Result Command(std::vector<std::string> args) {
-  CLI::App app;
-  app.require_subcommand(1);
-  std::function<int()> action;
-  std::ostringstream out, err;
   const std::atomic<bool> stop{false};
-  AddBatchCommands(app, action, {&stop, [] {}, "dca-master", &out, &err});
-  args.insert(args.begin(), "dca-master");
-  std::vector<char*> argv;
-  for (std::string& arg : args) {
-    argv.push_back(arg.data());
-  }
-  Result result;
-  try {
-    app.parse(static_cast<int>(argv.size()), argv.data());
-    result.code = action();
-  } catch (const CLI::ParseError& e) {
-    result.code = app.exit(e, out, err) == 0 ? 0 : 2;
-  }
-  result.out = out.str();
-  result.err = err.str();
-  return result;
+  return testing::RunSubcommand(std::move(args), [&](CLI::App& app, std::function<int()>& action,
+                                                     std::ostream* out, std::ostream* err) {
+    AddBatchCommands(app, action, {&stop, [] {}, "dca-master", out, err});
+  });
 }
 
 Config FixtureConfig(bool strengths) {

@@ -19,6 +19,7 @@
 
 #include "master/store/run_store.h"
 #include "tests/query/fixture.h"
+#include "tests/support/subcommand.h"
 
 namespace dca {
 namespace {
@@ -27,36 +28,15 @@ namespace fs = std::filesystem;
 using testing::FixtureNow;
 using testing::FixtureWriter;
 
-struct Result {
-  int code = -1;
-  std::string out;
-  std::string err;
-};
+using Result = testing::SubcommandResult;
 
 // Runs `args` as dca-master's MasterMain would, with the query commands only; "now" is the
 // fixture's 08:30:00.
 Result Query(std::vector<std::string> args) {
-  CLI::App app;
-  app.require_subcommand(1);
-  std::function<int()> action;
-  std::ostringstream out, err;
-  AddQueryCommands(app, action, {&out, &err, [] { return FixtureNow(); }});
-  args.insert(args.begin(), "dca-master");
-  std::vector<char*> argv;
-  for (std::string& arg : args) {
-    argv.push_back(arg.data());
-  }
-  Result result;
-  try {
-    app.parse(static_cast<int>(argv.size()), argv.data());
-    result.code = action();
-  } catch (const CLI::ParseError& e) {
-    app.exit(e, out, err);
-    result.code = 2;
-  }
-  result.out = out.str();
-  result.err = err.str();
-  return result;
+  return testing::RunSubcommand(std::move(args), [](CLI::App& app, std::function<int()>& action,
+                                                    std::ostream* out, std::ostream* err) {
+    AddQueryCommands(app, action, {out, err, [] { return FixtureNow(); }});
+  });
 }
 
 std::string ReadBytes(const fs::path& path) {
