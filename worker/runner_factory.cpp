@@ -83,7 +83,7 @@ class PacedSurrogateRunner : public MatchRunner {
       std::this_thread::sleep_for(
           std::min<std::chrono::steady_clock::duration>(end - now, std::chrono::milliseconds(20)));
     }
-    throw GameFailure(failure::kAbandoned, "cancelled: the worker is stopping");
+    throw Cancelled();
   }
 
   void Cancel() override { cancelled_.store(true); }

@@ -18,6 +18,7 @@
 #include "master/report/html.h"
 #include "master/report/opponents.h"
 #include "master/report/plot.h"
+#include "master/search/records.h"
 
 namespace dca {
 
@@ -240,7 +241,7 @@ std::string Header(const RunView& run, const ReportOptions& options, std::string
 std::string Cards(const RunView& run) {
   std::string out = "<div class=\"cards\">\n";
   if (!run.tests.empty()) {
-    const TestRecord& best = run.tests[report::BestSoFar(run.tests).back()];
+    const TestRecord& best = *BestOfLatestPhase(run.tests);
     out += fmt::format(
         "<div class=\"card best\"><div class=\"label\">Best design point</div>"
         "<div class=\"value\" id=\"best-design\">{}</div>"
@@ -385,7 +386,7 @@ std::string TestsSection(const RunView& run) {
   if (run.tests.empty()) {
     return out + "<p class=\"note\">No test has finished yet.</p>\n</section>\n";
   }
-  const size_t best = report::BestSoFar(run.tests).back();
+  const TestRecord* best = BestOfLatestPhase(run.tests);
   out +=
       "<table class=\"data\" id=\"tests-table\">\n<thead><tr><th class=\"num\">Test</th>"
       "<th class=\"center\">Phase</th><th>Assignment</th><th class=\"num\">Games</th>"
@@ -395,7 +396,7 @@ std::string TestsSection(const RunView& run) {
   for (size_t i = 0; i < run.tests.size(); ++i) {
     const TestRecord& test = run.tests[i];
     std::string classes;
-    if (i == best) {
+    if (&test == best) {
       classes += " best";
     }
     if (i > 0 && test.phase != run.tests[i - 1].phase) {
@@ -420,7 +421,7 @@ std::string TestsSection(const RunView& run) {
       "than the current point), {} accepted though worse, {} rejected. T is the annealing "
       "temperature and P the probability of accepting the candidate. The highlighted row is "
       "the best design point (test {}).</p>\n",
-      MarkHtml("*"), MarkHtml("a"), MarkHtml("r"), run.tests[best].index);
+      MarkHtml("*"), MarkHtml("a"), MarkHtml("r"), best->index);
   return out + "</section>\n";
 }
 

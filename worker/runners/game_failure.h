@@ -31,4 +31,9 @@ class GameFailure : public std::runtime_error {
   std::string kind_;
 };
 
+// What a runner throws from a game that MatchRunner::Cancel ended.
+inline GameFailure Cancelled() {
+  return GameFailure(failure::kAbandoned, "cancelled: the worker is stopping");
+}
+
 }  // namespace dca::worker

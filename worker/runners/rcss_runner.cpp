@@ -426,7 +426,7 @@ GameOutcome Game::Play() {
   while (true) {
     Pump();
     if (cancelled_.load()) {
-      Fail(failure::kAbandoned, "cancelled: the worker is stopping");
+      throw Cancelled();
     }
     if (const std::optional<int> status = PeekExit(server_)) {
       const Clock::time_point drain_until = Clock::now() + kDrainTime;
@@ -644,7 +644,7 @@ GameOutcome RcssRunner::Play(const MatchJob& job) {
   }
   for (int attempt = 1;; ++attempt) {
     if (cancelled_.load()) {
-      Fail(failure::kAbandoned, "cancelled: the worker is stopping");
+      throw Cancelled();
     }
     Game game(*games_, job, cancelled_);
     try {
