@@ -296,7 +296,8 @@ void ParseDesign(const json& value, Config* config) {
 // `effective`, so moving an experiment folder does not change its identity.
 std::string ParseEvaluation(const json& value, const std::filesystem::path& base_dir,
                             Config* config) {
-  const Section evaluation(value, "evaluation", {"kind", "table", "alternate_sides"});
+  const Section evaluation(value, "evaluation",
+                           {"kind", "table", "alternate_sides", "common_random_numbers"});
   const std::string kind_path = evaluation.PathOf("kind");
   config->evaluation_kind =
       ReadString(evaluation.Get("kind", "\"surrogate\", \"table\" or \"rcss\""), kind_path);
@@ -306,6 +307,7 @@ std::string ParseEvaluation(const json& value, const std::filesystem::path& base
          "expected \"surrogate\", \"table\" or \"rcss\", got \"" + config->evaluation_kind + "\"");
   }
   config->alternate_sides = evaluation.BoolOr("alternate_sides", true);
+  config->common_random_numbers = evaluation.BoolOr("common_random_numbers", true);
 
   const std::string table_path = evaluation.PathOf("table");
   const json* table = evaluation.Find("table");
@@ -602,13 +604,42 @@ Phase2Config ParsePhase2(const json& value, int n) {
   return out;
 }
 
+double ErrorRateOr(const Section& section, std::string_view key, double fallback) {
+  const double rate = section.NumberOr(key, fallback, Sign::kPositive);
+  if (rate >= 0.5) {
+    Fail(section.PathOf(key), "expected an error rate in (0, 0.5), got " + FormatNumber(rate));
+  }
+  return rate;
+}
+
+SequentialConfig ParseSequential(const json& value) {
+  const Section sequential(value, "search.sequential",
+                           {"enabled", "first_stage", "stage", "alpha", "beta", "indifference"});
+  SequentialConfig out;
+  out.enabled = sequential.BoolOr("enabled", false);
+  // Ten games per opponent at least: the plug-in variance of fewer is too rough to stop on.
+  out.first_stage = sequential.IntOr("first_stage", out.first_stage, 10);
+  out.stage = sequential.IntOr("stage", out.stage, 1);
+  out.test.alpha = ErrorRateOr(sequential, "alpha", out.test.alpha);
+  out.test.beta = ErrorRateOr(sequential, "beta", out.test.beta);
+  out.test.indifference =
+      sequential.NumberOr("indifference", out.test.indifference, Sign::kPositive);
+  return out;
+}
+
 void ParseSearch(const json& value, Config* config) {
-  const Section search(value, "search", {"phase1", "phase2"});
+  const Section search(value, "search", {"phase1", "phase2", "sequential"});
   const json empty = json::object();
   const json* phase1 = search.Find("phase1");
   const json* phase2 = search.Find("phase2");
+  const json* sequential = search.Find("sequential");
   config->phase1 = ParsePhase1(phase1 ? *phase1 : empty);
   config->phase2 = ParsePhase2(phase2 ? *phase2 : empty, static_cast<int>(config->elements.size()));
+  config->sequential = ParseSequential(sequential ? *sequential : empty);
+  if (config->sequential.enabled && config->evaluation_kind == "table") {
+    Fail("search.sequential.enabled",
+         "needs the score of every game; evaluation.kind \"table\" has only each test's summary");
+  }
 }
 
 std::string OneOf(const Section& section, std::string_view key, const std::string& fallback,
@@ -1125,19 +1156,30 @@ json SurrogateJson(const SurrogateConfig& surrogate) {
           {"game_seconds", surrogate.game_seconds}};
 }
 
-json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2) {
-  return {{"phase1",
-           {{"initial_games", phase1.initial_games},
-            {"games", phase1.games},
-            {"threshold_se", phase1.threshold_se}}},
-          {"phase2",
-           {{"enabled", phase2.enabled},
-            {"reevaluate_games", phase2.reevaluate_games},
-            {"games", phase2.games},
-            {"tests", phase2.tests},
-            {"t_start", phase2.t_start},
-            {"t_step", phase2.t_step},
-            {"max_shift_at_start", phase2.max_shift_at_start}}}};
+json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2,
+                const SequentialConfig& sequential) {
+  json out = {{"phase1",
+               {{"initial_games", phase1.initial_games},
+                {"games", phase1.games},
+                {"threshold_se", phase1.threshold_se}}},
+              {"phase2",
+               {{"enabled", phase2.enabled},
+                {"reevaluate_games", phase2.reevaluate_games},
+                {"games", phase2.games},
+                {"tests", phase2.tests},
+                {"t_start", phase2.t_start},
+                {"t_step", phase2.t_step},
+                {"max_shift_at_start", phase2.max_shift_at_start}}}};
+  // Only sequential runs have the section, so paper-faithful runs keep the hash they had.
+  if (sequential.enabled) {
+    out["sequential"] = {{"enabled", true},
+                         {"first_stage", sequential.first_stage},
+                         {"stage", sequential.stage},
+                         {"alpha", sequential.test.alpha},
+                         {"beta", sequential.test.beta},
+                         {"indifference", sequential.test.indifference}};
+  }
+  return out;
 }
 
 json EffectiveJson(const Config& config, const std::string& table_as_written) {
@@ -1145,12 +1187,15 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
   if (config.evaluation_kind == "table") {
     evaluation["table"] = table_as_written;
   }
+  if (!config.common_random_numbers) {  // likewise: only the non-default is written
+    evaluation["common_random_numbers"] = false;
+  }
   json out = {{"run", {{"name", config.name}, {"seed", config.seed}}},
               {"design", {{"elements", config.elements}, {"initial", config.initial.order()}}},
               {"opponents", OpponentsJson(config.opponents)},
               {"evaluation", evaluation},
               {"surrogate", SurrogateJson(config.surrogate)},
-              {"search", SearchJson(config.phase1, config.phase2)},
+              {"search", SearchJson(config.phase1, config.phase2, config.sequential)},
               {"transport",
                {{"heartbeat_ms", config.transport.heartbeat_ms},
                 {"liveness", config.transport.liveness},

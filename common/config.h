@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/design_point.h"
+#include "common/sequential.h"
 
 namespace dca {
 
@@ -69,6 +70,16 @@ struct Phase1Config {
   int initial_games = 2000;
   int games = 1000;
   double threshold_se = 1.0;
+};
+
+// Sequential early stopping (docs/statistics.md): a test is played in stages and stops as soon
+// as the decision it exists for is settled, never beyond its phase's game count. Off, every test
+// plays its phase's game count, as in the paper.
+struct SequentialConfig {
+  bool enabled = false;
+  int first_stage = 100;  // games per opponent of a test's first look
+  int stage = 100;        // games per opponent added before each further look
+  SequentialTestConfig test;
 };
 
 struct Phase2Config {
@@ -177,6 +188,10 @@ struct Config {
   RcssConfig rcss;  // for "rcss" only
   Phase1Config phase1;
   Phase2Config phase2;
+  SequentialConfig sequential;
+  // Game g against opponent o has the same seed (player types) for every candidate, so
+  // comparisons cancel the luck of the draw. Off, every test draws its own seeds.
+  bool common_random_numbers = true;
   TransportConfig transport;
   StoreConfig store;
   std::string log_level = "info";

@@ -46,5 +46,7 @@ namespace dca {
 // The seed of game g against opponent o: the same for every candidate (common random numbers),
 // so all candidates meet the same heterogeneous player types. Fits rcssserver's int seed.
 uint64_t GameSeed(uint64_t run_seed, int opponent, int game_index);
+// Without common random numbers: a seed of its own for game g of test `test` against opponent o.
+uint64_t TestGameSeed(uint64_t run_seed, int test, int opponent, int game_index);
 
 }  // namespace dca

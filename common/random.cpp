@@ -63,4 +63,11 @@ uint64_t GameSeed(uint64_t run_seed, int opponent, int game_index) {
          0x7fffffffULL;
 }
 
+uint64_t TestGameSeed(uint64_t run_seed, int test, int opponent, int game_index) {
+  return HashSeed(Stream::kTestGameSeed,
+                  {run_seed, static_cast<uint64_t>(test), static_cast<uint64_t>(opponent),
+                   static_cast<uint64_t>(game_index)}) &
+         0x7fffffffULL;
+}
+
 }  // namespace dca

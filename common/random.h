@@ -11,10 +11,11 @@ namespace dca {
 
 // What a draw is for; part of every hash so that two purposes never share numbers.
 enum class Stream : uint64_t {
-  kAcceptance = 1,  // phase 2 Metropolis draw u_k
-  kProposal = 2,    // phase 2 choice among admissible moves
-  kGameSeed = 3,    // the seed of game g against opponent o (common random numbers)
-  kGoals = 4,       // the surrogate's in-game noise of one job
+  kAcceptance = 1,    // phase 2 Metropolis draw u_k
+  kProposal = 2,      // phase 2 choice among admissible moves
+  kGameSeed = 3,      // the seed of game g against opponent o (common random numbers)
+  kGoals = 4,         // the surrogate's in-game noise of one job
+  kTestGameSeed = 5,  // the seed of game g of one test, without common random numbers
 };
 
 // SplitMix64 finaliser: a bijective, well-mixed 64-bit hash.

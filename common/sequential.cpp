@@ -45,7 +45,9 @@ RunningStats PairedDifferences(const std::vector<double>& a, const std::vector<d
   RunningStats differences;
   const size_t shared = std::min(a.size(), b.size());
   for (size_t g = 0; g < shared; ++g) {
-    differences.Add(a[g] - b[g]);
+    if (!std::isnan(a[g]) && !std::isnan(b[g])) {  // a game failed (allow_failed_games)
+      differences.Add(a[g] - b[g]);
+    }
   }
   return differences;
 }

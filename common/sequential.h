@@ -30,7 +30,8 @@ Verdict SprtVerdict(const SequentialTestConfig& config, const RunningStats& samp
 
 // The per-game differences a[g] - b[g] over the game indices both samples have: with common
 // random numbers game g of two candidates met the same player types, so the difference
-// cancels what they share. a and b hold one score per game index (see GameScores).
+// cancels what they share. a and b hold one score per game index (Evaluation::scores); an
+// index where either is NaN (a failed game) is left out.
 RunningStats PairedDifferences(const std::vector<double>& a, const std::vector<double>& b);
 
 }  // namespace dca

@@ -18,14 +18,16 @@ namespace dca {
 
 namespace {
 
-// Answers the tests the database already holds from it, so a resumed search replays its own
-// history; asks the real evaluator for the rest.
+// Answers the fixed-sample tests the database already holds from it, so a resumed search
+// replays its own history; asks the real evaluator for the rest. (A staged test asks for its
+// games stage by stage, so a sequential search replays from the stored games instead: the
+// distributed evaluator finds them in the database, the surrogate plays them alike again.)
 class ReplayingEvaluator : public Evaluator {
  public:
   ReplayingEvaluator(std::vector<TestRecord> stored, Evaluator& live)
       : stored_(std::move(stored)), live_(live) {}
 
-  Fitness Evaluate(const EvaluationRequest& request) override {
+  Evaluation Evaluate(const EvaluationRequest& request) override {
     if (request.test < static_cast<int>(stored_.size())) {
       const TestRecord& stored = stored_[request.test];
       if (stored.design != request.design) {
@@ -35,7 +37,7 @@ class ReplayingEvaluator : public Evaluator {
                                  "; it was written by a different version of dca");
       }
       ++replayed_;
-      return stored.fitness;
+      return {stored.fitness, {}, {}};
     }
     return live_.Evaluate(request);
   }
@@ -47,34 +49,37 @@ class ReplayingEvaluator : public Evaluator {
   int replayed_ = 0;
 };
 
-// Writes records to the store (skipping those a resumed run already stored) and logs a line
-// per test with the best so far.
+// Writes records to the store (SaveTest skips what a resumed run already stored, and keeps
+// the latest stage of a staged test) and logs a line per test with the best so far.
 class StoringObserver : public SearchObserver {
  public:
   StoringObserver(RunStore& store, size_t stored_tests, size_t stored_constraints)
       : store_(store), stored_tests_(stored_tests), stored_constraints_(stored_constraints) {}
 
   void OnTest(const TestRecord& test) override {
-    const bool replayed = tests_seen_++ < stored_tests_;
-    if (!replayed) {
-      store_.SaveTest(test);
+    const bool replayed = static_cast<size_t>(test.index) < stored_tests_;
+    store_.SaveTest(test);
+    if (static_cast<size_t>(test.index) >= tests_.size()) {
+      tests_.resize(static_cast<size_t>(test.index) + 1);
     }
-    games_ += test.fitness.games;
-    if (!best_ || test.fitness.BetterThan(best_->fitness)) {
-      best_ = test;
-    }
+    games_ += test.fitness.games - tests_[test.index].fitness.games;
+    tests_[test.index] = test;
+    best_ = *BestOfLatestPhase(tests_);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    spdlog::log(replayed ? spdlog::level::debug : spdlog::level::info,
-                "test {:>3} phase {} [{}] {:+.5f} ± {:.5f} ({} games){}{} | best {:+.5f} (test "
-                "{}) | {} games, {:.0f} games/s",
-                test.index, test.phase, test.design.ToString(), test.fitness.goal_diff,
-                test.fitness.std_error, test.fitness.games,
-                test.temperature ? fmt::format(" T={:.2f} P={:.5f}", *test.temperature,
-                                               test.acceptance.value_or(1.0))
-                                 : "",
-                test.mark.empty() ? "" : " " + test.mark, best_->fitness.goal_diff, best_->index,
-                games_, static_cast<double>(games_) / std::max(seconds, 1e-9));
+    spdlog::log(
+        replayed ? spdlog::level::debug : spdlog::level::info,
+        "test {:>3} phase {} [{}] {:+.5f} ± {:.5f} ({} games){}{} | best {:+.5f} (test "
+        "{}) | {} games, {:.0f} games/s",
+        test.index, test.phase, test.design.ToString(), test.fitness.goal_diff,
+        test.fitness.std_error, test.fitness.games,
+        test.temperature
+            ? fmt::format(" T={:.2f} P={:.5f}", *test.temperature, test.acceptance.value_or(1.0))
+            : "",
+        test.mark.empty() ? ""
+                          : " " + test.mark + (test.stopped.empty() ? "" : " | " + test.stopped),
+        best_->fitness.goal_diff, best_->index, games_,
+        static_cast<double>(games_) / std::max(seconds, 1e-9));
   }
 
   void OnConstraint(const InducedConstraint& c) override {
@@ -101,7 +106,8 @@ class StoringObserver : public SearchObserver {
  private:
   RunStore& store_;
   size_t stored_tests_, stored_constraints_;
-  size_t tests_seen_ = 0, constraints_seen_ = 0;
+  size_t constraints_seen_ = 0;
+  std::vector<TestRecord> tests_;  // by index, as last reported
   int64_t games_ = 0;
   std::optional<TestRecord> best_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
@@ -215,6 +221,11 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
   StoringObserver observer(store, stored_tests.size(), stored_constraints.size());
 
   auto search = [&](Evaluator& live) {
+    if (config.sequential.enabled) {
+      summary.best = RunDcaSearch(config, live, observer);
+      summary.replayed_tests = static_cast<int>(stored_tests.size());
+      return;
+    }
     ReplayingEvaluator evaluator(stored_tests, live);
     summary.best = RunDcaSearch(config, evaluator, observer);
     summary.replayed_tests = evaluator.replayed();

@@ -8,6 +8,7 @@ add_executable(dca_unit_tests
   unit/phase2_test.cpp
   unit/query_test.cpp
   unit/sequential_test.cpp
+  unit/sequential_search_test.cpp
   unit/statistics_test.cpp
   unit/store_test.cpp
   unit/surrogate_test.cpp

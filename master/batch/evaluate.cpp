@@ -25,29 +25,29 @@ BatchSummary RunEvaluate(const Config& plan, RunStore& store, const RunOptions& 
   std::string best = "-";
   std::optional<Fitness> best_fitness;
   try {
-    WithWorkers(plan, store, options, BatchRunnerSpec(plan, "evaluate"), "the batch is finished",
-                [&](Broker& broker) {
-                  DistributedEvaluator evaluator(plan, store, broker, stop, [&] { return best; });
-                  for (int v = summary.stored; v < summary.total; ++v) {
-                    const BatchVariant& variant = variants[v];
-                    TestRecord test;
-                    test.index = v;
-                    test.phase = 0;  // not a search phase: a batch evaluation
-                    test.design = variant.design;
-                    test.fitness = evaluator.Evaluate({v, variant.design, plan.evaluate->games, 0});
-                    test.note = "variant " + variant.name;
-                    store.SaveTest(test);
-                    summary.stored = v + 1;
-                    if (!best_fitness || test.fitness.BetterThan(*best_fitness)) {
-                      best_fitness = test.fitness;
-                      best = fmt::format("{} {:+.5f}", variant.name, test.fitness.goal_diff);
-                    }
-                    spdlog::info("variant {} ({}/{}) [{}] {:+.5f} ± {:.5f} ({} games) | best {}",
-                                 variant.name, v + 1, summary.total, variant.design.ToString(),
-                                 test.fitness.goal_diff, test.fitness.std_error, test.fitness.games,
-                                 best);
-                  }
-                });
+    WithWorkers(
+        plan, store, options, BatchRunnerSpec(plan, "evaluate"), "the batch is finished",
+        [&](Broker& broker) {
+          DistributedEvaluator evaluator(plan, store, broker, stop, [&] { return best; });
+          for (int v = summary.stored; v < summary.total; ++v) {
+            const BatchVariant& variant = variants[v];
+            TestRecord test;
+            test.index = v;
+            test.phase = 0;  // not a search phase: a batch evaluation
+            test.design = variant.design;
+            test.fitness = evaluator.Evaluate({v, variant.design, plan.evaluate->games, 0}).fitness;
+            test.note = "variant " + variant.name;
+            store.SaveTest(test);
+            summary.stored = v + 1;
+            if (!best_fitness || test.fitness.BetterThan(*best_fitness)) {
+              best_fitness = test.fitness;
+              best = fmt::format("{} {:+.5f}", variant.name, test.fitness.goal_diff);
+            }
+            spdlog::info("variant {} ({}/{}) [{}] {:+.5f} ± {:.5f} ({} games) | best {}",
+                         variant.name, v + 1, summary.total, variant.design.ToString(),
+                         test.fitness.goal_diff, test.fitness.std_error, test.fitness.games, best);
+          }
+        });
   } catch (const Interrupted&) {
     summary.interrupted = true;
     return summary;

@@ -127,6 +127,10 @@ int Tests(const std::string& db_file, const std::string& format_text) {
       FormatOrThrow(format_text, {Format::kTable, Format::kCsv, Format::kJson, Format::kMarkdown});
   const RunStore store = RunStore::Open(db_file, RunStore::Mode::kReadOnly);
   std::cout << FormatTests(store.LoadTests(), format);
+  const std::optional<nlohmann::json> config = store.StoredConfig();
+  if (config && (format == Format::kTable || format == Format::kMarkdown)) {
+    std::cout << "\n" << TestsCaption(*config) << "\n";
+  }
   return 0;
 }
 

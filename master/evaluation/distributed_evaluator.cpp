@@ -9,7 +9,7 @@
 
 namespace dca {
 
-Fitness DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
+Evaluation DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
   using Clock = std::chrono::steady_clock;
   std::vector<JobRecord> stored = store_.EnsureJobs(ShardTest(config_, request));
   int64_t already_done = 0;
@@ -46,13 +46,13 @@ Fitness DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
   // A phase-2 test holds tens of thousands of jobs: hand them over and pool them in place
   // rather than copy them (and their design points) again.
   const std::vector<JobRecord> finished = broker_.Play(std::move(stored), stop_, progress);
-  std::vector<OpponentResult> results(config_.opponents.size());
+  GamePool pool(config_, request);
   for (const JobRecord& job : finished) {
     if (job.outcome) {
-      results.at(job.match.opponent).AddGame(job.outcome->goals_for, job.outcome->goals_against);
+      pool.Add(job.match, *job.outcome);
     }
   }
-  return PoolFitness(results, config_.OpponentWeights());
+  return pool.Finish();
 }
 
 }  // namespace dca

@@ -24,7 +24,7 @@ class DistributedEvaluator : public Evaluator {
         stop_(stop),
         best_so_far_(std::move(best_so_far)) {}
 
-  Fitness Evaluate(const EvaluationRequest& request) override;
+  Evaluation Evaluate(const EvaluationRequest& request) override;
 
  private:
   const Config& config_;

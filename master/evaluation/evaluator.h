@@ -1,6 +1,9 @@
-// The one thing the search knows about games: ask for a design point's fitness over n games.
-// How and where the games are played (a table, in process, on workers) stays behind this.
+// The one thing the search knows about games: ask for a design point's games and get their
+// fitness and per-game scores. How and where the games are played (a table, in process, on
+// workers) stays behind this.
 #pragma once
+
+#include <vector>
 
 #include "common/design_point.h"
 #include "common/statistics.h"
@@ -10,8 +13,19 @@ namespace dca {
 struct EvaluationRequest {
   int test = 0;  // the test index the games belong to (their noise and storage key)
   DesignPoint design;
-  int games = 0;  // games against each opponent of the pool
-  int phase = 1;  // for progress reports only: the search's phase
+  int games = 0;       // games against each opponent of the pool...
+  int phase = 1;       // for progress reports only: the search's phase
+  int first_game = 0;  // ...with game indices first_game .. first_game + games - 1
+};
+
+// What a request's games gave.
+struct Evaluation {
+  Fitness fitness;  // of these games, pooled over the opponents
+  // By opponent; empty from an evaluator that knows only each test's summary (a table).
+  std::vector<OpponentResult> opponents;
+  // The weighted goal difference of each game index, first_game first (GameIndexScores);
+  // empty like `opponents`.
+  std::vector<double> scores;
 };
 
 class Evaluator {
@@ -19,7 +33,7 @@ class Evaluator {
   virtual ~Evaluator() = default;
   // Blocks until the games are played. Throws on failure (for example a design point the
   // table lacks).
-  virtual Fitness Evaluate(const EvaluationRequest& request) = 0;
+  virtual Evaluation Evaluate(const EvaluationRequest& request) = 0;
 };
 
 }  // namespace dca

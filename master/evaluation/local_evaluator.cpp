@@ -1,6 +1,8 @@
 #include "master/evaluation/local_evaluator.h"
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 
 #include <spdlog/spdlog.h>
 
@@ -18,12 +20,13 @@ std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& r
   std::vector<MatchJob> jobs;
   jobs.reserve(config.opponents.size() * static_cast<size_t>(request.games));
   for (int o = 0; o < static_cast<int>(config.opponents.size()); ++o) {
-    for (int g = 0; g < request.games; ++g) {
+    for (int g = request.first_game; g < request.first_game + request.games; ++g) {
       MatchJob job;
       job.test = request.test;
       job.opponent = o;
       job.game_index = g;
-      job.seed = GameSeed(config.seed, o, g);
+      job.seed = config.common_random_numbers ? GameSeed(config.seed, o, g)
+                                              : TestGameSeed(config.seed, request.test, o, g);
       job.side = SideOfGame(config, g);
       job.design = request.design;
       jobs.push_back(std::move(job));
@@ -32,16 +35,45 @@ std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& r
   return jobs;
 }
 
-Fitness Aggregate(const Config& config, const std::vector<MatchJob>& jobs,
-                  const std::vector<GameOutcome>& outcomes) {
-  std::vector<OpponentResult> results(config.opponents.size());
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    results.at(jobs[i].opponent).AddGame(outcomes[i].goals_for, outcomes[i].goals_against);
+GamePool::GamePool(const Config& config, const EvaluationRequest& request)
+    : weights_(config.OpponentWeights()),
+      first_game_(request.first_game),
+      opponents_(config.opponents.size()),
+      weighted_sum_(static_cast<size_t>(request.games), 0.0),
+      weights_seen_(static_cast<size_t>(request.games), 0) {
+  for (double w : weights_) {
+    positive_weights_ += w > 0.0;
   }
-  return PoolFitness(results, config.OpponentWeights());
 }
 
-Fitness LocalEvaluator::Evaluate(const EvaluationRequest& request) {
+void GamePool::Add(const MatchJob& job, const GameOutcome& outcome) {
+  opponents_.at(job.opponent).AddGame(outcome.goals_for, outcome.goals_against);
+  const double w = weights_.at(job.opponent);
+  if (w > 0.0) {
+    const size_t g = static_cast<size_t>(job.game_index - first_game_);
+    weighted_sum_.at(g) += w * (outcome.goals_for - outcome.goals_against);
+    ++weights_seen_.at(g);
+  }
+}
+
+Evaluation GamePool::Finish() const {
+  double total_weight = 0.0;
+  for (double w : weights_) {
+    total_weight += std::max(w, 0.0);
+  }
+  Evaluation evaluation;
+  evaluation.fitness = PoolFitness(opponents_, weights_);
+  evaluation.opponents = opponents_;
+  evaluation.scores.reserve(weighted_sum_.size());
+  for (size_t g = 0; g < weighted_sum_.size(); ++g) {
+    evaluation.scores.push_back(weights_seen_[g] == positive_weights_
+                                    ? weighted_sum_[g] / total_weight
+                                    : std::numeric_limits<double>::quiet_NaN());
+  }
+  return evaluation;
+}
+
+Evaluation LocalEvaluator::Evaluate(const EvaluationRequest& request) {
   using Clock = std::chrono::steady_clock;
   const std::vector<MatchJob> jobs = ShardTest(config_, request);
   std::vector<GameOutcome> outcomes;
@@ -60,7 +92,11 @@ Fitness LocalEvaluator::Evaluate(const EvaluationRequest& request) {
                    static_cast<double>(jobs.size() - outcomes.size()) / rate);
     }
   }
-  return Aggregate(config_, jobs, outcomes);
+  GamePool pool(config_, request);
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    pool.Add(jobs[i], outcomes[i]);
+  }
+  return pool.Finish();
 }
 
 }  // namespace dca

@@ -14,18 +14,34 @@ namespace dca {
 // rcss runner is configured for (left by default).
 Side SideOfGame(const Config& config, int game_index);
 
-// The jobs of one test, in the order they are played: opponents in config order, games
-// 0..n-1 each. Sides alternate by game index when the config asks.
+// The jobs of one request, in the order they are played: opponents in config order, games
+// first_game.. each. Sides alternate by game index when the config asks; seeds are common to
+// all tests unless the config turns common random numbers off.
 std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& request);
 
-// Pools the outcomes of a test's jobs per opponent with the config's weights.
-Fitness Aggregate(const Config& config, const std::vector<MatchJob>& jobs,
-                  const std::vector<GameOutcome>& outcomes);
+// Collects a request's outcomes (in any order, failed games left out) into its Evaluation:
+// per-opponent results pooled with the config's weights, and the score of each game index,
+// sum_o w_o (goals_for - goals_against) / sum_o w_o over the opponents of positive weight
+// (NaN where one of those games is missing), so the mean of the scores is the fitness.
+class GamePool {
+ public:
+  GamePool(const Config& config, const EvaluationRequest& request);
+  void Add(const MatchJob& job, const GameOutcome& outcome);
+  Evaluation Finish() const;
+
+ private:
+  std::vector<double> weights_;
+  int first_game_;
+  std::vector<OpponentResult> opponents_;
+  std::vector<double> weighted_sum_;  // by game index - first_game
+  std::vector<int> weights_seen_;     // opponents of positive weight seen, by game index
+  int positive_weights_ = 0;
+};
 
 class LocalEvaluator : public Evaluator {
  public:
   LocalEvaluator(const Config& config, MatchRunner& runner) : config_(config), runner_(runner) {}
-  Fitness Evaluate(const EvaluationRequest& request) override;
+  Evaluation Evaluate(const EvaluationRequest& request) override;
 
  private:
   const Config& config_;

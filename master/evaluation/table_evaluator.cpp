@@ -58,7 +58,7 @@ TableEvaluator::TableEvaluator(const std::filesystem::path& file) : file_(file) 
   }
 }
 
-Fitness TableEvaluator::Evaluate(const EvaluationRequest& request) {
+Evaluation TableEvaluator::Evaluate(const EvaluationRequest& request) {
   auto it = entries_.find(request.design.order());
   if (it == entries_.end()) {
     throw std::runtime_error("table " + file_.string() + " has no result for design point " +
@@ -71,7 +71,7 @@ Fitness TableEvaluator::Evaluate(const EvaluationRequest& request) {
       nearest = &f;
     }
   }
-  return *nearest;
+  return {*nearest, {}, {}};
 }
 
 }  // namespace dca

@@ -21,7 +21,7 @@ class TableEvaluator : public Evaluator {
   // The entry of the design point whose game count is nearest the request (a re-evaluation
   // with 16000 games gets the 16000-game entry). Throws std::runtime_error naming the design
   // point if the table lacks it.
-  Fitness Evaluate(const EvaluationRequest& request) override;
+  Evaluation Evaluate(const EvaluationRequest& request) override;
 
  private:
   std::filesystem::path file_;

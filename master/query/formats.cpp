@@ -24,29 +24,43 @@ nlohmann::ordered_json OptionalNumber(const std::optional<double>& value) {
   return value ? nlohmann::ordered_json(*value) : nlohmann::ordered_json(nullptr);
 }
 
+// Whether any test was played in stages: only then do the tables a person reads show why each
+// stopped, so a paper-faithful run's tables keep the paper's columns.
+bool AnyStaged(const std::vector<TestRecord>& tests) {
+  return std::any_of(tests.begin(), tests.end(),
+                     [](const TestRecord& t) { return !t.stopped.empty(); });
+}
+
 std::string TestsTable(const std::vector<TestRecord>& tests) {
-  const std::vector<Column> columns = {{"test", true},   {"phase", true},     {"assignment", false},
-                                       {"games", true},  {"goal_diff", true}, {"std_error", true},
-                                       {"points", true}, {"T", true},         {"P", true},
-                                       {"mark", false},  {"note", false}};
+  std::vector<Column> columns = {{"test", true},   {"phase", true},     {"assignment", false},
+                                 {"games", true},  {"goal_diff", true}, {"std_error", true},
+                                 {"points", true}, {"T", true},         {"P", true},
+                                 {"mark", false},  {"note", false}};
+  const bool staged = AnyStaged(tests);
+  if (staged) {
+    columns.push_back({"stopped", false});
+  }
   std::vector<std::vector<std::string>> rows;
   for (const TestRecord& t : tests) {
     rows.push_back({std::to_string(t.index), std::to_string(t.phase), t.design.ToString(),
                     std::to_string(t.fitness.games), Fixed(t.fitness.goal_diff, 5),
                     Fixed(t.fitness.std_error, 5), Fixed(t.fitness.points, 3),
                     Fixed(t.temperature, 2), Fixed(t.acceptance, 5), t.mark, t.note});
+    if (staged) {
+      rows.back().push_back(t.stopped);
+    }
   }
   return AlignedTable(columns, rows);
 }
 
 std::string TestsCsv(const std::vector<TestRecord>& tests) {
   std::string csv = CsvLine({"test", "phase", "assignment", "games", "goal_diff", "std_error",
-                             "points", "temperature", "acceptance", "mark", "note"});
+                             "points", "temperature", "acceptance", "mark", "note", "stopped"});
   for (const TestRecord& t : tests) {
     csv += CsvLine({std::to_string(t.index), std::to_string(t.phase), t.design.ToString(),
                     std::to_string(t.fitness.games), Shortest(t.fitness.goal_diff),
                     Shortest(t.fitness.std_error), Shortest(t.fitness.points),
-                    Shortest(t.temperature), Shortest(t.acceptance), t.mark, t.note});
+                    Shortest(t.temperature), Shortest(t.acceptance), t.mark, t.note, t.stopped});
   }
   return csv;
 }
@@ -66,20 +80,29 @@ std::string TestsJson(const std::vector<TestRecord>& tests) {
     object["acceptance"] = OptionalNumber(t.acceptance);
     object["mark"] = t.mark;
     object["note"] = t.note;
+    object["stopped"] = t.stopped;
     array.push_back(std::move(object));
   }
   return JsonLines(array);
 }
 
 std::string TestsMarkdown(const std::vector<TestRecord>& tests) {
+  const bool staged = AnyStaged(tests);
   std::string markdown =
-      "| Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark |\n"
-      "|---:|:---|---:|---:|---:|---:|---:|:---:|\n";
+      staged ? "| Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark | Stopped |\n"
+               "|---:|:---|---:|---:|---:|---:|---:|:---:|:---|\n"
+             : "| Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark |\n"
+               "|---:|:---|---:|---:|---:|---:|---:|:---:|\n";
   for (const TestRecord& t : tests) {
-    markdown +=
-        MarkdownLine({std::to_string(t.index), t.design.ToString(), Fixed(t.fitness.goal_diff, 5),
-                      Fixed(t.fitness.std_error, 5), std::to_string(t.fitness.games),
-                      Fixed(t.temperature, 2), Fixed(t.acceptance, 5), t.mark});
+    std::vector<std::string> cells = {
+        std::to_string(t.index),         t.design.ToString(),
+        Fixed(t.fitness.goal_diff, 5),   Fixed(t.fitness.std_error, 5),
+        std::to_string(t.fitness.games), Fixed(t.temperature, 2),
+        Fixed(t.acceptance, 5),          t.mark};
+    if (staged) {
+      cells.push_back(t.stopped);
+    }
+    markdown += MarkdownLine(cells);
   }
   return markdown;
 }
@@ -227,6 +250,22 @@ std::string_view FormatName(Format format) {
       return "dot";
   }
   return "unknown";
+}
+
+std::string TestsCaption(const nlohmann::json& effective) {
+  const nlohmann::json evaluation = effective.value("evaluation", nlohmann::json::object());
+  const bool crn = evaluation.value("common_random_numbers", true);
+  const nlohmann::json search = effective.value("search", nlohmann::json::object());
+  std::string games = "fixed, as in the paper";
+  if (search.contains("sequential")) {
+    const nlohmann::json& s = search["sequential"];
+    games = "sequential (SPRT alpha " + Shortest(s.value("alpha", 0.0)) + ", beta " +
+            Shortest(s.value("beta", 0.0)) + ", indifference " +
+            Shortest(s.value("indifference", 0.0)) + "; first stage " +
+            std::to_string(s.value("first_stage", 0)) + ", then " +
+            std::to_string(s.value("stage", 0)) + " games per opponent)";
+  }
+  return "games per test: " + games + "; common random numbers: " + (crn ? "on" : "off");
 }
 
 Format ParseFormat(std::string_view text, const std::vector<Format>& allowed) {

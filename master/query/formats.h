@@ -4,6 +4,8 @@
 #pragma once
 
 #include <string>
+
+#include <nlohmann/json.hpp>
 #include <string_view>
 #include <vector>
 
@@ -28,12 +30,19 @@ std::vector<Format> ConstraintFormats();  // table, csv, json, markdown, dot
 //   table     aligned columns; goal_diff, std_error and P with 5 decimals, T with 2, points
 //             with 3; absent T and P are blank
 //   csv       test,phase,assignment,games,goal_diff,std_error,points,temperature,acceptance,
-//             mark,note with numbers in shortest round-trip form and absent values empty
+//             mark,note,stopped with numbers in shortest round-trip form and absent values
+//             empty
 //   json      an array of objects with the csv keys, assignment as an array of elements, null
 //             for absent values, numbers exact
 //   markdown  | Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark |
+// The table and markdown add a `stopped` column when any test was played in stages.
 // Throws std::invalid_argument for kDot.
 std::string FormatTests(const std::vector<TestRecord>& tests, Format format);
+
+// How the run's tests were played, from its effective config, for a person reading a table:
+// "games per test: fixed, as in the paper; common random numbers: on", or the sequential
+// test's parameters instead of "fixed".
+std::string TestsCaption(const nlohmann::json& effective);
 
 // Induced constraints, rho(before) < rho(after).
 //   table     every record, with whether it was added to the set

@@ -1,32 +1,81 @@
 #include "master/search/ledger.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace dca {
 
 const TestRecord* TestLedger::Latest(const DesignPoint& design) const {
   auto it = latest_.find(design);
-  return it == latest_.end() ? nullptr : &it->second;
+  return it == latest_.end() ? nullptr : &tests_[it->second].record;
 }
 
 TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games, std::string note) {
-  TestRecord record;
-  record.index = next_index_;
-  record.phase = phase;
-  record.design = design;
-  record.note = std::move(note);
-  record.fitness = evaluator_.Evaluate({record.index, design, games, phase});
-  return record;
+  if (tests_.size() != published_) {
+    throw std::logic_error("TestLedger: test " + std::to_string(published_) +
+                           " was evaluated but never published");
+  }
+  TestState state;
+  state.record.index = next_index();
+  state.record.phase = phase;
+  state.record.design = design;
+  state.record.note = std::move(note);
+  state.cap = games;
+  const int first = first_stage_ ? std::min(*first_stage_, games) : games;
+  Evaluation evaluation = evaluator_.Evaluate({state.record.index, design, first, phase, 0});
+  state.record.fitness = evaluation.fitness;
+  if (first_stage_) {
+    state.record.stopped = "first stage";
+  }
+  state.opponents = std::move(evaluation.opponents);
+  state.scores = std::move(evaluation.scores);
+  tests_.push_back(std::move(state));
+  return tests_.back().record;
 }
 
 void TestLedger::Publish(const TestRecord& record) {
-  if (record.index != next_index_) {
+  if (record.index != next_index() || tests_.size() != published_ + 1) {
     throw std::logic_error("TestLedger: test " + std::to_string(record.index) +
-                           " published out of order, expected " + std::to_string(next_index_));
+                           " published out of order, expected " + std::to_string(next_index()));
   }
-  latest_.insert_or_assign(record.design, record);
-  ++next_index_;
+  tests_.back().record = record;
+  latest_.insert_or_assign(record.design, record.index);
+  ++published_;
   observer_.OnTest(record);
+}
+
+void TestLedger::Annotate(const TestRecord& record) {
+  TestRecord& stored = tests_.at(record.index).record;
+  stored.mark = record.mark;
+  stored.stopped = record.stopped;
+  stored.temperature = record.temperature;
+  stored.acceptance = record.acceptance;
+  if (static_cast<size_t>(record.index) < published_) {
+    observer_.OnTest(stored);
+  }
+}
+
+bool TestLedger::Extend(int index, int games) {
+  TestState& state = tests_.at(index);
+  const int have = static_cast<int>(state.scores.size());
+  const int target = std::min(games, state.cap);
+  if (target <= have) {
+    return false;
+  }
+  Evaluation more =
+      evaluator_.Evaluate({index, state.record.design, target - have, state.record.phase, have});
+  if (more.opponents.size() != state.opponents.size()) {
+    throw std::logic_error("TestLedger: staged tests need per-game results");
+  }
+  for (size_t o = 0; o < more.opponents.size(); ++o) {
+    state.opponents[o].Merge(more.opponents[o]);
+  }
+  state.scores.insert(state.scores.end(), more.scores.begin(), more.scores.end());
+  state.record.fitness = PoolFitness(state.opponents, weights_);
+  if (static_cast<size_t>(index) < published_) {
+    observer_.OnTest(state.record);
+  }
+  return true;
 }
 
 }  // namespace dca

@@ -1,10 +1,12 @@
-// The search's record of tests: numbers them, asks the evaluator, remembers every evaluated
-// design point (so nothing is evaluated twice unless the search asks for it) and tells the
-// observer.
+// The search's record of tests: numbers them, asks the evaluator for their games, remembers
+// every evaluated design point (so nothing is evaluated twice unless the search asks for it),
+// plays staged tests on when a decision needs more games, and tells the observer.
 #pragma once
 
 #include <map>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "master/evaluation/evaluator.h"
 #include "master/search/records.h"
@@ -13,29 +15,60 @@ namespace dca {
 
 class TestLedger {
  public:
-  TestLedger(Evaluator& evaluator, SearchObserver& observer)
-      : evaluator_(evaluator), observer_(observer) {}
+  // With `first_stage` (sequential stopping), a new test plays only that many of the games it
+  // asks for; Extend plays the rest when a decision needs them, and pools them with the
+  // opponents' `weights`. Without, it plays them all.
+  TestLedger(Evaluator& evaluator, SearchObserver& observer, std::vector<double> weights = {},
+             std::optional<int> first_stage = std::nullopt)
+      : evaluator_(evaluator),
+        observer_(observer),
+        weights_(std::move(weights)),
+        first_stage_(first_stage) {}
 
   // The latest test of `design`, or nullptr if it was never evaluated.
   const TestRecord* Latest(const DesignPoint& design) const;
   bool WasEvaluated(const DesignPoint& design) const { return Latest(design) != nullptr; }
+  // A test by index, as it stands now.
+  const TestRecord& Test(int index) const { return tests_.at(index).record; }
 
-  // Plays `games` games of `design` as test number next_index(). The caller may add
-  // temperature, acceptance and mark before it hands the record to Publish.
+  // Plays up to `games` games per opponent of `design` as test next_index(). The caller may
+  // add temperature, acceptance and mark before it hands the record to Publish.
   TestRecord Evaluate(int phase, const DesignPoint& design, int games, std::string note);
   // Makes the record part of the history and tells the observer.
   void Publish(const TestRecord& record);
+  // Replaces a published test's annotations (mark, stopped, temperature, acceptance) and tells
+  // the observer; its games and fitness stay the ledger's.
+  void Annotate(const TestRecord& record);
+
+  // Plays test `index` on to `games` games per opponent, never beyond what it asked for, and
+  // tells the observer. Returns whether it played any.
+  bool Extend(int index, int games);
+  // Games per opponent played so far, and the most the test may play.
+  int GamesOf(int index) const { return static_cast<int>(tests_.at(index).scores.size()); }
+  int CapOf(int index) const { return tests_.at(index).cap; }
+  // The score of each game index so far (Evaluation::scores), for paired comparisons.
+  const std::vector<double>& Scores(int index) const { return tests_.at(index).scores; }
 
   void Induced(const InducedConstraint& constraint) { observer_.OnConstraint(constraint); }
   void Finished(const TestRecord& best) { observer_.OnFinished(best); }
 
-  int next_index() const { return next_index_; }
+  int next_index() const { return static_cast<int>(published_); }
 
  private:
+  struct TestState {
+    TestRecord record;
+    int cap = 0;
+    std::vector<OpponentResult> opponents;
+    std::vector<double> scores;
+  };
+
   Evaluator& evaluator_;
   SearchObserver& observer_;
-  std::map<DesignPoint, TestRecord> latest_;
-  int next_index_ = 0;
+  std::vector<double> weights_;
+  std::optional<int> first_stage_;
+  std::vector<TestState> tests_;  // by index; the last may be evaluated but not yet published
+  size_t published_ = 0;
+  std::map<DesignPoint, int> latest_;  // test index by design point
 };
 
 }  // namespace dca

@@ -12,55 +12,58 @@ namespace {
 // One position tried while inserting an element: the rank and the test that answered it.
 struct ScanStep {
   int rank = 0;
-  TestRecord test;
-  double value() const { return test.fitness.goal_diff; }
+  int test = 0;
 };
 
 class Phase1 {
  public:
-  Phase1(const Phase1Config& config, TestLedger& ledger) : config_(config), ledger_(ledger) {}
+  Phase1(const Phase1Config& config, TestLedger& ledger, Judge& judge)
+      : config_(config), ledger_(ledger), judge_(judge) {}
 
   Phase1Result Run(const DesignPoint& initial) {
-    current_ = ledger_.Evaluate(1, initial, config_.initial_games, "initial design point");
-    current_.mark = "*";
-    best_so_far_ = current_.fitness;
-    ledger_.Publish(current_);
+    TestRecord first = ledger_.Evaluate(1, initial, config_.initial_games, "initial design point");
+    first.mark = "*";
+    best_so_far_ = first.fitness;
+    ledger_.Publish(first);
+    current_ = first.index;
     for (Element e : initial.order()) {
       Insert(e);
     }
-    return {current_, constraints_};
+    return {ledger_.Test(current_), constraints_};
   }
 
  private:
   // Scans the ranks of `e` from 1 up, stops at the first drop after a rise (or right after the
   // current position), moves to the best of the scan and induces constraints around its peak.
   void Insert(Element e) {
-    const int start_rank = current_.design.rank_of(e);
-    const int n = static_cast<int>(current_.design.size());
+    const DesignPoint design = ledger_.Test(current_).design;
+    const int start_rank = design.rank_of(e);
+    const int n = static_cast<int>(design.size());
     std::vector<ScanStep> path;
     std::optional<int> peak;
     bool rising = false;
     for (int r = 1; r <= n; ++r) {
-      path.push_back({r, TestOf(current_.design.WithMoved(e, r), e, r)});
+      path.push_back({r, TestOf(design.WithMoved(e, r), e, r)});
       if (r == 1) {
         continue;
       }
-      const double v = path[r - 1].value(), u = path[r - 2].value();
-      if (v < u && (rising || r - 1 == start_rank)) {
+      const Judge::Step step = judge_.Compare(path[r - 2].test, path[r - 1].test);
+      if (step == Judge::Step::kDrop && (rising || r - 1 == start_rank)) {
         peak = r - 1;
         break;
       }
-      rising = v > u;
+      rising = step == Judge::Step::kRise;
     }
     if (!peak) {
-      peak = std::max_element(path.begin(), path.end(), [](const ScanStep& a, const ScanStep& b) {
-               return a.value() < b.value();
+      peak = std::max_element(path.begin(), path.end(), [&](const ScanStep& a, const ScanStep& b) {
+               return Value(a) < Value(b);
              })->rank;
     }
 
     for (const ScanStep& step : path) {
-      if (step.test.fitness.BetterThan(current_.fitness)) {
+      if (step.test != current_ && judge_.Beats(step.test, current_)) {
         current_ = step.test;
+        NewBest(current_);
       }
     }
 
@@ -72,57 +75,67 @@ class Phase1 {
     }
   }
 
+  double Value(const ScanStep& step) const { return ledger_.Test(step.test).fitness.goal_diff; }
+
   // The test of `candidate`: the earlier one if it was evaluated before, else a new one.
-  TestRecord TestOf(const DesignPoint& candidate, Element e, int rank) {
+  int TestOf(const DesignPoint& candidate, Element e, int rank) {
     if (const TestRecord* earlier = ledger_.Latest(candidate)) {
-      return *earlier;
+      return earlier->index;
     }
     TestRecord test =
         ledger_.Evaluate(1, candidate, config_.games,
                          "insert " + std::to_string(e) + " at rank " + std::to_string(rank));
-    if (test.fitness.BetterThan(best_so_far_)) {
+    // With fixed samples "*" marks a new highest fitness, which the scan then takes as X; a
+    // sequential test is marked when a decision settles it as the new X (NewBest).
+    if (test.stopped.empty() && test.fitness.BetterThan(best_so_far_)) {
       test.mark = "*";
       best_so_far_ = test.fitness;
     }
     ledger_.Publish(test);
-    return test;
+    return test.index;
   }
 
-  // The peak and its neighbour differ by swapping e with one element y; if their values differ
-  // by more than k standard errors, the better one's order of e and y becomes a constraint.
+  void NewBest(int index) {
+    TestRecord record = ledger_.Test(index);
+    if (!record.stopped.empty()) {
+      record.mark = "*";
+      ledger_.Annotate(record);
+    }
+  }
+
+  // The peak and its neighbour differ by swapping e with one element y; if the judge finds them
+  // different, the better one's order of e and y becomes a constraint.
   void InduceFrom(Element e, const ScanStep& peak, const ScanStep& neighbour) {
-    const double difference = std::abs(peak.value() - neighbour.value());
-    const double threshold = config_.threshold_se * std::max(peak.test.fitness.std_error,
-                                                             neighbour.test.fitness.std_error);
-    if (!(difference > threshold)) {
+    const std::optional<Judge::Difference> settled = judge_.Differ(peak.test, neighbour.test);
+    if (!settled) {
       return;
     }
-    const Element y = peak.test.design.at_rank(neighbour.rank);
-    const bool peak_better = peak.value() > neighbour.value();
-    const TestRecord& better = peak_better ? peak.test : neighbour.test;
-    const TestRecord& worse = peak_better ? neighbour.test : peak.test;
+    const Element y = ledger_.Test(peak.test).design.at_rank(neighbour.rank);
+    const DesignPoint& better = ledger_.Test(settled->better).design;
     InducedConstraint induced;
     induced.constraint =
-        better.design.rank_of(e) < better.design.rank_of(y) ? Constraint{e, y} : Constraint{y, e};
-    induced.test_better = better.index;
-    induced.test_worse = worse.index;
-    induced.difference = difference;
-    induced.threshold = threshold;
+        better.rank_of(e) < better.rank_of(y) ? Constraint{e, y} : Constraint{y, e};
+    induced.test_better = settled->better;
+    induced.test_worse = settled->worse;
+    induced.difference = settled->difference;
+    induced.threshold = settled->threshold;
     induced.added = constraints_.Add(induced.constraint);
     ledger_.Induced(induced);
   }
 
   const Phase1Config& config_;
   TestLedger& ledger_;
-  TestRecord current_;
+  Judge& judge_;
+  int current_ = 0;  // the test of X, the current design point
   Fitness best_so_far_;
   ConstraintSet constraints_;
 };
 
 }  // namespace
 
-Phase1Result RunPhase1(const Phase1Config& config, const DesignPoint& initial, TestLedger& ledger) {
-  return Phase1(config, ledger).Run(initial);
+Phase1Result RunPhase1(const Phase1Config& config, const DesignPoint& initial, TestLedger& ledger,
+                       Judge& judge) {
+  return Phase1(config, ledger, judge).Run(initial);
 }
 
 }  // namespace dca

@@ -4,6 +4,7 @@
 
 #include "common/config.h"
 #include "common/constraint.h"
+#include "master/search/judge.h"
 #include "master/search/ledger.h"
 
 namespace dca {
@@ -13,6 +14,7 @@ struct Phase1Result {
   ConstraintSet constraints;
 };
 
-Phase1Result RunPhase1(const Phase1Config& config, const DesignPoint& initial, TestLedger& ledger);
+Phase1Result RunPhase1(const Phase1Config& config, const DesignPoint& initial, TestLedger& ledger,
+                       Judge& judge);
 
 }  // namespace dca

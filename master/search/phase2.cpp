@@ -1,59 +1,63 @@
 #include "master/search/phase2.h"
 
-#include <cmath>
-
 #include <spdlog/spdlog.h>
 
 #include "master/search/propose.h"
 
 namespace dca {
 
-double AcceptanceProbability(double current_value, double candidate_value, double temperature) {
-  const double delta = current_value - candidate_value;
-  return delta <= 0.0 ? 1.0 : std::exp(-delta / temperature);
-}
-
 TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1Result& phase1,
-                     TestLedger& ledger) {
-  TestRecord current =
-      ledger.Evaluate(2, phase1.best.design, config.reevaluate_games,
-                      "re-evaluation of test " + std::to_string(phase1.best.index));
-  current.mark = "*";
-  ledger.Publish(current);
-  TestRecord best = current;
+                     TestLedger& ledger, Judge& judge) {
+  TestRecord first = ledger.Evaluate(2, phase1.best.design, config.reevaluate_games,
+                                     "re-evaluation of test " + std::to_string(phase1.best.index));
+  first.mark = "*";
+  ledger.Publish(first);
+  int current = first.index;
+  int best = first.index;
 
-  const int n = static_cast<int>(current.design.size());
+  const int n = static_cast<int>(first.design.size());
   const int shift_at_start = config.max_shift_at_start > 0 ? config.max_shift_at_start : n - 1;
   for (int k = 0; k < config.tests; ++k) {
     const double t = config.t_start - k * config.t_step;
     const int index = ledger.next_index();
     Rng rng(HashSeed(Stream::kProposal, {run_seed, static_cast<uint64_t>(index)}));
     const std::optional<Move> move = Propose(
-        current.design, phase1.constraints, MaxShift(shift_at_start, t, config.t_start),
+        ledger.Test(current).design, phase1.constraints,
+        MaxShift(shift_at_start, t, config.t_start),
         [&](const DesignPoint& d) { return ledger.WasEvaluated(d); }, rng);
     if (!move) {
       spdlog::info("phase 2 ends early: no move from {} keeps the violated constraints from rising",
-                   current.design.ToString());
+                   ledger.Test(current).design.ToString());
       break;
     }
 
-    TestRecord candidate = ledger.Evaluate(2, move->result, config.games, move->Describe());
-    const double p =
-        AcceptanceProbability(current.fitness.goal_diff, candidate.fitness.goal_diff, t);
-    const bool accepted =
-        UniformDraw(Stream::kAcceptance, {run_seed, static_cast<uint64_t>(index)}) < p;
+    // The decisions come before the candidate is published, so a fixed-sample test is stored
+    // once, complete; a sequential one may have played further stages by then.
+    ledger.Evaluate(2, move->result, config.games, move->Describe());
+    const double u = UniformDraw(Stream::kAcceptance, {run_seed, static_cast<uint64_t>(index)});
+    double p = 0.0;
+    const bool accepted = judge.Accepts(index, current, t, u, &p);
+    // With fixed samples "*" is an accepted improvement on X, and the best is the highest
+    // fitness; a sequential phase marks "*" only what its decisions settle as the new best.
+    const bool sequential = !ledger.Test(index).stopped.empty();
+    const bool new_best = sequential
+                              ? accepted && judge.Beats(index, best)
+                              : ledger.Test(index).fitness.BetterThan(ledger.Test(best).fitness);
+    const bool improves =
+        sequential ? new_best : ledger.Test(index).fitness.BetterThan(ledger.Test(current).fitness);
+    TestRecord candidate = ledger.Test(index);
     candidate.temperature = t;
     candidate.acceptance = p;
-    candidate.mark = !accepted ? "r" : candidate.fitness.BetterThan(current.fitness) ? "*" : "a";
+    candidate.mark = !accepted ? "r" : improves ? "*" : "a";
     ledger.Publish(candidate);
-    if (candidate.fitness.BetterThan(best.fitness)) {
-      best = candidate;
+    if (new_best) {
+      best = index;
     }
     if (accepted) {
-      current = candidate;
+      current = index;
     }
   }
-  return best;
+  return ledger.Test(best);
 }
 
 }  // namespace dca

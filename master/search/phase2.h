@@ -6,16 +6,14 @@
 #include <cstdint>
 
 #include "common/config.h"
+#include "master/search/judge.h"
 #include "master/search/ledger.h"
 #include "master/search/phase1.h"
 
 namespace dca {
 
-// P = 1 if delta <= 0, else exp(-delta / T), with delta = f(current) - f(candidate).
-double AcceptanceProbability(double current_value, double candidate_value, double temperature);
-
 // Returns the best test of the phase (the re-evaluation of the phase-1 best if none beat it).
 TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1Result& phase1,
-                     TestLedger& ledger);
+                     TestLedger& ledger, Judge& judge);
 
 }  // namespace dca

@@ -23,15 +23,37 @@ struct TestRecord {
   std::optional<double> acceptance;   // P of accepting the candidate
   std::string mark;                   // "*", "a", "r" in phase 2; "*" for a new phase-1 best
   std::string note;                   // why it was evaluated, e.g. "insert 11 at rank 4"
+  // Why its games stopped where they did, with sequential stopping: "first stage", or the
+  // decision that asked for its last stage, e.g. "beats 3 (sprt)". Empty for a test that
+  // played its phase's full game count, as in the paper.
+  std::string stopped;
 };
 
-// The search's answer among `tests` (in index order): the best test of the latest phase, as
-// RunDcaSearch returns it. Phase 2 re-evaluates with more games, so a phase-1 number is never
-// compared with a phase-2 one. nullptr when there are no tests.
+// The search's answer among `tests` (in index order), as RunDcaSearch returns it: the best
+// test of the latest phase (phase 2 re-evaluates with more games, so a phase-1 number is never
+// compared with a phase-2 one). In a phase of fixed-sample tests that is the highest fitness; in
+// a sequential phase, whose means rest on unequal game counts, it is the last test its
+// decisions settled as a new best, marked "*" (or the phase's first test). nullptr when there
+// are no tests.
 inline const TestRecord* BestOfLatestPhase(const std::vector<TestRecord>& tests) {
+  if (tests.empty()) {
+    return nullptr;
+  }
+  int phase = 0;
+  bool sequential = false;
+  for (const TestRecord& test : tests) {
+    if (test.phase > phase) {
+      phase = test.phase;
+      sequential = false;
+    }
+    sequential = sequential || (test.phase == phase && !test.stopped.empty());
+  }
   const TestRecord* best = nullptr;
   for (const TestRecord& test : tests) {
-    if (!best || test.phase > best->phase || test.fitness.BetterThan(best->fitness)) {
+    if (test.phase != phase) {
+      continue;
+    }
+    if (!best || (sequential ? test.mark == "*" : test.fitness.BetterThan(best->fitness))) {
       best = &test;
     }
   }

@@ -320,7 +320,8 @@ CREATE TABLE tests (
   acceptance REAL,
   mark TEXT NOT NULL,
   note TEXT NOT NULL,
-  recorded_at TEXT NOT NULL
+  recorded_at TEXT NOT NULL,
+  stopped TEXT NOT NULL DEFAULT ''
 );
 CREATE TABLE constraints (
   id INTEGER PRIMARY KEY,
@@ -446,6 +447,16 @@ void CreateSchemaIfMissing(Connection& db) {
   transaction.Commit();
 }
 
+// Brings a file of an older schema up to this one, in one transaction.
+void UpgradeSchema(Connection& db) {
+  Transaction transaction(db);
+  if (sqlite::PragmaInt(db, "PRAGMA user_version") == 1) {
+    db.Exec("ALTER TABLE tests ADD COLUMN stopped TEXT NOT NULL DEFAULT ''");
+    db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
+    transaction.Commit();
+  }
+}
+
 std::optional<std::string> GetMeta(Connection& db, const char* key) {
   Statement select(db, "SELECT value FROM meta WHERE key = ?1");
   select.Bind(1, key);
@@ -493,9 +504,13 @@ DesignPoint ParseAssignment(const std::filesystem::path& path, int test, const s
   return DesignPoint(std::move(order));
 }
 
-constexpr const char* kSelectTests =
-    "SELECT test, phase, assignment, games, goal_diff, std_error, points, temperature, "
-    "acceptance, mark, note FROM tests";
+// Version 1 of the schema had no `stopped`: its tests all played their full game count.
+std::string SelectTests(int schema_version) {
+  return std::string(
+             "SELECT test, phase, assignment, games, goal_diff, std_error, points, "
+             "temperature, acceptance, mark, note, ") +
+         (schema_version >= 2 ? "stopped" : "''") + " FROM tests";
+}
 
 TestRecord ReadTest(const std::filesystem::path& path, const Statement& row) {
   TestRecord test;
@@ -510,6 +525,7 @@ TestRecord ReadTest(const std::filesystem::path& path, const Statement& row) {
   test.acceptance = row.OptionalReal(8);
   test.mark = row.Text(9);
   test.note = row.Text(10);
+  test.stopped = row.Text(11);
   return test;
 }
 
@@ -532,6 +548,7 @@ std::string DifferingFields(const TestRecord& a, const TestRecord& b) {
   check(a.acceptance == b.acceptance, "acceptance");
   check(a.mark == b.mark, "mark");
   check(a.note == b.note, "note");
+  check(a.stopped == b.stopped, "stopped");
   return fields;
 }
 
@@ -707,8 +724,9 @@ std::string Fnv1a64Hex(std::string_view text) {
   return hex;
 }
 
-RunStore::RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db)
-    : path_(std::move(path)), mode_(mode), db_(std::move(db)) {}
+RunStore::RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db,
+                   int schema_version)
+    : path_(std::move(path)), mode_(mode), db_(std::move(db)), schema_version_(schema_version) {}
 
 RunStore::RunStore(RunStore&&) noexcept = default;
 RunStore& RunStore::operator=(RunStore&&) noexcept = default;
@@ -752,13 +770,14 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
                             ", this build reads up to " + std::to_string(kSchemaVersion) + ")");
   }
   if (read_only) {
-    if (version < kSchemaVersion) {
+    if (version < 1) {
       sqlite::Throw(path, "not a dca database (no schema)");
     }
-    return RunStore(path, mode, std::move(db));
+    return RunStore(path, mode, std::move(db), static_cast<int>(version));
   }
 
   CreateSchemaIfMissing(*db);
+  UpgradeSchema(*db);
   // WAL lets queries read while the master writes; NORMAL is durable across a crash of the
   // process (the master's failure mode), and loses at most the last commits on power loss.
   {
@@ -769,7 +788,7 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
   }
   db->Exec("PRAGMA synchronous=NORMAL");
   db->RestoreRollbackJournalOnClose();
-  return RunStore(path, mode, std::move(db));
+  return RunStore(path, mode, std::move(db), kSchemaVersion);
 }
 
 void RunStore::SetSynchronous(const std::string& mode) {
@@ -846,20 +865,30 @@ void RunStore::SaveTest(const TestRecord& test) {
 
   Transaction transaction(*db_);
   {
-    Statement select(*db_, (std::string(kSelectTests) + " WHERE test = ?1").c_str());
+    Statement select(*db_, (SelectTests(schema_version_) + " WHERE test = ?1").c_str());
     select.Bind(1, test.index);
     if (select.Step()) {
-      const std::string differing = DifferingFields(ReadTest(path_, select), test);
+      const TestRecord stored = ReadTest(path_, select);
+      const std::string differing = DifferingFields(stored, test);
       if (differing.empty()) {
         return;  // a replayed test: already stored as it is
       }
-      sqlite::Throw(path_, name + " is stored already with a different " + differing);
+      const bool staged = !stored.stopped.empty() || !test.stopped.empty();
+      const bool same_test =
+          stored.phase == test.phase && stored.design == test.design && stored.note == test.note;
+      if (!staged || !same_test) {
+        sqlite::Throw(path_, name + " is stored already with a different " + differing);
+      }
+      if (test.fitness.games < stored.fitness.games) {
+        return;  // a resumed search replaying an earlier stage of it
+      }
     }
   }
+  // A later stage of a staged test replaces its row (REPLACE keeps the primary key).
   Statement insert(*db_,
-                   "INSERT INTO tests(test, phase, assignment, games, goal_diff, std_error, "
-                   "points, temperature, acceptance, mark, note, recorded_at) "
-                   "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
+                   "INSERT OR REPLACE INTO tests(test, phase, assignment, games, goal_diff, "
+                   "std_error, points, temperature, acceptance, mark, note, recorded_at, stopped) "
+                   "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
   const std::string now = db_->Now();
   insert.Bind(1, test.index)
       .Bind(2, test.phase)
@@ -873,6 +902,7 @@ void RunStore::SaveTest(const TestRecord& test) {
       .Bind(10, test.mark)
       .Bind(11, test.note)
       .Bind(12, now)
+      .Bind(13, test.stopped)
       .Run();
   PutMeta(*db_, "updated_at", now);
   transaction.Commit();
@@ -952,7 +982,7 @@ void RunStore::LogEvent(std::string_view level, std::string_view message) {
 }
 
 std::vector<TestRecord> RunStore::LoadTests() const {
-  Statement select(*db_, (std::string(kSelectTests) + " ORDER BY test").c_str());
+  Statement select(*db_, (SelectTests(schema_version_) + " ORDER BY test").c_str());
   std::vector<TestRecord> tests;
   while (select.Step()) {
     tests.push_back(ReadTest(path_, select));

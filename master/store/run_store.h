@@ -132,7 +132,9 @@ class RunStore {
     kReadOnly,   // queries: the file must exist and is never created or modified
   };
 
-  static constexpr int kSchemaVersion = 1;                // PRAGMA user_version
+  // PRAGMA user_version. 2 added tests.stopped; a read-write open upgrades a version-1 file,
+  // a read-only one reads it as it is.
+  static constexpr int kSchemaVersion = 2;
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
 
   // The tables of the schema, in the order docs/schema.md describes them.
@@ -169,7 +171,10 @@ class RunStore {
   void SaveConfig(const nlohmann::json& effective);
 
   // Inserts a test. Saving a test index again with identical content is a no-op (a resumed
-  // search replays its tests); with different content it throws StoreError.
+  // search replays its tests); with different content it throws StoreError. A staged test
+  // (non-empty `stopped` on either side) may be saved again at a later stage: more games
+  // replace the row, fewer (a resumed search replaying an earlier stage) are a no-op; its
+  // phase, assignment and note must stay the same.
   void SaveTest(const TestRecord& test);
   // Appends an induced constraint; its id is the order of saving.
   void SaveConstraint(const InducedConstraint& constraint);
@@ -234,7 +239,8 @@ class RunStore {
                  const std::function<void(const std::vector<StoredValue>&)>& row) const;
 
  private:
-  RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db);
+  RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db,
+           int schema_version);
 
   // Throws StoreError in kReadOnly mode, naming what was attempted.
   void RequireWritable(const char* what) const;
@@ -242,6 +248,7 @@ class RunStore {
   std::filesystem::path path_;
   Mode mode_ = Mode::kReadOnly;
   std::unique_ptr<sqlite::Connection> db_;
+  int schema_version_ = kSchemaVersion;  // of the file, which a read-only open leaves as it is
 };
 
 }  // namespace dca

@@ -4,6 +4,7 @@
 #include <signal.h>
 
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -77,6 +78,48 @@ TEST(Resume, KillMinus9AtTenPointsThenTheSameCommandFinishesTheSameRun) {
   const CommandResult reference_constraints = RunCommand(
       integration::kMaster + " constraints --db " + dir.File("reference.db") + " --format csv");
   EXPECT_EQ(constraints.out, reference_constraints.out);
+}
+
+// A staged test is stored at each stage, so a kill lands in the middle of one: the resumed run
+// plays only its missing games, reaches the same verdicts from the stored ones, and ends as an
+// uninterrupted run. No finished game is ever lost.
+TEST(Resume, KillMinus9InTheMiddleOfStagedTestsThenTheSameCommandFinishesTheSameRun) {
+  TempDir dir;
+  const std::string config = integration::WriteSmallSequentialConfig(dir, 0.002);
+  const std::string reference = integration::ReferenceCsv(dir, config);
+  ASSERT_NE(reference.find("(sprt)"), std::string::npos) << reference;
+  const std::string db = dir.File("run.db");
+  const auto done_games = [&] {
+    const CommandResult r =
+        RunCommand(integration::kMaster + " status --db " + db + " --format json");
+    return r.exit_code == 0 ? nlohmann::json::parse(r.out)["games"]["done"].get<int64_t>() : 0;
+  };
+  int kills = 0;
+  int64_t done_before = 0;
+  for (const char* after : {"test   2 phase 1", "test   9 phase 1", "test  17 phase 1",
+                            "test  25 phase 1", "phase 2", "T=0.07"}) {
+    const std::string log = dir.File("master-" + std::to_string(kills) + ".log");
+    ChildProcess master({integration::kMaster, "run", "--config", config, "--db", db,
+                         "--local-workers", "1", "--worker-slots", "8"},
+                        log);
+    if (!WaitFor([&] { return ReadFile(log).find(after) != std::string::npos; }, 60s)) {
+      EXPECT_EQ(master.Wait(60s), 0) << ReadFile(log);
+      continue;
+    }
+    std::this_thread::sleep_for(100ms);  // into the stage that follows
+    master.Signal(SIGKILL);
+    master.Wait(10s);
+    ++kills;
+    const int64_t done = done_games();
+    EXPECT_GE(done, done_before) << "killed after \"" << after << "\": finished games were lost";
+    done_before = done;
+  }
+  EXPECT_GE(kills, 4) << "the run was too short to be killed at most points";
+  const CommandResult last = RunCommand(integration::kMaster + " run --config " + config +
+                                        " --db " + db + " --local-workers 1");
+  ASSERT_EQ(last.exit_code, 0) << last.err;
+  EXPECT_EQ(integration::TestsCsv(db), reference);
+  integration::ExpectEveryTestHasExactlyItsGames(db);
 }
 
 }  // namespace

@@ -27,6 +27,24 @@ std::string WriteSmallConfig(const testing::TempDir& dir, double game_seconds) {
   return path;
 }
 
+std::string WriteSmallSequentialConfig(const testing::TempDir& dir, double game_seconds) {
+  const std::string path = WriteSmallConfig(dir, game_seconds);
+  std::ifstream in(path);
+  nlohmann::json config = nlohmann::json::parse(in);
+  config["search"] = {
+      {"phase1", {{"initial_games", 200}, {"games", 200}}},
+      {"phase2",
+       {{"reevaluate_games", 400},
+        {"games", 400},
+        {"tests", 3},
+        {"t_start", 0.1},
+        {"t_step", 0.03}}},
+      {"sequential",
+       {{"enabled", true}, {"first_stage", 20}, {"stage", 20}, {"indifference", 0.2}}}};
+  testing::WriteFile(path, config.dump(2));
+  return path;
+}
+
 std::string TestsCsv(const std::string& db) {
   const testing::CommandResult r =
       testing::RunCommand(kMaster + " tests --db " + db + " --format csv");

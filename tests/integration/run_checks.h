@@ -14,6 +14,9 @@ inline const std::string kSource = DCA_SOURCE_DIR;
 // configs/demo.json with few games, so a run takes seconds; game_seconds makes workers take
 // time. Written into `dir`; returns its path.
 std::string WriteSmallConfig(const testing::TempDir& dir, double game_seconds);
+// The same with sequential stopping: stages of 20 games per opponent, up to 200 (phase 1) and
+// 400 (phase 2).
+std::string WriteSmallSequentialConfig(const testing::TempDir& dir, double game_seconds);
 
 // `dca-master tests --format csv` of a database.
 std::string TestsCsv(const std::string& db);

@@ -531,9 +531,9 @@ TEST_F(QueryCommandsTest, ExportWritesEveryTableExactly) {
                                       "events.csv", "jobs.csv", "meta.csv", "tests.csv"}));
   EXPECT_EQ(ReadBytes(out / "tests.csv"),
             "test,phase,assignment,games,goal_diff,std_error,points,temperature,acceptance,mark,"
-            "note,recorded_at\n"
-            "0,1,4 2 3,6,-1.5,0.5,0.8,,,*,initial design point,2019-07-02T08:01:00.000Z\n"
-            "1,1,2 4 3,6,-0.5,0.4,1.2,,,*,insert 4 at rank 2,2019-07-02T08:14:00.000Z\n");
+            "note,recorded_at,stopped\n"
+            "0,1,4 2 3,6,-1.5,0.5,0.8,,,*,initial design point,2019-07-02T08:01:00.000Z,\n"
+            "1,1,2 4 3,6,-0.5,0.4,1.2,,,*,insert 4 at rank 2,2019-07-02T08:14:00.000Z,\n");
   EXPECT_EQ(ReadBytes(out / "constraints.csv"),
             "id,before,after,test_better,test_worse,difference,threshold,added\n"
             "1,2,4,1,0,1,0.5,1\n");
@@ -729,7 +729,7 @@ TEST_F(QueryCommandsTest, QueriesRunWhileTheMasterWrites) {
     writer.SetTime("08:30:01.000");
     writer.Done(18, 2, "w3, rack 2", 0, 1, 600.0);  // would wait 5 s and throw if blocked
     writer.store().SaveTest(
-        {3, 1, DesignPoint({2, 3, 4}), {-0.75, 0.5, 1.0, 6}, {}, {}, "", "insert 4 at rank 3"});
+        {3, 1, DesignPoint({2, 3, 4}), {-0.75, 0.5, 1.0, 6}, {}, {}, "", "insert 4 at rank 3", ""});
     EXPECT_EQ(reader.CountJobsByState().done, done);
     EXPECT_EQ(reader.LoadTests().size(), 2u);
   });

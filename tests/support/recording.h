@@ -21,6 +21,18 @@ class RecordingObserver : public SearchObserver {
   void OnConstraint(const InducedConstraint& c) override { constraints.push_back(c); }
   void OnFinished(const TestRecord& test) override { best = test; }
 
+  // Every test as last reported: a staged test is reported again at each further stage.
+  std::vector<TestRecord> LatestTests() const {
+    std::vector<TestRecord> latest;
+    for (const TestRecord& test : tests) {
+      if (static_cast<size_t>(test.index) >= latest.size()) {
+        latest.resize(static_cast<size_t>(test.index) + 1);
+      }
+      latest[test.index] = test;
+    }
+    return latest;
+  }
+
   std::vector<Constraint> AddedConstraints() const {
     std::vector<Constraint> added;
     for (const InducedConstraint& c : constraints) {
@@ -41,9 +53,9 @@ class FunctionEvaluator : public Evaluator {
  public:
   FunctionEvaluator(std::function<double(const DesignPoint&)> value, double std_error)
       : value_(std::move(value)), std_error_(std_error) {}
-  Fitness Evaluate(const EvaluationRequest& request) override {
+  Evaluation Evaluate(const EvaluationRequest& request) override {
     ++requests[request.design];
-    return {value_(request.design), std_error_, 0.0, request.games};
+    return {{value_(request.design), std_error_, 0.0, request.games}, {}, {}};
   }
   std::map<DesignPoint, int> requests;
 

@@ -720,6 +720,46 @@ TEST(ConfigTest, StoreSynchronous) {
   ExpectError(With(Minimal(), "/store/journal", "wal"), "store.journal", "unknown key");
 }
 
+TEST(ConfigTest, SequentialSection) {
+  // Off by default, and then absent from the effective config: a paper run keeps its hash.
+  const Config plain = ParseConfig(Minimal(), {});
+  EXPECT_FALSE(plain.sequential.enabled);
+  EXPECT_FALSE(plain.effective["search"].contains("sequential"));
+
+  const json section = {{"enabled", true}, {"first_stage", 50}, {"stage", 25},
+                        {"alpha", 0.01},   {"beta", 0.1},       {"indifference", 0.2}};
+  const Config config = ParseConfig(With(Minimal(), "/search/sequential", section), {});
+  EXPECT_TRUE(config.sequential.enabled);
+  EXPECT_EQ(config.sequential.first_stage, 50);
+  EXPECT_EQ(config.sequential.stage, 25);
+  EXPECT_EQ(config.sequential.test.alpha, 0.01);
+  EXPECT_EQ(config.sequential.test.beta, 0.1);
+  EXPECT_EQ(config.sequential.test.indifference, 0.2);
+  EXPECT_EQ(config.effective["search"]["sequential"], section);
+
+  ExpectError(With(Minimal(), "/search/sequential/first_stage", 5), "search.sequential.first_stage",
+              ">= 10");
+  ExpectError(With(Minimal(), "/search/sequential/stage", 0), "search.sequential.stage", ">= 1");
+  ExpectError(With(Minimal(), "/search/sequential/alpha", 0.5), "search.sequential.alpha",
+              "expected an error rate in (0, 0.5), got 0.5");
+  ExpectError(With(Minimal(), "/search/sequential/beta", 0), "search.sequential.beta", "> 0");
+  ExpectError(With(Minimal(), "/search/sequential/indifference", -1),
+              "search.sequential.indifference", "> 0");
+  ExpectError(With(Minimal(), "/search/sequential/stages", 3), "search.sequential.stages",
+              "unknown key");
+}
+
+TEST(ConfigTest, CommonRandomNumbersAreOnUnlessTurnedOff) {
+  EXPECT_TRUE(ParseConfig(Minimal(), {}).common_random_numbers);
+  EXPECT_FALSE(
+      ParseConfig(Minimal(), {}).effective["evaluation"].contains("common_random_numbers"));
+  const Config off = ParseConfig(With(Minimal(), "/evaluation/common_random_numbers", false), {});
+  EXPECT_FALSE(off.common_random_numbers);
+  EXPECT_EQ(off.effective["evaluation"]["common_random_numbers"], false);
+  ExpectError(With(Minimal(), "/evaluation/common_random_numbers", "yes"),
+              "evaluation.common_random_numbers", "boolean");
+}
+
 TEST(ConfigTest, EvaluateSection) {
   // Absent: not part of the effective config, so a search's identity does not change.
   EXPECT_FALSE(ParseConfig(Minimal(), {}).evaluate.has_value());

@@ -24,6 +24,13 @@ Phase1Config PaperPhase1() {
   return {2000, 1000, 1.0};
 }
 
+// Phase 1 with the paper's fixed samples.
+Phase1Result RunFixedPhase1(const Phase1Config& config, const DesignPoint& initial,
+                            TestLedger& ledger) {
+  Judge judge(SequentialConfig{}, config.threshold_se, ledger);
+  return RunPhase1(config, initial, ledger, judge);
+}
+
 // The acceptance test of phase 1: the paper's own numbers as the oracle.
 TEST(Phase1, ReplaysThePaperExactly) {
   const nlohmann::json paper = PaperTables();
@@ -32,7 +39,7 @@ TEST(Phase1, ReplaysThePaperExactly) {
   TestLedger ledger(evaluator, observer);
   const DesignPoint initial(paper["initial_assignment"].get<std::vector<Element>>());
 
-  const Phase1Result result = RunPhase1(PaperPhase1(), initial, ledger);
+  const Phase1Result result = RunFixedPhase1(PaperPhase1(), initial, ledger);
 
   const nlohmann::json& expected = paper["phase1"]["tests"];
   ASSERT_EQ(observer.tests.size(), expected.size());
@@ -58,7 +65,7 @@ TEST(Phase1, ThePaperInducesTheFirstConstraintsFromTheRightTests) {
   TableEvaluator evaluator(SourcePath("configs/paper_tables.json"));
   RecordingObserver observer;
   TestLedger ledger(evaluator, observer);
-  RunPhase1(PaperPhase1(), DesignPoint({11, 2, 3, 10, 9, 6, 4, 5, 7, 8}), ledger);
+  RunFixedPhase1(PaperPhase1(), DesignPoint({11, 2, 3, 10, 9, 6, 4, 5, 7, 8}), ledger);
   // rho(10) < rho(11) from tests 3 (better) and 2; rho(11) < rho(9) from tests 3 and 4.
   ASSERT_GE(observer.constraints.size(), 2u);
   EXPECT_EQ(observer.constraints[0].test_better, 3);
@@ -74,7 +81,7 @@ TEST(Phase1, AHigherThresholdInducesFewerConstraints) {
   TestLedger ledger(evaluator, observer);
   // k = 2.5: |f5 - f3| = 0.077 < 2.5 * 0.0648, so rho(2) < rho(3) is no longer induced.
   const Phase1Result result =
-      RunPhase1({2000, 1000, 2.5}, DesignPoint({11, 2, 3, 10, 9, 6, 4, 5, 7, 8}), ledger);
+      RunFixedPhase1({2000, 1000, 2.5}, DesignPoint({11, 2, 3, 10, 9, 6, 4, 5, 7, 8}), ledger);
   EXPECT_FALSE(result.constraints.Contains({2, 3}));
   EXPECT_TRUE(result.constraints.Contains({3, 10}));  // 0.353 > 2.5 * 0.066
   EXPECT_LT(result.constraints.size(), 12u);
@@ -97,7 +104,7 @@ TEST(Phase1, SortsASmoothLandscapeWithoutRepeatingATest) {
   RecordingObserver observer;
   TestLedger ledger(evaluator, observer);
   const Phase1Result result =
-      RunPhase1({20, 10, 1.0}, DesignPoint({11, 2, 3, 10, 9, 6, 4, 5, 7, 8}), ledger);
+      RunFixedPhase1({20, 10, 1.0}, DesignPoint({11, 2, 3, 10, 9, 6, 4, 5, 7, 8}), ledger);
   EXPECT_EQ(result.best.design.order(), target);
   for (const auto& [design, count] : evaluator.requests) {
     EXPECT_EQ(count, 1) << design.ToString();
@@ -113,7 +120,7 @@ TEST(Phase1, OnlyAStrictlyBetterCandidateReplacesTheCurrentOne) {
   RecordingObserver observer;
   TestLedger ledger(evaluator, observer);
   const DesignPoint initial({3, 2, 4});
-  const Phase1Result result = RunPhase1({20, 10, 1.0}, initial, ledger);
+  const Phase1Result result = RunFixedPhase1({20, 10, 1.0}, initial, ledger);
   EXPECT_EQ(result.best.design, initial);
   EXPECT_EQ(result.best.index, 0);
   EXPECT_TRUE(result.constraints.empty());
@@ -125,7 +132,7 @@ TEST(Phase1, StopsAtTheFirstDropAfterTheCurrentRank) {
       [](const DesignPoint& d) { return d.rank_of(2) == 1 ? 0.0 : -1.0 * d.rank_of(2); }, 0.01);
   RecordingObserver observer;
   TestLedger ledger(evaluator, observer);
-  RunPhase1({20, 10, 1.0}, DesignPoint({2, 3, 4, 5}), ledger);
+  RunFixedPhase1({20, 10, 1.0}, DesignPoint({2, 3, 4, 5}), ledger);
   ASSERT_GE(observer.tests.size(), 2u);
   EXPECT_EQ(observer.tests[1].design.ToString(), "3 2 4 5");
   // The next test already inserts 3 (rank 1 of 3 gives "3 2 4 5", known, then "2 3 4 5"...).

@@ -77,11 +77,11 @@ TEST(FormatTestsTest, TableOfNoTestsIsTheHeader) {
 TEST(FormatTestsTest, Csv) {
   EXPECT_EQ(FormatTests(FixtureTests(), Format::kCsv),
             "test,phase,assignment,games,goal_diff,std_error,points,temperature,acceptance,mark,"
-            "note\n"
-            "0,1,11 2 3 10 9 6 4 5 7 8,2000,-4.17144,0.04529,0.25,,,,initial\n"
-            "3,1,2 3 10 11 9 6 4 5 7 8,1000,-3.89289,0.061798,0.3,,,*,insert 11 at rank 4\n"
+            "note,stopped\n"
+            "0,1,11 2 3 10 9 6 4 5 7 8,2000,-4.17144,0.04529,0.25,,,,initial,\n"
+            "3,1,2 3 10 11 9 6 4 5 7 8,1000,-3.89289,0.061798,0.3,,,*,insert 11 at rank 4,\n"
             "39,2,2 5 3 4 7 8 6 10 11 9,16000,-3.05799,0.013767,0.4125,0.07,0.90833,a,"
-            "\"annealing, \"\"neutral\"\" move\"\n");
+            "\"annealing, \"\"neutral\"\" move\",\n");
 }
 
 // The CSV without its header line.
@@ -95,10 +95,10 @@ TEST(FormatTestsTest, CsvQuotesOnlyWhereNeeded) {
   tests.resize(1);
   tests[0].note = "two\nlines";
   EXPECT_EQ(CsvRows(tests),
-            "0,1,11 2 3 10 9 6 4 5 7 8,2000,-4.17144,0.04529,0.25,,,,\"two\nlines\"\n");
+            "0,1,11 2 3 10 9 6 4 5 7 8,2000,-4.17144,0.04529,0.25,,,,\"two\nlines\",\n");
   tests[0].note = "say \"hi\"";
   EXPECT_EQ(CsvRows(tests),
-            "0,1,11 2 3 10 9 6 4 5 7 8,2000,-4.17144,0.04529,0.25,,,,\"say \"\"hi\"\"\"\n");
+            "0,1,11 2 3 10 9 6 4 5 7 8,2000,-4.17144,0.04529,0.25,,,,\"say \"\"hi\"\"\",\n");
 }
 
 TEST(FormatTestsTest, CsvNumbersRoundTrip) {
@@ -111,18 +111,20 @@ TEST(FormatTestsTest, CsvNumbersRoundTrip) {
 }
 
 TEST(FormatTestsTest, Json) {
-  EXPECT_EQ(FormatTests(FixtureTests(), Format::kJson),
-            "[\n"
-            "  {\"test\":0,\"phase\":1,\"assignment\":[11,2,3,10,9,6,4,5,7,8],\"games\":2000,"
-            "\"goal_diff\":-4.17144,\"std_error\":0.04529,\"points\":0.25,\"temperature\":null,"
-            "\"acceptance\":null,\"mark\":\"\",\"note\":\"initial\"},\n"
-            "  {\"test\":3,\"phase\":1,\"assignment\":[2,3,10,11,9,6,4,5,7,8],\"games\":1000,"
-            "\"goal_diff\":-3.89289,\"std_error\":0.061798,\"points\":0.3,\"temperature\":null,"
-            "\"acceptance\":null,\"mark\":\"*\",\"note\":\"insert 11 at rank 4\"},\n"
-            "  {\"test\":39,\"phase\":2,\"assignment\":[2,5,3,4,7,8,6,10,11,9],\"games\":16000,"
-            "\"goal_diff\":-3.05799,\"std_error\":0.013767,\"points\":0.4125,\"temperature\":0.07,"
-            "\"acceptance\":0.90833,\"mark\":\"a\",\"note\":\"annealing, \\\"neutral\\\" move\"}\n"
-            "]\n");
+  EXPECT_EQ(
+      FormatTests(FixtureTests(), Format::kJson),
+      "[\n"
+      "  {\"test\":0,\"phase\":1,\"assignment\":[11,2,3,10,9,6,4,5,7,8],\"games\":2000,"
+      "\"goal_diff\":-4.17144,\"std_error\":0.04529,\"points\":0.25,\"temperature\":null,"
+      "\"acceptance\":null,\"mark\":\"\",\"note\":\"initial\",\"stopped\":\"\"},\n"
+      "  {\"test\":3,\"phase\":1,\"assignment\":[2,3,10,11,9,6,4,5,7,8],\"games\":1000,"
+      "\"goal_diff\":-3.89289,\"std_error\":0.061798,\"points\":0.3,\"temperature\":null,"
+      "\"acceptance\":null,\"mark\":\"*\",\"note\":\"insert 11 at rank 4\",\"stopped\":\"\"},\n"
+      "  {\"test\":39,\"phase\":2,\"assignment\":[2,5,3,4,7,8,6,10,11,9],\"games\":16000,"
+      "\"goal_diff\":-3.05799,\"std_error\":0.013767,\"points\":0.4125,\"temperature\":0.07,"
+      "\"acceptance\":0.90833,\"mark\":\"a\",\"note\":\"annealing, \\\"neutral\\\" "
+      "move\",\"stopped\":\"\"}\n"
+      "]\n");
   EXPECT_EQ(FormatTests({}, Format::kJson), "[]\n");
 }
 

@@ -94,6 +94,7 @@ void ExpectSameTest(const TestRecord& actual, const TestRecord& expected) {
   EXPECT_TRUE(BitEqual(actual.acceptance, expected.acceptance));
   EXPECT_EQ(actual.mark, expected.mark);
   EXPECT_EQ(actual.note, expected.note);
+  EXPECT_EQ(actual.stopped, expected.stopped);
 }
 
 void ExpectSameConstraint(const InducedConstraint& actual, const InducedConstraint& expected) {
@@ -215,7 +216,7 @@ TEST_F(RunStoreTest, FileCarriesApplicationIdVersionAndWal) {
   RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
   RawDatabase raw(db_path_);
   EXPECT_EQ(raw.Text("PRAGMA application_id"), std::to_string(0x44434131));
-  EXPECT_EQ(raw.Text("PRAGMA user_version"), "1");
+  EXPECT_EQ(raw.Text("PRAGMA user_version"), "2");
   EXPECT_EQ(raw.Text("PRAGMA journal_mode"), "wal");
   const std::regex iso(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z)");
   EXPECT_TRUE(std::regex_match(raw.Text("SELECT value FROM meta WHERE key = 'created_at'"), iso));
@@ -421,10 +422,10 @@ TEST_F(RunStoreTest, RefusesAFileOfANewerSchemaUntouched) {
   }
   {
     RawDatabase raw(db_path_);
-    raw.Exec("PRAGMA user_version = 2");
+    raw.Exec("PRAGMA user_version = 3");
   }
   ExpectRefusedUntouched(db_path_,
-                         "was written by a newer dca (schema 2, this build reads up to 1)");
+                         "was written by a newer dca (schema 3, this build reads up to 2)");
 }
 
 TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
@@ -433,11 +434,11 @@ TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
   RawDatabase raw(db_path_);
   raw.Exec("PRAGMA journal_mode=WAL");
   raw.Exec("PRAGMA wal_autocheckpoint=0");
-  raw.Exec("PRAGMA user_version = 2");
+  raw.Exec("PRAGMA user_version = 3");
   for (Mode mode : {Mode::kReadWrite, Mode::kReadOnly}) {
     EXPECT_THROW(RunStore::Open(db_path_, mode), StoreError);
   }
-  EXPECT_EQ(raw.Text("PRAGMA user_version"), "2");
+  EXPECT_EQ(raw.Text("PRAGMA user_version"), "3");
 }
 
 TEST_F(RunStoreTest, SaveConfigStoresTextAndHashOnce) {
@@ -469,6 +470,60 @@ TEST_F(RunStoreTest, SaveConfigRefusesADifferentConfigNamingTheFields) {
     EXPECT_EQ(what.find("/search/k"), std::string::npos) << what;
   }
   EXPECT_EQ(store.StoredConfig(), config);
+}
+
+// A staged test is saved at each stage; a resumed search replays its earlier stages.
+TEST_F(RunStoreTest, AStagedTestKeepsItsLatestStage) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  TestRecord first = FixtureTests()[1];
+  first.fitness.games = 60;
+  first.stopped = "first stage";
+  store.SaveTest(first);
+  TestRecord later = first;
+  later.fitness.games = 120;
+  later.fitness.goal_diff = -3.5;
+  later.mark = "*";
+  later.stopped = "beats 0 (sprt)";
+  store.SaveTest(later);
+  ASSERT_EQ(store.LoadTests().size(), 1u);
+  ExpectSameTest(store.LoadTests()[0], later);
+
+  store.SaveTest(first);  // the replay of its first stage changes nothing
+  ExpectSameTest(store.LoadTests()[0], later);
+
+  TestRecord other = later;
+  other.fitness.games = 180;
+  other.design = DesignPoint({2, 3, 10, 11, 9, 6, 4, 5, 8, 7});
+  EXPECT_THROW(store.SaveTest(other), StoreError) << "a different design point is another test";
+  ExpectSameTest(store.LoadTests()[0], later);
+}
+
+// Version 1 had no tests.stopped: a query reads such a file as it is, the master upgrades it.
+TEST_F(RunStoreTest, AVersion1FileIsReadAsItIsAndUpgradedByTheMaster) {
+  {
+    RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+    store.SaveTest(FixtureTests()[1]);
+  }
+  {
+    RawDatabase raw(db_path_);
+    raw.Exec("ALTER TABLE tests DROP COLUMN stopped");
+    raw.Exec("PRAGMA user_version = 1");
+  }
+  {
+    const RunStore reader = RunStore::Open(db_path_, Mode::kReadOnly);
+    ASSERT_EQ(reader.LoadTests().size(), 1u);
+    ExpectSameTest(reader.LoadTests()[0], FixtureTests()[1]);
+  }
+  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "1") << "a query changed it";
+  {
+    RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+    ExpectSameTest(store.LoadTests()[0], FixtureTests()[1]);
+    TestRecord staged = FixtureTests()[0];
+    staged.stopped = "first stage";
+    store.SaveTest(staged);
+    EXPECT_EQ(store.LoadTests()[0].stopped, "first stage");
+  }
+  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "2");
 }
 
 TEST_F(RunStoreTest, SavingATestAgainIsANoOpUnlessItDiffers) {
@@ -847,7 +902,7 @@ TEST_F(RunStoreTest, ReadTableGivesEveryColumnAsStored) {
       [&](const std::vector<StoredValue>& row) { rows.push_back(row); });
   EXPECT_EQ(columns, (std::vector<std::string>{"test", "phase", "assignment", "games", "goal_diff",
                                                "std_error", "points", "temperature", "acceptance",
-                                               "mark", "note", "recorded_at"}));
+                                               "mark", "note", "recorded_at", "stopped"}));
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(std::get<int64_t>(rows[0][0]), 0);  // primary key order
   EXPECT_TRUE(std::holds_alternative<std::monostate>(rows[0][7]));
