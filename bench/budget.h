@@ -1,0 +1,64 @@
+// Game budgets for the search-efficiency benchmark: a runner that counts every game it plays
+// and refuses the first one past the budget, and an observer that keeps what the search has
+// published so far, from which the answer at that moment is read.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <stdexcept>
+#include <vector>
+
+#include "common/match.h"
+#include "master/search/records.h"
+
+namespace dca::bench {
+
+// Thrown from inside a search when its budget is spent; the search stops there.
+class BudgetExhausted : public std::runtime_error {
+ public:
+  BudgetExhausted() : std::runtime_error("game budget exhausted") {}
+};
+
+// Counts games at the runner, not from the records: a search that adds games to an earlier
+// test spends them too. A budget < 0 is unlimited.
+class BudgetedRunner : public MatchRunner {
+ public:
+  BudgetedRunner(MatchRunner& inner, int64_t budget) : inner_(inner), budget_(budget) {}
+
+  GameOutcome Play(const MatchJob& job) override {
+    if (budget_ >= 0 && games_ >= budget_) {
+      throw BudgetExhausted();
+    }
+    ++games_;
+    return inner_.Play(job);
+  }
+  int64_t games() const { return games_; }
+
+ private:
+  MatchRunner& inner_;
+  const int64_t budget_;
+  int64_t games_ = 0;
+};
+
+// Every test the search published, the latest record of each index (a later record of the
+// same test replaces the earlier one).
+class TestCollector : public SearchObserver {
+ public:
+  void OnTest(const TestRecord& test) override { tests_.insert_or_assign(test.index, test); }
+  void OnConstraint(const InducedConstraint&) override {}
+  void OnFinished(const TestRecord&) override {}
+
+  // In index order, as BestOfLatestPhase wants them.
+  std::vector<TestRecord> tests() const {
+    std::vector<TestRecord> out;
+    for (const auto& [index, test] : tests_) {
+      out.push_back(test);
+    }
+    return out;
+  }
+
+ private:
+  std::map<int, TestRecord> tests_;
+};
+
+}  // namespace dca::bench
