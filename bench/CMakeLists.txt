@@ -25,3 +25,7 @@ foreach(name throughput scale worker_overhead)
   target_compile_definitions(${binary} PRIVATE ${DCA_BENCH_PATHS})
   add_dependencies(${binary} dca-master dca-worker dca-bench-timed-exec)
 endforeach()
+
+# The search-efficiency benchmark runs everything in process on the surrogate: no binaries.
+add_executable(dca-bench-search search_efficiency.cpp landscape.cpp searches.cpp)
+target_link_libraries(dca-bench-search PRIVATE dca_bench_support CLI11::CLI11)

@@ -3,8 +3,8 @@
 # tables, CSV and JSON in OUT (default bench-results/). Build first (scripts/build.sh, or cmake
 # and make with DCA_BUILD_BENCH=ON, the default).
 #
-#   bench/run.sh [OUT]            all three: throughput, scale, worker overhead
-#   BENCH_ONLY=scale bench/run.sh  one of them
+#   bench/run.sh [OUT]            all four: throughput, scale, worker overhead, search
+#   BENCH_ONLY=scale bench/run.sh  one of them (throughput, scale, worker, search)
 #   BENCH_BUILD=DIR                the build directory (default build/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,4 +25,8 @@ fi
 if [ -z "$only" ] || [ "$only" = worker ]; then
   "$build/bench/dca-bench-worker-overhead" --games 50 \
     --csv "$out/worker-overhead.csv" --json "$out/worker-overhead.json" | tee "$out/worker-overhead.txt"
+fi
+if [ -z "$only" ] || [ "$only" = search ]; then
+  "$build/bench/dca-bench-search" --landscapes 20 --seed 1 --threads "$(nproc)" \
+    --csv "$out/search.csv" --json "$out/search.json" | tee "$out/search.txt"
 fi

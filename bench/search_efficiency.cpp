@@ -1,0 +1,466 @@
+// dca-bench-search: how much of the possible improvement each search reaches for how many
+// games, on random surrogate landscapes whose truth and optimum are known exactly.
+//
+//   1. Draws N landscapes from --seed (bench/landscape.h): role weights, couplings of either
+//      sign (some dominant, so some landscapes are far from a sort by role weight), 1-3
+//      opponents of widely varied strength, a random initial design point; the optimum by
+//      exhaustive search.
+//   2. Runs paper-faithful DCA (master/search, the paper's fixed game counts) to its end: its
+//      game count is the landscape's budget B.
+//   3. Runs every algorithm at each fraction of B (--budgets): paper DCA, dca's efficient DCA
+//      (the same search with the sequential section), phase 1 alone, plain annealing, random
+//      search. Games are counted at the runner; at the budget the search stops and answers
+//      with the best it has published.
+//   4. Reports per algorithm and budget the games used and the share of the possible
+//      improvement, (truth(found) - truth(initial)) / (truth(optimum) - truth(initial)):
+//      medians and quartiles over landscapes, the smallest budget that reaches paper DCA's
+//      median share, and whether issue 7's target holds.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "bench/landscape.h"
+#include "bench/searches.h"
+#include "bench/support.h"
+
+namespace dca::bench {
+namespace {
+
+using nlohmann::json;
+
+struct Algorithm {
+  std::string key;    // --algorithms name
+  std::string label;  // in the tables
+};
+
+const std::vector<Algorithm> kAlgorithms = {{"paper", "paper DCA"},
+                                            {"efficient", "efficient DCA"},
+                                            {"hill", "hill climbing"},
+                                            {"annealing", "annealing"},
+                                            {"random", "random search"}};
+
+// The efficient DCA's search section, merged over the paper's: sequential stopping, and
+// `tests` phase-2 tests (the schedule stretched to them) so it can spend a larger budget.
+json EfficientSearch(int tests) {
+  return {{"sequential",
+           {{"enabled", true},
+            {"first_stage", 50},
+            {"stage", 50},
+            {"alpha", 0.05},
+            {"beta", 0.05},
+            {"indifference", 0.1}}},
+          {"phase2", {{"tests", tests}, {"t_step", 0.1 / tests}}}};
+}
+
+// Doubles in the CSV and JSON: every digit, so the files hold exactly what was computed.
+std::string Exact(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.17g", value);
+  return buffer;
+}
+
+struct Row {
+  std::string algorithm;  // key
+  double fraction = 0.0;
+  int64_t budget = 0;
+  SearchOutcome outcome;
+  double truth = 0.0;
+  double share = 0.0;
+  bool optimal = false;
+};
+
+// What is kept of a landscape once its searches are done.
+struct LandscapeResult {
+  int index = 0;
+  int opponents = 0;
+  int interactions = 0;
+  double max_coupling_ratio = 0.0;
+  double additive_share = 0.0;
+  double truth_initial = 0.0;
+  double truth_optimum = 0.0;
+  std::string initial, optimum;
+  int64_t paper_games = 0;    // B
+  double draw_seconds = 0.0;  // drawing it, most of it the exhaustive search for the optimum
+  double seconds = 0.0;
+  std::vector<Row> rows;
+};
+
+struct Plan {
+  uint64_t seed = 1;
+  LandscapeOptions landscape;
+  std::vector<std::string> algorithms;
+  std::vector<double> fractions;  // ascending, ends with 1
+  json efficient_search;
+  json hill_search = {{"phase2", {{"enabled", false}}}};
+};
+
+SearchOutcome RunAlgorithm(const std::string& key, const Landscape& landscape,
+                           const std::map<std::string, Config>& configs, int64_t budget) {
+  if (key == "annealing") {
+    return RunAnnealing(landscape.config, landscape.model, budget);
+  }
+  if (key == "random") {
+    return RunRandomSearch(landscape.config, landscape.model, budget);
+  }
+  return RunDca(configs.at(key), landscape.model, budget);
+}
+
+LandscapeResult RunLandscape(const Plan& plan, int index) {
+  const Clock::time_point start = Clock::now();
+  const Landscape landscape = DrawLandscape(plan.seed, index, plan.landscape);
+  const double draw_seconds = Seconds(Clock::now() - start);
+  std::map<std::string, Config> configs = {{"paper", landscape.config}};
+  configs.emplace("hill", Variant(landscape, plan.hill_search));
+  if (std::count(plan.algorithms.begin(), plan.algorithms.end(), "efficient")) {
+    configs.emplace("efficient", Variant(landscape, plan.efficient_search));
+  }
+
+  LandscapeResult result;
+  result.index = index;
+  result.draw_seconds = draw_seconds;
+  result.opponents = static_cast<int>(landscape.config.opponents.size());
+  result.interactions = landscape.interactions;
+  result.max_coupling_ratio = landscape.max_coupling_ratio;
+  result.additive_share = landscape.additive_share;
+  result.truth_initial = landscape.truth_initial;
+  result.truth_optimum = landscape.truth_optimum;
+  result.initial = landscape.config.initial.ToString();
+  result.optimum = landscape.optimum.ToString();
+
+  const SearchOutcome paper = RunDca(landscape.config, landscape.model, -1);
+  result.paper_games = paper.games;
+  for (double fraction : plan.fractions) {
+    const auto budget =
+        static_cast<int64_t>(std::llround(fraction * static_cast<double>(paper.games)));
+    for (const std::string& key : plan.algorithms) {
+      Row row;
+      row.algorithm = key;
+      row.fraction = fraction;
+      row.budget = budget;
+      // Paper DCA at its own budget is the run that set it.
+      row.outcome = key == "paper" && budget == paper.games
+                        ? paper
+                        : RunAlgorithm(key, landscape, configs, budget);
+      row.truth = landscape.model.TrueFitness(row.outcome.found);
+      row.share = landscape.ShareOf(row.outcome.found);
+      row.optimal = row.outcome.found == landscape.optimum;
+      result.rows.push_back(std::move(row));
+    }
+  }
+  result.seconds = Seconds(Clock::now() - start);
+  return result;
+}
+
+// Runs the landscapes on `threads` threads; the results are in landscape order whatever the
+// threads, and each landscape's numbers depend on its index alone.
+std::vector<LandscapeResult> RunAll(const Plan& plan, int landscapes, int threads) {
+  std::vector<LandscapeResult> results(landscapes);
+  std::atomic<int> next = 0;
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  std::mutex log_mutex;
+  auto work = [&] {
+    for (int i = next++; i < landscapes; i = next++) {
+      try {
+        results[i] = RunLandscape(plan, i);
+      } catch (...) {
+        std::lock_guard lock(failure_mutex);
+        failure = failure ? failure : std::current_exception();
+        return;
+      }
+      const LandscapeResult& r = results[i];
+      std::lock_guard lock(log_mutex);
+      std::cerr << "landscape " << i << ": " << r.opponents << " opponent(s), " << r.interactions
+                << " couplings (largest " << Fixed(r.max_coupling_ratio, 2)
+                << " x mean role weight), additive share " << Fixed(r.additive_share, 3)
+                << ", truth " << Fixed(r.truth_initial, 3) << " -> " << Fixed(r.truth_optimum, 3)
+                << ", B = " << r.paper_games << " games; drawn in " << Fixed(r.draw_seconds, 2)
+                << " s, all in " << Fixed(r.seconds, 1) << " s\n";
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) {
+    pool.emplace_back(work);
+  }
+  work();
+  for (std::thread& t : pool) {
+    t.join();
+  }
+  if (failure) {
+    std::rethrow_exception(failure);
+  }
+  return results;
+}
+
+struct Cell {
+  std::vector<double> games, shares;
+  int optimal = 0;
+};
+
+using Cells = std::map<std::pair<std::string, double>, Cell>;
+
+Cells Collect(const std::vector<LandscapeResult>& results) {
+  Cells cells;
+  for (const LandscapeResult& r : results) {
+    for (const Row& row : r.rows) {
+      Cell& cell = cells[{row.algorithm, row.fraction}];
+      cell.games.push_back(static_cast<double>(row.outcome.games));
+      cell.shares.push_back(row.share);
+      cell.optimal += row.optimal;
+    }
+  }
+  return cells;
+}
+
+std::string LabelOf(const std::string& key) {
+  for (const Algorithm& a : kAlgorithms) {
+    if (a.key == key) {
+      return a.label;
+    }
+  }
+  return key;
+}
+
+std::vector<double> ParseFractions(const std::string& text) {
+  std::vector<double> fractions;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) {
+    const double f = std::stod(item);
+    if (!(f > 0.0 && f <= 1.0)) {
+      throw std::invalid_argument("--budgets: fractions must lie in (0, 1], got " + item);
+    }
+    fractions.push_back(f);
+  }
+  fractions.push_back(1.0);  // the paper budget is the reference: always measured
+  std::sort(fractions.begin(), fractions.end());
+  fractions.erase(std::unique(fractions.begin(), fractions.end()), fractions.end());
+  return fractions;
+}
+
+// The algorithms to run: the named ones, or all that this build can configure. The efficient
+// DCA needs the config's search.sequential section; a build without it refuses the section.
+std::vector<std::string> ChooseAlgorithms(const std::string& text, const Plan& plan,
+                                          std::string* note) {
+  std::vector<std::string> chosen;
+  const bool all = text.empty() || text == "all";
+  if (all) {
+    for (const Algorithm& a : kAlgorithms) {
+      chosen.push_back(a.key);
+    }
+  } else {
+    std::stringstream in(text);
+    for (std::string item; std::getline(in, item, ',');) {
+      if (LabelOf(item) == item) {
+        throw std::invalid_argument("--algorithms: unknown " + item +
+                                    " (paper, efficient, hill, annealing, random)");
+      }
+      chosen.push_back(item);
+    }
+    if (std::find(chosen.begin(), chosen.end(), "paper") == chosen.end()) {
+      chosen.insert(chosen.begin(), "paper");  // it sets the budgets and the reference
+    }
+  }
+  if (std::count(chosen.begin(), chosen.end(), "efficient")) {
+    try {
+      Variant(DrawLandscape(plan.seed, 0, plan.landscape), plan.efficient_search);
+    } catch (const ConfigError& e) {
+      if (!all) {
+        throw std::runtime_error(std::string("efficient DCA: this build's config refuses its "
+                                             "search section: ") +
+                                 e.what());
+      }
+      *note = std::string(
+                  "efficient DCA skipped: this build's config refuses its search "
+                  "section (") +
+              e.what() + ")";
+      chosen.erase(std::find(chosen.begin(), chosen.end(), "efficient"));
+    }
+  }
+  return chosen;
+}
+
+int Main(int argc, char** argv) {
+  CLI::App app{"dca-bench-search: games against share of the possible improvement, per search"};
+  int landscapes = 20, threads = 1, efficient_tests = 30;
+  std::string budgets = "0.05,0.1,0.2,0.5,1.0", algorithms, efficient_search, csv, json_file;
+  Plan plan;
+  bool quick = false;
+  app.add_option("--landscapes", landscapes, "landscapes to draw (default 20)");
+  app.add_option("--seed", plan.seed, "seed of the landscapes (default 1)");
+  app.add_option("--elements", plan.landscape.elements,
+                 "design elements per landscape, 2..elements+1 (default 10: the paper's)");
+  app.add_option("--budgets", budgets,
+                 "fractions of paper DCA's games to run every algorithm at (1 always added)");
+  app.add_option("--algorithms", algorithms,
+                 "comma list of paper, efficient, hill, annealing, random (default: all this "
+                 "build can configure)");
+  app.add_option("--efficient-tests", efficient_tests,
+                 "phase-2 tests of the efficient DCA (default 30; the paper has 10)");
+  app.add_option("--efficient-search", efficient_search,
+                 "JSON merged over the paper's search section for the efficient DCA (default: "
+                 "sequential stages of 50, alpha = beta = 0.05, indifference 0.1)");
+  app.add_option("--threads", threads, "landscapes run in parallel (default 1)");
+  app.add_flag("--quick", quick, "a smoke run: 6 landscapes of 8 elements, budgets 0.1,0.2,1");
+  app.add_option("--csv", csv, "write the per-landscape rows as CSV here");
+  app.add_option("--json", json_file, "write everything as JSON here");
+  CLI11_PARSE(app, argc, argv);
+
+  spdlog::set_level(spdlog::level::warn);  // the evaluator's progress lines are noise here
+  if (quick) {
+    landscapes = app.count("--landscapes") ? landscapes : 6;
+    plan.landscape.elements = app.count("--elements") ? plan.landscape.elements : 8;
+    budgets = app.count("--budgets") ? budgets : "0.1,0.2";
+  }
+  if (landscapes < 1 || threads < 1 || efficient_tests < 1 || plan.landscape.elements < 2 ||
+      plan.landscape.elements > 12) {
+    throw std::invalid_argument(
+        "need --landscapes, --threads, --efficient-tests >= 1 and "
+        "--elements within 2..12");
+  }
+  plan.landscape.search = PaperSearch();
+  plan.fractions = ParseFractions(budgets);
+  plan.efficient_search = EfficientSearch(efficient_tests);
+  if (!efficient_search.empty()) {
+    plan.efficient_search.merge_patch(json::parse(efficient_search));
+  }
+  std::string note;
+  plan.algorithms = ChooseAlgorithms(algorithms, plan, &note);
+  if (!note.empty()) {
+    std::cerr << note << "\n";
+  }
+
+  const json machine = MachineFacts();
+  std::cerr << "machine: " << machine.dump() << "\n";
+  const Clock::time_point start = Clock::now();
+  const std::vector<LandscapeResult> results = RunAll(plan, landscapes, threads);
+  const double seconds = Seconds(Clock::now() - start);
+  const Cells cells = Collect(results);
+
+  std::vector<double> paper_budgets;
+  for (const LandscapeResult& r : results) {
+    paper_budgets.push_back(static_cast<double>(r.paper_games));
+  }
+  Table summary({"algorithm", "budget", "games_median", "share_q1", "share_median", "share_q3",
+                 "optimum_found"});
+  for (const std::string& key : plan.algorithms) {
+    for (double fraction : plan.fractions) {
+      const Cell& cell = cells.at({key, fraction});
+      summary.Add({LabelOf(key), Fixed(fraction, 2), Fixed(Quantile(cell.games, 0.5), 0),
+                   Fixed(Quantile(cell.shares, 0.25), 3), Fixed(Quantile(cell.shares, 0.5), 3),
+                   Fixed(Quantile(cell.shares, 0.75), 3),
+                   std::to_string(cell.optimal) + "/" + std::to_string(landscapes)});
+    }
+  }
+
+  // The reference: paper DCA's median share at its own budget.
+  const double reference = Quantile(cells.at({"paper", 1.0}).shares, 0.5);
+  Table reach({"algorithm", "smallest_budget", "games_median", "share_median"});
+  std::map<std::string, double> smallest;
+  for (const std::string& key : plan.algorithms) {
+    for (double fraction : plan.fractions) {
+      const Cell& cell = cells.at({key, fraction});
+      if (Quantile(cell.shares, 0.5) >= reference) {
+        smallest[key] = fraction;
+        reach.Add({LabelOf(key), Fixed(fraction, 2), Fixed(Quantile(cell.games, 0.5), 0),
+                   Fixed(Quantile(cell.shares, 0.5), 3)});
+        break;
+      }
+    }
+    if (!smallest.contains(key)) {
+      reach.Add({LabelOf(key), "not reached", "", ""});
+    }
+  }
+
+  std::cout << landscapes << " landscapes of " << plan.landscape.elements << " elements, seed "
+            << plan.seed << "; paper DCA's budget B: median "
+            << Fixed(Quantile(paper_budgets, 0.5), 0) << " games (" << Fixed(seconds, 1)
+            << " s)\n\n"
+            << "Share of the possible improvement by algorithm and budget (fraction of B), "
+               "quartiles over landscapes:\n"
+            << summary.Text() << "\nSmallest budget reaching paper DCA's median share ("
+            << Fixed(reference, 3) << "):\n"
+            << reach.Text() << "\n";
+  std::string target;
+  if (cells.contains({"efficient", 1.0})) {
+    const bool cheap = smallest.contains("efficient") && smallest["efficient"] <= 0.2 + 1e-12;
+    const double at_paper = Quantile(cells.at({"efficient", 1.0}).shares, 0.5);
+    const bool better = at_paper > reference;
+    target = std::string("target ") + (cheap && better ? "holds" : "missed") +
+             ": efficient DCA reaches paper DCA's median share with <= 20% of its games: " +
+             (cheap ? "yes" : "no") + "; at the paper budget a higher median share (" +
+             Fixed(at_paper, 3) + " vs " + Fixed(reference, 3) + "): " + (better ? "yes" : "no");
+  } else {
+    target = "target not measured: efficient DCA was not run";
+  }
+  std::cout << target << "\n";
+
+  Table rows({"landscape", "algorithm", "budget_fraction", "budget_games", "games", "tests",
+              "exhausted", "found", "truth_found", "truth_initial", "truth_optimum", "share",
+              "optimal", "paper_games", "opponents", "interactions", "max_coupling_ratio",
+              "additive_share"});
+  for (const LandscapeResult& r : results) {
+    for (const Row& row : r.rows) {
+      rows.Add(
+          {std::to_string(r.index), row.algorithm, Exact(row.fraction), std::to_string(row.budget),
+           std::to_string(row.outcome.games), std::to_string(row.outcome.tests),
+           row.outcome.exhausted ? "1" : "0", row.outcome.found.ToString(), Exact(row.truth),
+           Exact(r.truth_initial), Exact(r.truth_optimum), Exact(row.share),
+           row.optimal ? "1" : "0", std::to_string(r.paper_games), std::to_string(r.opponents),
+           std::to_string(r.interactions), Exact(r.max_coupling_ratio), Exact(r.additive_share)});
+    }
+  }
+  if (!csv.empty()) {
+    WriteText(csv, rows.Csv());
+  }
+  if (!json_file.empty()) {
+    json landscape_list = json::array();
+    for (const LandscapeResult& r : results) {
+      landscape_list.push_back({{"index", r.index},
+                                {"opponents", r.opponents},
+                                {"interactions", r.interactions},
+                                {"max_coupling_ratio", r.max_coupling_ratio},
+                                {"additive_share", r.additive_share},
+                                {"initial", r.initial},
+                                {"optimum", r.optimum},
+                                {"truth_initial", r.truth_initial},
+                                {"truth_optimum", r.truth_optimum},
+                                {"paper_games", r.paper_games},
+                                {"draw_seconds", r.draw_seconds},
+                                {"seconds", r.seconds}});
+    }
+    const json out = {{"machine", machine},
+                      {"seed", plan.seed},
+                      {"elements", plan.landscape.elements},
+                      {"fractions", plan.fractions},
+                      {"algorithms", plan.algorithms},
+                      {"paper_search", plan.landscape.search},
+                      {"efficient_search", plan.efficient_search},
+                      {"note", note},
+                      {"seconds", seconds},
+                      {"reference_share", reference},
+                      {"target", target},
+                      {"landscapes", landscape_list},
+                      {"summary", summary.Json()},
+                      {"reach", reach.Json()},
+                      {"rows", rows.Json()}};
+    WriteText(json_file, out.dump(2) + "\n");
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace dca::bench
+
+int main(int argc, char** argv) {
+  return dca::bench::GuardedMain(dca::bench::Main, argc, argv);
+}
