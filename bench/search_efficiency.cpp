@@ -247,10 +247,8 @@ std::vector<double> ParseFractions(const std::string& text) {
   return fractions;
 }
 
-// The algorithms to run: the named ones, or all that this build can configure. The efficient
-// DCA needs the config's search.sequential section; a build without it refuses the section.
-std::vector<std::string> ChooseAlgorithms(const std::string& text, const Plan& plan,
-                                          std::string* note) {
+// The algorithms to run: the named ones (paper DCA always, as the reference), or all.
+std::vector<std::string> ChooseAlgorithms(const std::string& text) {
   std::vector<std::string> chosen;
   const bool all = text.empty() || text == "all";
   if (all) {
@@ -268,22 +266,6 @@ std::vector<std::string> ChooseAlgorithms(const std::string& text, const Plan& p
     }
     if (std::find(chosen.begin(), chosen.end(), "paper") == chosen.end()) {
       chosen.insert(chosen.begin(), "paper");  // it sets the budgets and the reference
-    }
-  }
-  if (std::count(chosen.begin(), chosen.end(), "efficient")) {
-    try {
-      Variant(DrawLandscape(plan.seed, 0, plan.landscape), plan.efficient_search);
-    } catch (const ConfigError& e) {
-      if (!all) {
-        throw std::runtime_error(std::string("efficient DCA: this build's config refuses its "
-                                             "search section: ") +
-                                 e.what());
-      }
-      *note = std::string(
-                  "efficient DCA skipped: this build's config refuses its search "
-                  "section (") +
-              e.what() + ")";
-      chosen.erase(std::find(chosen.begin(), chosen.end(), "efficient"));
     }
   }
   return chosen;
@@ -333,11 +315,7 @@ int Main(int argc, char** argv) {
   if (!efficient_search.empty()) {
     plan.efficient_search.merge_patch(json::parse(efficient_search));
   }
-  std::string note;
-  plan.algorithms = ChooseAlgorithms(algorithms, plan, &note);
-  if (!note.empty()) {
-    std::cerr << note << "\n";
-  }
+  plan.algorithms = ChooseAlgorithms(algorithms);
 
   const json machine = MachineFacts();
   std::cerr << "machine: " << machine.dump() << "\n";
@@ -445,7 +423,6 @@ int Main(int argc, char** argv) {
                       {"algorithms", plan.algorithms},
                       {"paper_search", plan.landscape.search},
                       {"efficient_search", plan.efficient_search},
-                      {"note", note},
                       {"seconds", seconds},
                       {"reference_share", reference},
                       {"target", target},

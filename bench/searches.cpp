@@ -4,7 +4,6 @@
 #include <functional>
 #include <set>
 #include <stdexcept>
-#include <type_traits>
 #include <vector>
 
 #include "bench/budget.h"
@@ -12,54 +11,13 @@
 #include "common/random.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/search/dca_search.h"
+#include "master/search/ledger.h"
 #include "master/search/phase2.h"
 #include "master/search/propose.h"
 
 namespace dca::bench {
 
 namespace {
-
-// The evaluator's answer as a Fitness, whether it is one or an Evaluation holding one: issue 7
-// is changing Evaluator::Evaluate's return type, and the benchmark builds either way.
-template <typename Answer>
-Fitness FitnessOf(const Answer& answer) {
-  if constexpr (std::is_same_v<Answer, Fitness>) {
-    return answer;
-  } else {
-    return answer.fitness;
-  }
-}
-
-// The baselines' record of tests (the part of master/search's ledger they need): numbers
-// them, plays them and publishes them to the collector.
-class Recorder {
- public:
-  Recorder(Evaluator& evaluator, TestCollector& collector)
-      : evaluator_(evaluator), collector_(collector) {}
-
-  TestRecord Evaluate(int phase, const DesignPoint& design, int games, std::string note) {
-    TestRecord record;
-    record.index = next_index_;
-    record.phase = phase;
-    record.design = design;
-    record.note = std::move(note);
-    record.fitness = FitnessOf(evaluator_.Evaluate({record.index, design, games, phase}));
-    return record;
-  }
-  void Publish(const TestRecord& record) {
-    evaluated_.insert(record.design);
-    ++next_index_;
-    collector_.OnTest(record);
-  }
-  bool WasEvaluated(const DesignPoint& design) const { return evaluated_.contains(design); }
-  int next_index() const { return next_index_; }
-
- private:
-  Evaluator& evaluator_;
-  TestCollector& collector_;
-  std::set<DesignPoint> evaluated_;
-  int next_index_ = 0;
-};
 
 // Runs `search` over the surrogate within `budget` and reads its answer from what it
 // published: the initial design point if not even its first test was complete.
@@ -115,7 +73,7 @@ SearchOutcome RunAnnealing(const Config& config, const SurrogateModel& model, in
   const int shift_at_start =
       config.phase2.max_shift_at_start > 0 ? config.phase2.max_shift_at_start : n - 1;
   return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
-    Recorder recorder(evaluator, collector);
+    TestLedger recorder(evaluator, collector);
     // Phase 2 throughout, so BestOfLatestPhase compares all the tests (same games each).
     TestRecord current = recorder.Evaluate(2, config.initial, games, "initial design point");
     recorder.Publish(current);
@@ -152,7 +110,7 @@ SearchOutcome RunRandomSearch(const Config& config, const SurrogateModel& model,
   const int games = GamesPerTest(config.phase1.games, 20, budget, opponents);
   const int64_t candidates = budget / (static_cast<int64_t>(games) * opponents);
   return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
-    Recorder recorder(evaluator, collector);
+    TestLedger recorder(evaluator, collector);
     // Its own stream of permutations: the run seed mixed with a tag no other draw uses.
     Rng rng(Mix64(config.seed ^ 0x72616e646f6dULL));  // "random"
     DesignPoint design = config.initial;
