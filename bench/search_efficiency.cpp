@@ -54,11 +54,11 @@ const std::vector<Algorithm> kAlgorithms = {{"paper", "paper DCA"},
 json EfficientSearch(int tests) {
   return {{"sequential",
            {{"enabled", true},
-            {"first_stage", 50},
-            {"stage", 50},
+            {"first_stage", 30},
+            {"stage", 30},
             {"alpha", 0.05},
             {"beta", 0.05},
-            {"indifference", 0.1}}},
+            {"indifference", 0.15}}},
           {"phase2", {{"tests", tests}, {"t_step", 0.1 / tests}}}};
 }
 
@@ -290,7 +290,7 @@ int Main(int argc, char** argv) {
                  "phase-2 tests of the efficient DCA (default 30; the paper has 10)");
   app.add_option("--efficient-search", efficient_search,
                  "JSON merged over the paper's search section for the efficient DCA (default: "
-                 "sequential stages of 50, alpha = beta = 0.05, indifference 0.1)");
+                 "sequential stages of 30, alpha = beta = 0.05, indifference 0.15)");
   app.add_option("--threads", threads, "landscapes run in parallel (default 1)");
   app.add_flag("--quick", quick, "a smoke run: 6 landscapes of 8 elements, budgets 0.1,0.2,1");
   app.add_option("--csv", csv, "write the per-landscape rows as CSV here");

@@ -389,9 +389,25 @@ void Broker::UpdateStats() {
   }
 }
 
+void Broker::AccountSlots() {
+  const Clock::time_point now = Clock::now();
+  if (last_account_) {
+    const double seconds = std::chrono::duration<double>(now - *last_account_).count();
+    if (seconds < 0.01) {
+      return;  // with 1,000 sessions a sample costs a walk over all of them
+    }
+    // The last sample holds until now.
+    stats_.slot_seconds += stats_.slots * seconds;
+    stats_.busy_slot_seconds += stats_.busy * seconds;
+  }
+  last_account_ = now;
+  UpdateStats();
+}
+
 std::vector<JobRecord> Broker::Play(
     std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
     const std::function<void(const BrokerStats&, int64_t, int64_t)>& progress) {
+  AccountSlots();
   jobs_.clear();
   queue_.clear();
   open_ = 0;
@@ -422,6 +438,7 @@ std::vector<JobRecord> Broker::Play(
     SendHeartbeats();
     Dispatch();
     CommitIfDue(false);
+    AccountSlots();
 
     const Clock::time_point now = Clock::now();
     if (sessions_.empty() && now - last_waiting > std::chrono::seconds(5)) {
@@ -435,6 +452,7 @@ std::vector<JobRecord> Broker::Play(
     }
   }
   CommitIfDue(true);
+  AccountSlots();
   UpdateStats();
 
   std::vector<JobRecord> finished;
@@ -465,7 +483,9 @@ nlohmann::json StatusJson(const BrokerStats& stats) {
           {"duplicates", stats.duplicates},
           {"malformed", stats.malformed},
           {"lost_leases", stats.lost_leases},
-          {"failures", stats.failures}};
+          {"failures", stats.failures},
+          {"slot_seconds", stats.slot_seconds},
+          {"busy_slot_seconds", stats.busy_slot_seconds}};
 }
 
 void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds grace) {

@@ -66,6 +66,11 @@ struct BrokerStats {
   int workers = 0;          // connections welcomed and alive
   int slots = 0;            // their slots
   int busy = 0;             // leased jobs
+  // Slot utilisation since the master started: slot-seconds available to the run and those
+  // spent on a leased job (sampled every 10 ms or so while the broker plays jobs; the pauses
+  // between tests, when the search decides, count as idle).
+  double slot_seconds = 0.0;
+  double busy_slot_seconds = 0.0;
 };
 
 // The counters as `dca-master status` reads them from the store's "broker" info.
@@ -116,6 +121,7 @@ class Broker {
   void Send(const std::string& peer, const wire::Message& message);
   void Drop(const std::string& peer, const std::string& why);
   void UpdateStats();
+  void AccountSlots();
 
   zmq::context_t& context_;
   BrokerOptions options_;
@@ -131,6 +137,7 @@ class Broker {
   JobWrites pending_;                        // not yet committed
   std::map<std::string, std::vector<int64_t>> pending_acks_;  // by peer
   Clock::time_point last_commit_ = Clock::now();
+  std::optional<Clock::time_point> last_account_;
   BrokerStats stats_;
 };
 

@@ -186,6 +186,20 @@ std::string Rate(double games_per_s) {
   return Fixed(games_per_s, decimals);
 }
 
+// Busy slot-seconds over available slot-seconds of info "broker"; nullopt before any slot
+// was available (or from a master older than the counters).
+std::optional<double> SlotUtilisation(const nlohmann::json& broker) {
+  if (!broker.contains("slot_seconds") || !broker["slot_seconds"].is_number() ||
+      !broker.contains("busy_slot_seconds") || !broker["busy_slot_seconds"].is_number()) {
+    return std::nullopt;
+  }
+  const double available = broker["slot_seconds"].get<double>();
+  if (!(available > 0.0)) {
+    return std::nullopt;
+  }
+  return broker["busy_slot_seconds"].get<double>() / available;
+}
+
 // A stored integer counter of info "broker", or 0.
 int64_t Counter(const nlohmann::json& broker, const char* key) {
   return broker.contains(key) && broker[key].is_number_integer() ? broker[key].get<int64_t>() : 0;
@@ -270,6 +284,11 @@ std::string StatusTable(const RunStatus& s) {
                        std::to_string(Counter(b, "malformed")) + ", lost leases " +
                        std::to_string(Counter(b, "lost_leases")) + ", failures " +
                        std::to_string(Counter(b, "failures")));
+    if (const std::optional<double> utilisation = SlotUtilisation(b)) {
+      line("slots", Fixed(100.0 * *utilisation, 1) + "% busy since the master started (" +
+                        Fixed(b["busy_slot_seconds"].get<double>(), 0) + " of " +
+                        Fixed(b["slot_seconds"].get<double>(), 0) + " slot-seconds)");
+    }
   }
   if (s.best) {
     const TestRecord& b = *s.best;
@@ -381,6 +400,8 @@ std::string StatusJson(const RunStatus& s) {
     if (s.broker->is_object()) {
       o["broker"]["free"] =
           std::max<int64_t>(0, Counter(*s.broker, "slots") - Counter(*s.broker, "busy"));
+      const std::optional<double> utilisation = SlotUtilisation(*s.broker);
+      o["broker"]["slot_utilisation"] = utilisation ? Json(*utilisation) : Json(nullptr);
     }
   } else {
     o["broker"] = nullptr;

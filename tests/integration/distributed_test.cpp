@@ -121,6 +121,14 @@ TEST(Distributed, ThreeLocalWorkersGiveTheInProcessResult) {
   EXPECT_NE(run.err.find("started 3 local workers"), std::string::npos) << run.err;
   EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
   ExpectEveryTestHasExactlyItsGames(db);
+  // The master measured how busy the slots were: some share, never more than all of them.
+  const CommandResult status = RunCommand(kMaster + " status --db " + db + " --format json");
+  ASSERT_EQ(status.exit_code, 0) << status.err;
+  const nlohmann::json broker = nlohmann::json::parse(status.out)["broker"];
+  ASSERT_TRUE(broker["slot_utilisation"].is_number()) << broker.dump();
+  EXPECT_GT(broker["slot_utilisation"].get<double>(), 0.0);
+  EXPECT_LE(broker["slot_utilisation"].get<double>(), 1.0);
+  EXPECT_GT(broker["slot_seconds"].get<double>(), 0.0);
 }
 
 TEST(Distributed, AWorkerKilledMidTestLosesNoGame) {

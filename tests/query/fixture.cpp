@@ -194,7 +194,9 @@ void WriteRunningFixture(FixtureWriter& w) {
                            {"duplicates", 1},
                            {"malformed", 0},
                            {"lost_leases", 3},
-                           {"failures", 5}});
+                           {"failures", 5},
+                           {"slot_seconds", 1000.0},
+                           {"busy_slot_seconds", 873.5}});
 }
 
 void WriteFinishedFixture(FixtureWriter& w) {

@@ -330,6 +330,7 @@ TEST_F(QueryCommandsTest, StatusTable) {
       "eta       phase 1 ends in at most 1h 05m (at most 5 tests, 26 games at 0.007 games/s)\n"
       "broker    2 workers, 2 of 8 slots busy (6 free); results 15, duplicates 1, malformed 0, "
       "lost leases 3, failures 5\n"
+      "slots     87.4% busy since the master started (874 of 1000 slot-seconds)\n"
       "best      test 1 [2 4 3]: -0.50000 ± 0.40000 over 6 games\n"
       "updated   2s ago (2019-07-02T08:29:58.000Z)\n"
       "workers   2 active in the last 5 min\n"
@@ -420,14 +421,17 @@ TEST_F(QueryCommandsTest, StatusJson) {
             "  },\n"
             "  \"broker\": {\n"
             "    \"busy\": 2,\n"
+            "    \"busy_slot_seconds\": 873.5,\n"
             "    \"duplicates\": 1,\n"
             "    \"failures\": 5,\n"
             "    \"lost_leases\": 3,\n"
             "    \"malformed\": 0,\n"
             "    \"results\": 15,\n"
+            "    \"slot_seconds\": 1000.0,\n"
             "    \"slots\": 8,\n"
             "    \"workers\": 2,\n"
-            "    \"free\": 6\n"
+            "    \"free\": 6,\n"
+            "    \"slot_utilisation\": 0.8735\n"
             "  },\n"
             "  \"best\": {\n"
             "    \"test\": 1,\n"
@@ -604,22 +608,23 @@ TEST_F(QueryCommandsTest, ExportWritesEveryTableExactly) {
   for (char c : config) {
     quoted += c == '"' ? "\"\"" : std::string(1, c);
   }
-  EXPECT_EQ(ReadBytes(out / "meta.csv"),
-            "key,value\n"
-            "config,\"" +
-                quoted +
-                "\"\n"
-                "config_hash," +
-                Fnv1a64Hex(config) +
-                "\n"
-                "created_at,2019-07-02T08:00:00.000Z\n"
-                "info.broker,\"{\"\"busy\"\":2,\"\"duplicates\"\":1,\"\"failures\"\":5,"
-                "\"\"lost_leases\"\":3,\"\"malformed\"\":0,\"\"results\"\":15,\"\"slots\"\":8,"
-                "\"\"workers\"\":2}\"\n"
-                "info.progress,\"{\"\"design\"\":\"\"2 3 4\"\",\"\"games_asked\"\":6,"
-                "\"\"games_done\"\":3,\"\"phase\"\":1,\"\"test\"\":2}\"\n"
-                "state,running\n"
-                "updated_at,2019-07-02T08:29:58.000Z\n");
+  EXPECT_EQ(
+      ReadBytes(out / "meta.csv"),
+      "key,value\n"
+      "config,\"" +
+          quoted +
+          "\"\n"
+          "config_hash," +
+          Fnv1a64Hex(config) +
+          "\n"
+          "created_at,2019-07-02T08:00:00.000Z\n"
+          "info.broker,\"{\"\"busy\"\":2,\"\"busy_slot_seconds\"\":873.5,\"\"duplicates\"\":1,"
+          "\"\"failures\"\":5,\"\"lost_leases\"\":3,\"\"malformed\"\":0,\"\"results\"\":15,"
+          "\"\"slot_seconds\"\":1000.0,\"\"slots\"\":8,\"\"workers\"\":2}\"\n"
+          "info.progress,\"{\"\"design\"\":\"\"2 3 4\"\",\"\"games_asked\"\":6,"
+          "\"\"games_done\"\":3,\"\"phase\"\":1,\"\"test\"\":2}\"\n"
+          "state,running\n"
+          "updated_at,2019-07-02T08:29:58.000Z\n");
   EXPECT_EQ(ReadBytes(out / "config.json"), store.StoredConfig()->dump(2) + "\n");
   EXPECT_EQ(nlohmann::json::parse(ReadBytes(out / "config.json")), *store.StoredConfig());
 }

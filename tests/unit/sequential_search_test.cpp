@@ -126,6 +126,28 @@ TEST(CommonRandomNumbers, SeedsAreSharedByTestsUnlessTurnedOff) {
   EXPECT_EQ(ShardTest(config, a)[2].seed, TestGameSeed(config.seed, 3, 0, 2));
 }
 
+// A sequential phase names its best by its decisions (the last "*"), not by the highest mean,
+// which a test of few games can show by luck.
+TEST(SequentialSearch, TheBestOfASequentialPhaseIsItsLastStar) {
+  std::vector<TestRecord> tests(4);
+  for (int i = 0; i < 4; ++i) {
+    tests[i].index = i;
+    tests[i].phase = 2;
+    tests[i].stopped = "first stage";
+  }
+  tests[0].mark = "*";
+  tests[1].mark = "*";
+  tests[1].fitness.goal_diff = -1.0;
+  tests[2].mark = "r";
+  tests[2].fitness.goal_diff = 2.0;  // the highest mean, rejected after 30 games
+  tests[3].mark = "a";
+  EXPECT_EQ(BestOfLatestPhase(tests)->index, 1);
+  for (TestRecord& test : tests) {
+    test.stopped.clear();  // the same numbers from fixed samples: the highest fitness
+  }
+  EXPECT_EQ(BestOfLatestPhase(tests)->index, 2);
+}
+
 // The whole search: a fraction of the paper's games, every test within its game count, and
 // the answer is the one status and the report name.
 TEST(SequentialSearch, NeedsAFractionOfThePapersGames) {
