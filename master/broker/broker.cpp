@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cerrno>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <spdlog/spdlog.h>
 
 namespace dca {
@@ -23,7 +27,7 @@ struct Broker::Session {
 };
 
 struct Broker::OpenJob {
-  JobRecord record;
+  JobRecord& record;        // in records_, which does not change size during a Play
   std::string leased_peer;  // the connection holding the current lease, if any
 };
 
@@ -31,6 +35,17 @@ namespace {
 
 std::string RoutingIdOf(const zmq::message_t& message) {
   return message.to_string();
+}
+
+// Gives the memory of finished tests back to the system. A test's jobs are tens of megabytes of
+// small blocks freed at its end, and ZeroMQ's I/O thread allocates messages in its own arena
+// that the main thread frees; glibc keeps such freed pages resident, so RSS would follow the
+// highest the heap has ever been rather than what it holds. Once per test, so its cost (a walk
+// of the free lists) is nothing next to the test's games.
+void ReleaseFreedMemory() {
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
 }
 
 }  // namespace
@@ -392,18 +407,21 @@ void Broker::UpdateStats() {
 std::vector<JobRecord> Broker::Play(
     std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
     const std::function<void(const BrokerStats&, int64_t, int64_t)>& progress) {
+  // The previous test's jobs are gone by now (the caller pooled and dropped them).
+  ReleaseFreedMemory();
   jobs_.clear();
   queue_.clear();
   open_ = 0;
-  for (JobRecord& record : jobs) {
-    const int64_t id = record.id;
+  records_ = std::move(jobs);
+  jobs_.reserve(records_.size());
+  for (JobRecord& record : records_) {
     if (record.state == "queued") {
       ++open_;
-      queue_.push_back(id);
+      queue_.push_back(record.id);
     }
-    jobs_.emplace(id, OpenJob{std::move(record), ""});
+    jobs_.emplace(record.id, OpenJob{record, ""});
   }
-  const int64_t total = static_cast<int64_t>(jobs.size());
+  const int64_t total = static_cast<int64_t>(records_.size());
   Clock::time_point last_progress = Clock::now();
   Clock::time_point last_waiting = Clock::now();
   const auto tick = std::chrono::milliseconds(std::clamp(options_.heartbeat_ms / 4, 1, 50));
@@ -437,18 +455,17 @@ std::vector<JobRecord> Broker::Play(
   CommitIfDue(true);
   UpdateStats();
 
-  std::vector<JobRecord> finished;
   std::string failures;
-  for (JobRecord& original : jobs) {
-    JobRecord& record = jobs_.at(original.id).record;
+  for (const JobRecord& record : records_) {
     if (record.state == "failed") {
       failures += "\n  job " + std::to_string(record.id) + " (opponent " +
                   std::to_string(record.match.opponent) + ", game " +
                   std::to_string(record.match.game_index) + ")";
     }
-    finished.push_back(std::move(record));
   }
   jobs_.clear();
+  std::vector<JobRecord> finished = std::move(records_);
+  records_.clear();  // a moved-from vector is valid but unspecified
   if (!failures.empty() && !options_.allow_failed_games) {
     throw BrokerError("games failed " + std::to_string(options_.max_attempts) +
                       " times each (see `dca-master` log and the attempts table):" + failures +

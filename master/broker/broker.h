@@ -14,6 +14,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -85,8 +86,10 @@ class Broker {
   std::string endpoint() const { return endpoint_; }
 
   // Plays the jobs until every one is done (or failed, where allowed) and returns them with
-  // their outcomes. `progress` is called about every two seconds. Throws Interrupted when
-  // `stop` becomes true, BrokerError as documented above.
+  // their outcomes: the same vector, updated in place, so a test of tens of thousands of games
+  // is held once however long the run (memory must not grow with finished games). `progress`
+  // is called about every two seconds. Throws Interrupted when `stop` becomes true, BrokerError
+  // as documented above.
   std::vector<JobRecord> Play(
       std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
       const std::function<void(const BrokerStats&, int64_t done, int64_t total)>& progress);
@@ -124,11 +127,12 @@ class Broker {
   zmq::socket_t router_;
   std::string endpoint_;
 
-  std::map<std::string, Session> sessions_;  // by ZeroMQ routing id
-  std::map<int64_t, OpenJob> jobs_;          // jobs of the current Play, by id
-  std::deque<int64_t> queue_;                // job ids waiting for a slot
-  int64_t open_ = 0;                         // jobs of the current Play neither done nor failed
-  JobWrites pending_;                        // not yet committed
+  std::map<std::string, Session> sessions_;    // by ZeroMQ routing id
+  std::vector<JobRecord> records_;             // the jobs of the current Play
+  std::unordered_map<int64_t, OpenJob> jobs_;  // ... by id, pointing into records_
+  std::deque<int64_t> queue_;                  // job ids waiting for a slot
+  int64_t open_ = 0;                           // jobs of the current Play neither done nor failed
+  JobWrites pending_;                          // not yet committed
   std::map<std::string, std::vector<int64_t>> pending_acks_;  // by peer
   Clock::time_point last_commit_ = Clock::now();
   BrokerStats stats_;
