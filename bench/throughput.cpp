@@ -105,7 +105,7 @@ void ReadRun(const std::string& db_path, DcaRun& run) {
 }
 
 DcaRun RunDca(const std::string& master, const std::string& worker, const fs::path& dir,
-              const nlohmann::json& config, int workers, int slots) {
+              const nlohmann::json& config, int workers, int slots, int prefetch) {
   const std::string config_file = (dir / "config.json").string();
   const std::string db = (dir / "run.db").string();
   fs::remove(db);
@@ -118,10 +118,20 @@ DcaRun RunDca(const std::string& master, const std::string& worker, const fs::pa
                        (dir / "master.log").string());
   std::vector<std::unique_ptr<Child>> worker_processes;
   for (int w = 0; w < workers; ++w) {
-    worker_processes.push_back(std::make_unique<Child>(
-        std::vector<std::string>{worker, "--connect", endpoint, "--slots", std::to_string(slots),
-                                 "--name", "w" + std::to_string(w), "--log-level", "warn"},
-        (dir / ("worker" + std::to_string(w) + ".log")).string()));
+    std::vector<std::string> args = {worker,
+                                     "--connect",
+                                     endpoint,
+                                     "--slots",
+                                     std::to_string(slots),
+                                     "--name",
+                                     "w" + std::to_string(w),
+                                     "--log-level",
+                                     "warn"};
+    if (prefetch > 0) {  // only then, so a dca-worker from before --prefetch can be measured too
+      args.insert(args.end(), {"--prefetch", std::to_string(prefetch)});
+    }
+    worker_processes.push_back(
+        std::make_unique<Child>(args, (dir / ("worker" + std::to_string(w) + ".log")).string()));
   }
   const int code = master_process.Wait(std::chrono::hours(1));
   run.seconds = Seconds(Clock::now() - start);
@@ -148,12 +158,15 @@ int Main(int argc, char** argv) {
   CLI::App app{"dca-bench-throughput: dca's master against the ZeroMQ and SQLite floor"};
   std::string config_file = std::string(DCA_SOURCE_DIR) + "/configs/demo.json";
   std::string master = DCA_MASTER_BINARY, worker = DCA_WORKER_BINARY, dir, csv, json_file;
-  int workers = 1, slots = 32;
+  int workers = 1, slots = 32, prefetch = 0;
   double scale = 1.0;
   app.add_option("--config", config_file, "surrogate config to run (default configs/demo.json)");
   app.add_option("--scale", scale, "multiply every game count of the config (default 1)");
   app.add_option("--workers", workers, "dca-worker processes (default 1)");
   app.add_option("--slots", slots, "slots of each worker (default 32)");
+  app.add_option("--prefetch", prefetch,
+                 "jobs each worker holds queued beyond its slots (dca-worker --prefetch; the "
+                 "ZeroMQ floor gets the same credit, slots + prefetch; default 0)");
   app.add_option("--dir", dir, "scratch directory (default: a fresh one under /tmp)");
   app.add_option("--master", master, "dca-master binary");
   app.add_option("--worker", worker, "dca-worker binary");
@@ -172,14 +185,16 @@ int Main(int argc, char** argv) {
   const nlohmann::json machine = MachineFacts();
   std::cerr << "machine: " << machine.dump() << "\nscratch: " << dir << "\n";
 
-  std::cerr << "dca: master + " << workers << " worker(s) x " << slots << " slots ...\n";
-  const DcaRun run = RunDca(master, worker, dir, config, workers, slots);
+  std::cerr << "dca: master + " << workers << " worker(s) x " << slots << " slots + " << prefetch
+            << " prefetch ...\n";
+  const DcaRun run = RunDca(master, worker, dir, config, workers, slots, prefetch);
   const int64_t commits = std::max<int64_t>(1, run.commits);
   const int64_t attempts_batch = std::max<int64_t>(1, run.games / commits);
   const int64_t jobs_batch = std::max<int64_t>(1, run.games / std::max<int64_t>(1, run.tests));
   std::cerr << "zeromq floor: " << run.games << " x (" << run.job_bytes << " B out, "
             << run.result_bytes << " B back) ...\n";
-  const FloorResult zmq = ZmqFloor(run.games, workers, slots, run.job_bytes, run.result_bytes);
+  const FloorResult zmq =
+      ZmqFloor(run.games, workers, slots + prefetch, run.job_bytes, run.result_bytes);
   std::cerr << "sqlite floor: " << run.games << " games, jobs in batches of " << jobs_batch
             << ", attempts in batches of " << attempts_batch << " ...\n";
   const FloorResult sql = SqliteFloor((fs::path(dir) / "floor.db").string(), run.games, jobs_batch,
@@ -216,6 +231,7 @@ int Main(int argc, char** argv) {
         {"machine", machine},
         {"workers", workers},
         {"slots", slots},
+        {"prefetch", prefetch},
         {"games", run.games},
         {"tests", run.tests},
         {"commits", run.commits},

@@ -51,6 +51,12 @@ int main(int argc, char** argv) {
                  "cores the CPUs this process may use and cores_per_game from the run's "
                  "runner, 1.0 for the surrogate)")
       ->check(CLI::Range(1, 100000));
+  app.add_option("--prefetch", options.prefetch,
+                 "jobs to hold queued beyond the slots, so a slot starts its next game without "
+                 "waiting for the master (for games much shorter than a round trip; a queued "
+                 "job waits for a slot of this worker even if others are free)")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
   app.add_option("--name", options.name, "name in the master's logs (default: host:pid)");
   app.add_option("--keys", keys,
                  "CURVE key directory (worker.public, worker.secret, master.public) from "

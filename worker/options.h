@@ -16,6 +16,7 @@ enum class OnTerm {
 struct WorkerOptions {
   std::string endpoint;                       // the master's ROUTER, e.g. tcp://node1:5555
   std::optional<int> slots;                   // unset: DefaultSlots(cores_per_game)
+  int prefetch = 0;                           // jobs asked for beyond the slots (ready.prefetch)
   std::string name;                           // empty: "host:pid"
   std::optional<std::filesystem::path> keys;  // CURVE key directory; unset: plain TCP
   OnTerm on_term = OnTerm::kFinish;

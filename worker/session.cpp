@@ -273,7 +273,7 @@ void Session::OnJob(const wire::Job& job) {
     return j.second.connection == connections_;
   });
   if (leased_here >= credit_) {
-    spdlog::warn("job {} is beyond the {} slots announced to the master; it waits for a slot",
+    spdlog::warn("job {} is beyond the credit of {} announced to the master; it waits for a slot",
                  job.job, credit_);
   }
   in_pool_[key] = InPool{connections_, runs_};
@@ -332,9 +332,11 @@ void Session::TopUpCredit() {
     return j.second.connection != connections_;
   });
   const int free_slots = slots_ - static_cast<int>(earlier);
-  if (free_slots > credit_) {
-    credit_ = free_slots;
-    Send(wire::Ready{credit_});
+  // Prefetched jobs wait in the pool's queue, so a slot that ends a game takes the next one at
+  // once instead of sleeping until the master's answer to its result arrives.
+  if (free_slots > 0 && free_slots + options_.prefetch > credit_) {
+    credit_ = free_slots + options_.prefetch;
+    Send(wire::Ready{free_slots, options_.prefetch});
   }
 }
 

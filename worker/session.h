@@ -96,7 +96,7 @@ class Session {
   int runs_ = 0;  // numbers the runs served, for InPool::run
 
   int slots_ = 0;
-  int credit_ = 0;  // slots announced (ready) on the current connection
+  int credit_ = 0;  // slots + prefetch announced (ready) on the current connection
   std::map<JobKey, InPool> in_pool_;
   std::map<JobKey, wire::Result> unacknowledged_;
 

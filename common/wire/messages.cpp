@@ -98,7 +98,13 @@ struct EncodeVisitor {
             {"runner", m.runner}, {"heartbeat_ms", m.heartbeat_ms}, {"liveness", m.liveness}};
   }
   json operator()(const Refuse& m) const { return {{"type", "refuse"}, {"reason", m.reason}}; }
-  json operator()(const Ready& m) const { return {{"type", "ready"}, {"slots", m.slots}}; }
+  json operator()(const Ready& m) const {
+    json j = {{"type", "ready"}, {"slots", m.slots}};
+    if (m.prefetch > 0) {
+      j["prefetch"] = m.prefetch;  // absent for 0: what a worker before prefetch sent
+    }
+    return j;
+  }
   json operator()(const Job& m) const {
     return {{"type", "job"},
             {"job", m.job},
@@ -166,7 +172,8 @@ Message DecodeObject(const json& j) {
     return Refuse{r.String("reason")};
   }
   if (type == "ready") {
-    return Ready{r.SmallInt("slots", 1, 100000)};
+    return Ready{r.SmallInt("slots", 1, 100000),
+                 r.Has("prefetch") ? r.SmallInt("prefetch", 0, 100000) : 0};
   }
   if (type == "job") {
     Job m;

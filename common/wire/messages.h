@@ -48,10 +48,13 @@ struct Refuse {
   std::string reason;
 };
 
-// Worker -> master, after a welcome: the games it can run at once (its credit). The master
-// never leases it more jobs than that; each result gives one back.
+// Worker -> master, after a welcome: the games it can run at once, and how many jobs more it
+// wants queued behind them (prefetch, so a slot that ends a game starts the next without a
+// round trip to the master). Its credit is slots + prefetch: the master never leases it more
+// jobs than that; each result gives one back. `prefetch` is left out of the frame when 0.
 struct Ready {
   int slots = 0;
+  int prefetch = 0;
 };
 
 // Master -> worker: play this game. `attempt` counts leases of the job, from 1.

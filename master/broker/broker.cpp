@@ -16,13 +16,16 @@ struct Broker::Session {
   std::string name;  // hello.worker
   std::string host;
   int64_t pid = 0;
-  int slots = 0;  // 0 until ready
+  int slots = 0;     // 0 until ready
+  int prefetch = 0;  // jobs it wants queued behind its slots (ready.prefetch)
   bool leaving = false;
   std::set<int64_t> leased;
   Clock::time_point last_heard;
   Clock::time_point last_sent;
 
-  int credit() const { return leaving ? 0 : std::max(0, slots - static_cast<int>(leased.size())); }
+  int credit() const {
+    return leaving ? 0 : std::max(0, slots + prefetch - static_cast<int>(leased.size()));
+  }
   std::string Describe() const { return name + " (" + host + ":" + std::to_string(pid) + ")"; }
 };
 
@@ -204,7 +207,9 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
 
 void Broker::OnReady(Session& session, const wire::Ready& ready) {
   session.slots = ready.slots;
-  spdlog::info("worker {} offers {} slots", session.Describe(), ready.slots);
+  session.prefetch = ready.prefetch;
+  spdlog::info("worker {} offers {} slots{}", session.Describe(), ready.slots,
+               ready.prefetch > 0 ? fmt::format(" and {} jobs of prefetch", ready.prefetch) : "");
 }
 
 void Broker::OnResult(Session& session, const wire::Result& result) {

@@ -298,11 +298,11 @@ class ScriptedWorker {
     return failures;
   }
 
-  // Takes `slots` games and then falls silent, as a worker stopped by SIGSTOP does: no result,
-  // no heartbeat. Returns the jobs it holds.
-  std::vector<wire::Job> TakeJobsAndFallSilent(int slots) {
+  // Takes `slots` + `prefetch` games and then falls silent, as a worker stopped by SIGSTOP does:
+  // no result, no heartbeat. Returns the jobs it holds.
+  std::vector<wire::Job> TakeJobsAndFallSilent(int slots, int prefetch = 0) {
     std::vector<wire::Job> held;
-    while (static_cast<int>(held.size()) < slots) {
+    while (static_cast<int>(held.size()) < slots + prefetch) {
       zmq::message_t frame;
       if (!socket_.recv(frame)) {
         Send(wire::Heartbeat{});
@@ -310,7 +310,7 @@ class ScriptedWorker {
       }
       const wire::Message message = wire::Decode(frame.to_string_view());
       if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
-        Welcomed(*welcome, slots);
+        Welcomed(*welcome, slots, prefetch);
       } else if (const auto* job = std::get_if<wire::Job>(&message)) {
         held.push_back(*job);
       }
@@ -329,10 +329,10 @@ class ScriptedWorker {
 
  private:
   // Plays the run's games from here on, and says how many it takes at once.
-  void Welcomed(const wire::Welcome& welcome, int slots) {
+  void Welcomed(const wire::Welcome& welcome, int slots, int prefetch = 0) {
     config_ = std::make_unique<Config>(ParseConfig(welcome.runner["config"], "."));
     model_ = std::make_unique<SurrogateModel>(config_->surrogate, config_->opponents);
-    Send(wire::Ready{slots});
+    Send(wire::Ready{slots, prefetch});
   }
 
   void Send(const wire::Message& message) {
@@ -361,6 +361,19 @@ TEST(Distributed, AStoppedWorkerLosesItsLeasesAndItsLateResultsAreDropped) {
     EXPECT_TRUE(run.LogSays(fmt::format("dropped a late result of job {} from scripted", job.job)))
         << run.log();
   }
+}
+
+TEST(Distributed, APrefetchingWorkerIsLeasedItsSlotsAndPrefetchAndNoMore) {
+  BoundRun run(0.02);
+  ScriptedWorker stopped(run.port(), [](const wire::Job&) { return false; });
+  const std::vector<wire::Job> held = stopped.TakeJobsAndFallSilent(1, 2);
+  EXPECT_EQ(held.size(), 3u);
+  ASSERT_TRUE(run.WaitForLog("offers 1 slots and 2 jobs of prefetch")) << run.log();
+  // What the master re-queues when the worker goes silent is everything it had leased to it.
+  ASSERT_TRUE(run.WaitForLog("silent for more than")) << run.log();
+  EXPECT_TRUE(run.LogSays("re-queueing its 3 games")) << run.log();
+  auto steady = run.Worker("steady", 2, {"--prefetch", "2"});
+  run.ExpectTheInProcessResult();
 }
 
 TEST(Distributed, AJobFailingMaxAttemptsStopsTheRunWithItsReasons) {

@@ -18,6 +18,7 @@ TEST(Wire, RoundTripsEveryMessage) {
       Welcome{1, "demo", {{"kind", "surrogate"}}, 1000, 5},
       Refuse{"worker speaks protocol 2, this master speaks protocol 1"},
       Ready{4},
+      Ready{4, 8},
       Job{42, 2, match},
       Result{42, 2, GameOutcome{1, 4, 61.5}, std::nullopt},
       Result{43, 1, std::nullopt, Failure{"timeout", "no end after 900 s"}},
@@ -57,6 +58,15 @@ TEST(Wire, TheDirectJobEncoderWritesWhatTheJsonTreeWould) {
   EXPECT_EQ(Encode(Job{5, 1, match}), EncodeAsJson(Job{5, 1, match}));
 }
 
+TEST(Wire, ReadyCarriesPrefetchOnlyWhenThereIsOne) {
+  // A worker without prefetch sends what workers before it did, and their frames mean 0.
+  EXPECT_EQ(Encode(Ready{4}), R"({"slots":4,"type":"ready"})");
+  EXPECT_EQ(std::get<Ready>(Decode(R"({"type": "ready", "slots": 4})")).prefetch, 0);
+  const Ready ready = std::get<Ready>(Decode(Encode(Ready{4, 12})));
+  EXPECT_EQ(ready.slots, 4);
+  EXPECT_EQ(ready.prefetch, 12);
+}
+
 void ExpectError(const std::string& frame, const std::string& fragment) {
   try {
     Decode(frame);
@@ -74,6 +84,9 @@ TEST(Wire, RejectsMalformedMessagesWithTheField) {
   ExpectError(R"({"type": "ready"})", "ready.slots: missing");
   ExpectError(R"({"type": "ready", "slots": "4"})", "ready.slots: expected an integer");
   ExpectError(R"({"type": "ready", "slots": 0})", "ready.slots: out of range");
+  ExpectError(R"({"type": "ready", "slots": 1, "prefetch": -1})", "ready.prefetch: out of range");
+  ExpectError(R"({"type": "ready", "slots": 1, "prefetch": "2"})",
+              "ready.prefetch: expected an integer");
   ExpectError(R"({"type": "result", "job": 1, "attempt": 1})", "exactly one of");
   ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "outcome": {"goals_for": -1,
               "goals_against": 0, "duration_s": 1}})",

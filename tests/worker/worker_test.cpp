@@ -318,6 +318,31 @@ TEST_F(WorkerTest, RunsNoMoreGamesAtOnceThanSlotsAndLosesNone) {
   EXPECT_GE(std::chrono::steady_clock::now() - start, milliseconds(850));
 }
 
+TEST_F(WorkerTest, PrefetchAsksForJobsBeyondTheSlotsAndPlaysThemInTurn) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "2", "--prefetch", "3"});
+  const FromWorker hello = master.Expect("hello", kWait);
+  master.Send(hello.id, Welcome(50, 0.2));
+  const wire::Ready ready = std::get<wire::Ready>(master.Expect("ready", kWait).message);
+  EXPECT_EQ(ready.slots, 2);
+  EXPECT_EQ(ready.prefetch, 3);
+  master.KeepAlive(hello.id);
+  // The whole credit at once: two games start, three wait in the queue for a slot.
+  std::map<int64_t, wire::Job> jobs;
+  for (int i = 0; i < 5; ++i) {
+    jobs[20 + i] = Job(20 + i, i);
+    master.Send(hello.id, jobs[20 + i]);
+  }
+  for (int i = 0; i < 5; ++i) {
+    const wire::Result result = ExpectResult(master);
+    ASSERT_TRUE(jobs.contains(result.job)) << "job " << result.job << " twice or unknown";
+    ExpectPlayed(result, jobs[result.job], 0.2);
+    jobs.erase(result.job);
+  }
+  // Jobs within the credit are expected, so the worker does not warn about them.
+  EXPECT_EQ(worker_->Log().find("beyond the credit"), std::string::npos) << worker_->Log();
+}
+
 TEST_F(WorkerTest, DropsMalformedAndUnexpectedMessagesAndGoesOn) {
   FakeMaster master;
   StartWorker(master.endpoint(), {"--slots", "1"});
