@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cerrno>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <spdlog/spdlog.h>
 
 namespace dca {
@@ -12,18 +16,21 @@ struct Broker::Session {
   std::string name;  // hello.worker
   std::string host;
   int64_t pid = 0;
-  int slots = 0;  // 0 until ready
+  int slots = 0;     // 0 until ready
+  int prefetch = 0;  // jobs it wants queued behind its slots (ready.prefetch)
   bool leaving = false;
   std::set<int64_t> leased;
   Clock::time_point last_heard;
   Clock::time_point last_sent;
 
-  int credit() const { return leaving ? 0 : std::max(0, slots - static_cast<int>(leased.size())); }
+  int credit() const {
+    return leaving ? 0 : std::max(0, slots + prefetch - static_cast<int>(leased.size()));
+  }
   std::string Describe() const { return name + " (" + host + ":" + std::to_string(pid) + ")"; }
 };
 
 struct Broker::OpenJob {
-  JobRecord record;
+  JobRecord& record;        // in records_, which does not change size during a Play
   std::string leased_peer;  // the connection holding the current lease, if any
 };
 
@@ -31,6 +38,17 @@ namespace {
 
 std::string RoutingIdOf(const zmq::message_t& message) {
   return message.to_string();
+}
+
+// Gives the memory of finished tests back to the system. A test's jobs are tens of megabytes of
+// small blocks freed at its end, and ZeroMQ's I/O thread allocates messages in its own arena
+// that the main thread frees; glibc keeps such freed pages resident, so RSS would follow the
+// highest the heap has ever been rather than what it holds. Once per test at most, so its cost
+// (a walk of the free lists) is nothing next to the test's games.
+void ReleaseFreedMemory() {
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
 }
 
 }  // namespace
@@ -189,7 +207,9 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
 
 void Broker::OnReady(Session& session, const wire::Ready& ready) {
   session.slots = ready.slots;
-  spdlog::info("worker {} offers {} slots", session.Describe(), ready.slots);
+  session.prefetch = ready.prefetch;
+  spdlog::info("worker {} offers {} slots{}", session.Describe(), ready.slots,
+               ready.prefetch > 0 ? fmt::format(" and {} jobs of prefetch", ready.prefetch) : "");
 }
 
 void Broker::OnResult(Session& session, const wire::Result& result) {
@@ -408,18 +428,25 @@ std::vector<JobRecord> Broker::Play(
     std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
     const std::function<void(const BrokerStats&, int64_t, int64_t)>& progress) {
   AccountSlots();
+  // The previous test's jobs are gone by now (the caller pooled and dropped them). A
+  // sequential search plays many small stages, so at most every 10 s.
+  if (Clock::now() - last_trim_ >= std::chrono::seconds(10)) {
+    ReleaseFreedMemory();
+    last_trim_ = Clock::now();
+  }
   jobs_.clear();
   queue_.clear();
   open_ = 0;
-  for (JobRecord& record : jobs) {
-    const int64_t id = record.id;
+  records_ = std::move(jobs);
+  jobs_.reserve(records_.size());
+  for (JobRecord& record : records_) {
     if (record.state == "queued") {
       ++open_;
-      queue_.push_back(id);
+      queue_.push_back(record.id);
     }
-    jobs_.emplace(id, OpenJob{std::move(record), ""});
+    jobs_.emplace(record.id, OpenJob{record, ""});
   }
-  const int64_t total = static_cast<int64_t>(jobs.size());
+  const int64_t total = static_cast<int64_t>(records_.size());
   Clock::time_point last_progress = Clock::now();
   Clock::time_point last_waiting = Clock::now();
   const auto tick = std::chrono::milliseconds(std::clamp(options_.heartbeat_ms / 4, 1, 50));
@@ -455,18 +482,17 @@ std::vector<JobRecord> Broker::Play(
   AccountSlots();
   UpdateStats();
 
-  std::vector<JobRecord> finished;
   std::string failures;
-  for (JobRecord& original : jobs) {
-    JobRecord& record = jobs_.at(original.id).record;
+  for (const JobRecord& record : records_) {
     if (record.state == "failed") {
       failures += "\n  job " + std::to_string(record.id) + " (opponent " +
                   std::to_string(record.match.opponent) + ", game " +
                   std::to_string(record.match.game_index) + ")";
     }
-    finished.push_back(std::move(record));
   }
   jobs_.clear();
+  std::vector<JobRecord> finished = std::move(records_);
+  records_.clear();  // a moved-from vector is valid but unspecified
   if (!failures.empty() && !options_.allow_failed_games) {
     throw BrokerError("games failed " + std::to_string(options_.max_attempts) +
                       " times each (see `dca-master` log and the attempts table):" + failures +
