@@ -3,8 +3,8 @@
 # tables, CSV and JSON in OUT (default bench-results/). Build first (scripts/build.sh, or cmake
 # and make with DCA_BUILD_BENCH=ON, the default).
 #
-#   bench/run.sh [OUT]            all four: throughput, scale, worker overhead, search
-#   BENCH_ONLY=scale bench/run.sh  one of them (throughput, scale, worker, search)
+#   bench/run.sh [OUT]            all five: throughput, scale, worker overhead, search, utilisation
+#   BENCH_ONLY=scale bench/run.sh  one of them (throughput, scale, worker, search, utilisation)
 #   BENCH_BUILD=DIR                the build directory (default build/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,4 +29,8 @@ fi
 if [ -z "$only" ] || [ "$only" = search ]; then
   "$build/bench/dca-bench-search" --landscapes 20 --seed 1 --threads "$(nproc)" \
     --csv "$out/search.csv" --json "$out/search.json" | tee "$out/search.txt"
+fi
+if [ -z "$only" ] || [ "$only" = utilisation ]; then
+  "$build/bench/dca-bench-utilisation" --slots 100 --game-ms 20 \
+    --csv "$out/utilisation.csv" --json "$out/utilisation.json" | tee "$out/utilisation.txt"
 fi
