@@ -2,8 +2,11 @@
 // in few games where the difference is clear, never play beyond a test's game count, keep the
 // two tests of a comparison on the same game indices, and the whole search needs a fraction of
 // the paper's games.
+#include <cmath>
+
 #include <gtest/gtest.h>
 
+#include "common/sequential.h"
 #include "common/surrogate.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/search/dca_search.h"
@@ -124,6 +127,28 @@ TEST(CommonRandomNumbers, SeedsAreSharedByTestsUnlessTurnedOff) {
   config.common_random_numbers = false;
   EXPECT_NE(ShardTest(config, a)[2].seed, ShardTest(config, b)[2].seed);
   EXPECT_EQ(ShardTest(config, a)[2].seed, TestGameSeed(config.seed, 3, 0, 2));
+}
+
+// The score of a game index is the weighted goal difference over the pool; an index missing a
+// game (failed, with allow_failed_games) has none and is left out of paired differences.
+TEST(GamePool, ScoresEachGameIndexAndMarksTheIncompleteOnes) {
+  const Config config = StagedDemoConfig(1);  // weights 1.0, 0.6, 0.3
+  const EvaluationRequest request{2, config.initial, 2, 1, 10};
+  const std::vector<MatchJob> jobs = ShardTest(config, request);
+  ASSERT_EQ(jobs.size(), 6u);
+  GamePool pool(config, request);
+  for (const MatchJob& job : jobs) {
+    if (job.opponent == 2 && job.game_index == 11) {
+      continue;  // this game failed
+    }
+    pool.Add(job, {job.opponent, 0, 0.0});  // goal difference = the opponent's index
+  }
+  const Evaluation evaluation = pool.Finish();
+  ASSERT_EQ(evaluation.scores.size(), 2u);
+  EXPECT_DOUBLE_EQ(evaluation.scores[0], (0 * 1.0 + 1 * 0.6 + 2 * 0.3) / 1.9);
+  EXPECT_TRUE(std::isnan(evaluation.scores[1]));
+  EXPECT_EQ(PairedDifferences(evaluation.scores, {0.0, 0.0}).count(), 1);
+  EXPECT_EQ(evaluation.fitness.games, 5);
 }
 
 // A sequential phase names its best by its decisions (the last "*"), not by the highest mean,
