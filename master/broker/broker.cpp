@@ -413,7 +413,7 @@ void Broker::AccountSlots() {
   const Clock::time_point now = Clock::now();
   if (last_account_) {
     const double seconds = std::chrono::duration<double>(now - *last_account_).count();
-    if (seconds < 0.01) {
+    if (seconds < 0.001) {
       return;  // with 1,000 sessions a sample costs a walk over all of them
     }
     // The last sample holds until now.
@@ -427,7 +427,6 @@ void Broker::AccountSlots() {
 std::vector<JobRecord> Broker::Play(
     std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
     const std::function<void(const BrokerStats&, int64_t, int64_t)>& progress) {
-  AccountSlots();
   // The previous test's jobs are gone by now (the caller pooled and dropped them). A
   // sequential search plays many small stages, so at most every 10 s.
   if (Clock::now() - last_trim_ >= std::chrono::seconds(10)) {
@@ -450,6 +449,10 @@ std::vector<JobRecord> Broker::Play(
   Clock::time_point last_progress = Clock::now();
   Clock::time_point last_waiting = Clock::now();
   const auto tick = std::chrono::milliseconds(std::clamp(options_.heartbeat_ms / 4, 1, 50));
+  // Lease at once: idle slots would otherwise wait for the first poll's timeout, a cost that
+  // every stage of a sequential search pays.
+  Dispatch();
+  AccountSlots();  // closes the pause since the last test at the sample it left: idle
   while (open_ > 0) {
     if (stop.load()) {
       CommitIfDue(true);

@@ -68,8 +68,9 @@ struct BrokerStats {
   int slots = 0;            // their slots
   int busy = 0;             // leased jobs
   // Slot utilisation since the master started: slot-seconds available to the run and those
-  // spent on a leased job (sampled every 10 ms or so while the broker plays jobs; the pauses
-  // between tests, when the search decides, count as idle).
+  // spent on a leased job (sampled after each round of leases, at most every millisecond,
+  // while the broker plays jobs; the pauses between tests, when the search decides, count as
+  // idle).
   double slot_seconds = 0.0;
   double busy_slot_seconds = 0.0;
 };
