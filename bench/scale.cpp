@@ -305,8 +305,7 @@ int Main(int argc, char** argv) {
   }
 
   if (dir.empty()) {
-    std::string pattern = (fs::temp_directory_path() / "dca-bench-XXXXXX").string();
-    dir = mkdtemp(pattern.data());
+    dir = NewScratchDir();
   }
   fs::create_directories(dir);
   const fs::path d(dir);

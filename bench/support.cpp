@@ -10,7 +10,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -170,6 +173,16 @@ double Quantile(std::vector<double> values, double q) {
   std::sort(values.begin(), values.end());
   const auto rank = static_cast<size_t>(std::ceil(q * static_cast<double>(values.size())));
   return values[std::clamp<size_t>(rank, 1, values.size()) - 1];
+}
+
+std::string NewScratchDir() {
+  std::string pattern = (std::filesystem::temp_directory_path() / "dca-bench-XXXXXX").string();
+  if (mkdtemp(pattern.data()) == nullptr) {
+    throw std::runtime_error("cannot create a scratch directory under " +
+                             std::filesystem::temp_directory_path().string() + ": " +
+                             std::strerror(errno));
+  }
+  return pattern;
 }
 
 std::string ReadText(const std::string& path) {

@@ -65,6 +65,10 @@ int FreeTcpPort();
 // The q-quantile (0..1) of `values` by nearest rank; 0 when empty.
 double Quantile(std::vector<double> values, double q);
 
+// A new directory "dca-bench-XXXXXX" under the system's temporary directory; throws if it
+// cannot be made.
+std::string NewScratchDir();
+
 std::string ReadText(const std::string& path);
 void WriteText(const std::string& path, const std::string& text);
 // Machine facts for the report: nproc, load average, CPU model.

@@ -175,8 +175,7 @@ int Main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   if (dir.empty()) {
-    std::string pattern = (fs::temp_directory_path() / "dca-bench-XXXXXX").string();
-    dir = mkdtemp(pattern.data());
+    dir = NewScratchDir();
   }
   fs::create_directories(dir);
   nlohmann::json config = Scaled(nlohmann::json::parse(ReadText(config_file)), scale);

@@ -83,11 +83,7 @@ int Main(int argc, char** argv) {
     throw std::invalid_argument("--slots must be >= 1 and --game-ms > 0");
   }
 
-  std::string pattern = (fs::temp_directory_path() / "dca-bench-XXXXXX").string();
-  if (mkdtemp(pattern.data()) == nullptr) {
-    throw std::runtime_error("cannot create a scratch directory");
-  }
-  const fs::path dir = pattern;
+  const fs::path dir = NewScratchDir();
   const nlohmann::json config = nlohmann::json::parse(ReadText(config_file));
   const nlohmann::json machine = MachineFacts();
   std::cerr << "machine: " << machine.dump() << "\n";

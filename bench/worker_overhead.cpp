@@ -81,8 +81,7 @@ int Main(int argc, char** argv) {
     return 2;
   }
   if (dir.empty()) {
-    std::string pattern = (fs::temp_directory_path() / "dca-bench-XXXXXX").string();
-    dir = mkdtemp(pattern.data());
+    dir = NewScratchDir();
   }
   const fs::path d(dir);
   fs::create_directories(d);
