@@ -214,8 +214,16 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
   RunSummary summary;
   summary.already_finished = store.State() == "finished";
   if (summary.already_finished) {
+    // Its answer is in the file. Nothing is played again: real games would not come out the
+    // same, and a staged test's stages are not stored one by one to be replayed from.
     spdlog::info("this run is already finished ({} tests); nothing to do", stored_tests.size());
-  } else if (!stored_tests.empty()) {
+    if (const TestRecord* best = BestOfLatestPhase(stored_tests)) {
+      summary.best = *best;
+    }
+    summary.tests = static_cast<int>(stored_tests.size());
+    return summary;
+  }
+  if (!stored_tests.empty()) {
     spdlog::info("resuming: replaying {} stored tests", stored_tests.size());
   }
   StoringObserver observer(store, stored_tests.size(), stored_constraints.size());
@@ -234,8 +242,7 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
   if (options.in_process && config.evaluation_kind == "rcss") {
     throw std::runtime_error("--in-process: rcssserver games are played by workers only");
   }
-  const bool in_process =
-      options.in_process || config.evaluation_kind == "table" || summary.already_finished;
+  const bool in_process = options.in_process || config.evaluation_kind == "table";
   if (in_process) {
     if (config.evaluation_kind == "table") {
       TableEvaluator table(config.table_file);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "master/store/run_store.h"
 #include "tests/support/process.h"
 
 namespace dca {
@@ -126,6 +127,34 @@ TEST(Cli, ASecondRunOfAFinishedRunChangesNothing) {
   const CommandResult again = Master("run --config " + config + " --db " + db);
   EXPECT_EQ(again.exit_code, 0) << again.err;
   EXPECT_NE(again.out.find("already finished"), std::string::npos) << again.out;
+  EXPECT_EQ(Master("tests --db " + db + " --format csv").out, before);
+}
+
+// A finished run is never played again, so its stored results stand even where playing them
+// again would give others (real games are not reproducible; here a stored result is altered
+// to stand for that).
+TEST(Cli, AFinishedSequentialRunIsNotPlayedAgain) {
+  TempDir dir;
+  std::ifstream in(kSource + "/configs/demo.json");
+  nlohmann::json config = nlohmann::json::parse(in);
+  config["search"] = {{"phase1", {{"initial_games", 60}, {"games", 60}}},
+                      {"phase2", {{"reevaluate_games", 60}, {"games", 60}, {"tests", 2}}},
+                      {"sequential", {{"enabled", true}, {"first_stage", 20}, {"stage", 20}}}};
+  const std::string config_file = dir.File("config.json");
+  WriteFile(config_file, config.dump(2));
+  const std::string db = dir.File("run.db");
+  ASSERT_EQ(Master("run --in-process --config " + config_file + " --db " + db).exit_code, 0);
+  {
+    RunStore store = RunStore::Open(db, RunStore::Mode::kReadWrite);
+    TestRecord last = store.LoadTests().back();
+    ASSERT_FALSE(last.stopped.empty());
+    last.fitness.goal_diff += 1.0;  // what another play of its games might have given
+    store.SaveTest(last);
+  }
+  const std::string before = Master("tests --db " + db + " --format csv").out;
+  const CommandResult again = Master("run --in-process --config " + config_file + " --db " + db);
+  EXPECT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.out.find("run already finished"), std::string::npos) << again.out;
   EXPECT_EQ(Master("tests --db " + db + " --format csv").out, before);
 }
 
