@@ -88,7 +88,7 @@ bool Judge::SettledAbove(int a, int b, double threshold, const std::string& abov
            {std::tuple{a, played_a, is_above ? above : below},
             std::tuple{b, played_b, "compared by " + std::to_string(a)}}) {
         TestRecord record = ledger_.Test(test);
-        if (played || record.stopped == "first stage") {
+        if (played || record.stopped == TestLedger::kFirstStage) {
           record.stopped = why + how;
           ledger_.Annotate(record);
         }

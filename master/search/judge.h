@@ -21,6 +21,9 @@ class Judge {
   Judge(SequentialConfig sequential, double threshold_se, TestLedger& ledger)
       : sequential_(sequential), threshold_se_(threshold_se), ledger_(ledger) {}
 
+  // Whether decisions play stages (sequential stopping) or read the tests' fixed samples.
+  bool sequential() const { return sequential_.enabled; }
+
   enum class Step { kDrop, kRise, kFlat };
   // The scan's step from test `before` to test `after`, the next rank: does f fall or rise?
   Step Compare(int before, int after);

@@ -25,7 +25,7 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
   Evaluation evaluation = evaluator_.Evaluate({state.record.index, design, first, phase, 0});
   state.record.fitness = evaluation.fitness;
   if (first_stage_) {
-    state.record.stopped = "first stage";
+    state.record.stopped = kFirstStage;
   }
   state.opponents = std::move(evaluation.opponents);
   state.scores = std::move(evaluation.scores);

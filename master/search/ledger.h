@@ -15,6 +15,9 @@ namespace dca {
 
 class TestLedger {
  public:
+  // The `stopped` of a staged test that no decision has played on yet.
+  static constexpr const char* kFirstStage = "first stage";
+
   // With `first_stage` (sequential stopping), a new test plays only that many of the games it
   // asks for; Extend plays the rest when a decision needs them, and pools them with the
   // opponents' `weights`. Without, it plays them all.

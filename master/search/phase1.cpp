@@ -87,7 +87,7 @@ class Phase1 {
                          "insert " + std::to_string(e) + " at rank " + std::to_string(rank));
     // With fixed samples "*" marks a new highest fitness, which the scan then takes as X; a
     // sequential test is marked when a decision settles it as the new X (NewBest).
-    if (test.stopped.empty() && test.fitness.BetterThan(best_so_far_)) {
+    if (!judge_.sequential() && test.fitness.BetterThan(best_so_far_)) {
       test.mark = "*";
       best_so_far_ = test.fitness;
     }
@@ -96,8 +96,8 @@ class Phase1 {
   }
 
   void NewBest(int index) {
-    TestRecord record = ledger_.Test(index);
-    if (!record.stopped.empty()) {
+    if (judge_.sequential()) {
+      TestRecord record = ledger_.Test(index);
       record.mark = "*";
       ledger_.Annotate(record);
     }

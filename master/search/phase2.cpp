@@ -39,7 +39,7 @@ TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1
     const bool accepted = judge.Accepts(index, current, t, u, &p);
     // With fixed samples "*" is an accepted improvement on X, and the best is the highest
     // fitness; a sequential phase marks "*" only what its decisions settle as the new best.
-    const bool sequential = !ledger.Test(index).stopped.empty();
+    const bool sequential = judge.sequential();
     const bool new_best = sequential
                               ? accepted && judge.Beats(index, best)
                               : ledger.Test(index).fitness.BetterThan(ledger.Test(best).fitness);
