@@ -130,10 +130,23 @@ struct EncodeVisitor {
   json operator()(const Heartbeat&) const { return {{"type", "heartbeat"}}; }
   json operator()(const Stop& m) const { return {{"type", "stop"}, {"reason", m.reason}}; }
   json operator()(const Bye&) const { return {{"type", "bye"}}; }
+  json operator()(const Cancel& m) const { return {{"type", "cancel"}, {"jobs", m.jobs}}; }
 };
 
 constexpr int64_t kMaxId = std::numeric_limits<int64_t>::max();
 constexpr int kMaxDepth = 64;
+
+// The "jobs" array of an ack or a cancel; `field` names it in errors.
+std::vector<int64_t> JobIds(const Reader& r, const char* field) {
+  std::vector<int64_t> ids;
+  for (const json& id : r.Array("jobs")) {
+    if (!id.is_number_integer() || id.get<int64_t>() < 0) {
+      throw WireError(std::string(field) + ": expected job ids");
+    }
+    ids.push_back(id.get<int64_t>());
+  }
+  return ids;
+}
 
 Message DecodeObject(const json& j) {
   if (!j.is_object()) {
@@ -226,14 +239,10 @@ Message DecodeObject(const json& j) {
     return m;
   }
   if (type == "ack") {
-    Ack m;
-    for (const json& id : r.Array("jobs")) {
-      if (!id.is_number_integer() || id.get<int64_t>() < 0) {
-        throw WireError("ack.jobs: expected job ids");
-      }
-      m.jobs.push_back(id.get<int64_t>());
-    }
-    return m;
+    return Ack{JobIds(r, "ack.jobs")};
+  }
+  if (type == "cancel") {
+    return Cancel{JobIds(r, "cancel.jobs")};
   }
   if (type == "heartbeat") {
     return Heartbeat{};
@@ -329,8 +338,9 @@ Message Decode(std::string_view frame) {
 }
 
 std::string_view TypeName(const Message& message) {
-  static constexpr std::string_view kNames[] = {"hello",  "welcome", "refuse",    "ready", "job",
-                                                "result", "ack",     "heartbeat", "stop",  "bye"};
+  static constexpr std::string_view kNames[] = {"hello", "welcome", "refuse", "ready",
+                                                "job",   "result",  "ack",    "heartbeat",
+                                                "stop",  "bye",     "cancel"};
   return kNames[message.index()];
 }
 

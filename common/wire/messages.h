@@ -96,7 +96,16 @@ struct Stop {
 // follow.
 struct Bye {};
 
-using Message = std::variant<Hello, Welcome, Refuse, Ready, Job, Result, Ack, Heartbeat, Stop, Bye>;
+// Master -> worker: these leases are no longer wanted (speculative games the search did not
+// ask for). The worker ends each one it still holds, queued or running (every process of the
+// game gone), and reports it as a failure of kind "cancelled"; it ignores ids it has already
+// reported. The cancelled game costs its slot nothing more.
+struct Cancel {
+  std::vector<int64_t> jobs;
+};
+
+using Message =
+    std::variant<Hello, Welcome, Refuse, Ready, Job, Result, Ack, Heartbeat, Stop, Bye, Cancel>;
 
 std::string Encode(const Message& message);
 // The same bytes through a JSON tree for every type, the reference Encode's direct writers are

@@ -25,7 +25,8 @@ TEST(Wire, RoundTripsEveryMessage) {
       Ack{{42, 43}},
       Heartbeat{},
       Stop{"the search is finished"},
-      Bye{}};
+      Bye{},
+      Cancel{{7, 9}}};
   for (const Message& m : messages) {
     const std::string frame = Encode(m);
     const Message back = Decode(frame);
@@ -78,6 +79,8 @@ void ExpectError(const std::string& frame, const std::string& fragment) {
 
 TEST(Wire, RejectsMalformedMessagesWithTheField) {
   ExpectError("not json", "not JSON");
+  ExpectError(R"({"type": "cancel", "jobs": [3, -1]})", "cancel.jobs: expected job ids");
+  ExpectError(R"({"type": "cancel"})", "jobs");
   ExpectError("[1,2]", "expected a JSON object");
   ExpectError(R"({"x": 1})", "\"type\"");
   ExpectError(R"({"type": "launch"})", "unknown type");
