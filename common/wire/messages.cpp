@@ -1,6 +1,8 @@
 #include "common/wire/messages.h"
 
+#include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <limits>
 
 namespace dca::wire {
@@ -304,11 +306,64 @@ std::string EncodeJob(const Job& m) {
   return out;
 }
 
+// A result with an outcome, written directly like the job: the worker sends one per game. The
+// duration is formatted by the function nlohmann's dump uses for every double, so the bytes are
+// the tree's (a non-finite one, which the tree writes as null, never comes here).
+std::string EncodeOutcomeResult(const Result& m) {
+  std::string out;
+  out.reserve(112);
+  out += "{\"attempt\":";
+  AppendInt(out, m.attempt);
+  out += ",\"job\":";
+  AppendInt(out, m.job);
+  out += ",\"outcome\":{\"duration_s\":";
+  char number[64];
+  out.append(number,
+             nlohmann::detail::to_chars(number, number + sizeof number, m.outcome->duration_s));
+  out += ",\"goals_against\":";
+  AppendInt(out, m.outcome->goals_against);
+  out += ",\"goals_for\":";
+  AppendInt(out, m.outcome->goals_for);
+  out += "},\"type\":\"result\"}";
+  return out;
+}
+
+// An ack or a cancel: {"jobs":[...],"type":"..."}, sent once per commit to each worker.
+std::string EncodeJobIds(const std::vector<int64_t>& jobs, std::string_view type) {
+  std::string out;
+  out.reserve(32 + 8 * jobs.size());
+  out += "{\"jobs\":[";
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    if (i > 0) {
+      out += ',';
+    }
+    AppendInt(out, jobs[i]);
+  }
+  out += "],\"type\":\"";
+  out += type;
+  out += "\"}";
+  return out;
+}
+
 }  // namespace
 
 std::string Encode(const Message& message) {
   if (const auto* job = std::get_if<Job>(&message)) {
     return EncodeJob(*job);
+  }
+  if (const auto* result = std::get_if<Result>(&message);
+      result != nullptr && result->outcome && !result->failure &&
+      std::isfinite(result->outcome->duration_s)) {
+    return EncodeOutcomeResult(*result);
+  }
+  if (const auto* ack = std::get_if<Ack>(&message)) {
+    return EncodeJobIds(ack->jobs, "ack");
+  }
+  if (const auto* cancel = std::get_if<Cancel>(&message)) {
+    return EncodeJobIds(cancel->jobs, "cancel");
+  }
+  if (std::holds_alternative<Heartbeat>(message)) {
+    return R"({"type":"heartbeat"})";
   }
   return std::visit(EncodeVisitor{}, message).dump();
 }
@@ -317,7 +372,365 @@ std::string EncodeAsJson(const Message& message) {
   return std::visit(EncodeVisitor{}, message).dump();
 }
 
+namespace {
+
+// The frames the hot path carries (a result with an outcome, a job, an ack) read without a JSON
+// tree: the master decodes a result per game and the worker a job per game, and nlohmann's
+// parse (a std::map per object, a string per key) cost more than everything else of handling
+// them. The reader accepts only a plain subset of JSON: one object of known keys, each once,
+// with integers, numbers, arrays of integers, one nested outcome object and strings without
+// escapes, whitespace anywhere JSON allows it. Whatever it does not recognise, and every frame
+// that fails a check, is left to the tree (TryDecodeDirect returns false), so what a frame
+// decodes to and every error message stay the tree's; tests/unit/wire_test.cpp holds the two to
+// that on many frames.
+class DirectReader {
+ public:
+  explicit DirectReader(std::string_view frame)
+      : at_(frame.data()), end_(frame.data() + frame.size()) {}
+
+  void SkipSpace() {
+    while (at_ != end_ && (*at_ == ' ' || *at_ == '\n' || *at_ == '\r' || *at_ == '\t')) {
+      ++at_;
+    }
+  }
+  // Skips whitespace, then takes `c` if it comes next.
+  bool Take(char c) {
+    SkipSpace();
+    if (at_ != end_ && *at_ == c) {
+      ++at_;
+      return true;
+    }
+    return false;
+  }
+  bool AtEnd() {
+    SkipSpace();
+    return at_ == end_;
+  }
+  // A string without escapes, as its raw bytes (only ever compared with known ASCII names).
+  bool String(std::string_view& text) {
+    if (!Take('"')) {
+      return false;
+    }
+    const char* start = at_;
+    while (at_ != end_ && *at_ != '"') {
+      if (*at_ == '\\' || static_cast<unsigned char>(*at_) < 0x20) {
+        return false;
+      }
+      ++at_;
+    }
+    if (at_ == end_) {
+      return false;
+    }
+    text = std::string_view(start, static_cast<size_t>(at_ - start));
+    ++at_;
+    return true;
+  }
+  // An object key and its colon.
+  bool Key(std::string_view& key) { return String(key) && Take(':'); }
+  // A JSON integer, -?(0|[1-9][0-9]*), that fits an int64_t and ends where a value ends (a
+  // fraction or exponent makes it a float, which the tree rejects or converts).
+  bool Int(int64_t& value) {
+    SkipSpace();
+    const bool negative = at_ != end_ && *at_ == '-';
+    if (negative) {
+      ++at_;
+    }
+    uint64_t magnitude = 0;
+    if (!Digits(magnitude) || !AtValueEnd()) {
+      return false;
+    }
+    const uint64_t limit = negative ? uint64_t{1} << 63 : uint64_t{INT64_MAX};
+    if (magnitude > limit) {
+      return false;
+    }
+    value = negative ? static_cast<int64_t>(0 - magnitude) : static_cast<int64_t>(magnitude);
+    return true;
+  }
+  // A JSON integer without a sign that fits a uint64_t.
+  bool Unsigned(uint64_t& value) {
+    SkipSpace();
+    return Digits(value) && AtValueEnd();
+  }
+  // A JSON number: an integer as the tree converts it (to double from int64_t), a fraction or
+  // exponent through from_chars, which rounds correctly like the strtod nlohmann uses.
+  bool Number(double& value) {
+    SkipSpace();
+    const char* start = at_;
+    if (at_ != end_ && *at_ == '-') {
+      ++at_;
+    }
+    const char* integer_start = at_;
+    if (!SkipDigits() || (*integer_start == '0' && at_ - integer_start > 1)) {
+      return false;
+    }
+    bool is_float = false;
+    if (at_ != end_ && *at_ == '.') {
+      ++at_;
+      if (!SkipDigits()) {
+        return false;
+      }
+      is_float = true;
+    }
+    if (at_ != end_ && (*at_ == 'e' || *at_ == 'E')) {
+      ++at_;
+      if (at_ != end_ && (*at_ == '+' || *at_ == '-')) {
+        ++at_;
+      }
+      if (!SkipDigits()) {
+        return false;
+      }
+      is_float = true;
+    }
+    if (!AtValueEnd()) {
+      return false;
+    }
+    if (!is_float) {
+      at_ = start;
+      int64_t integer = 0;
+      if (!Int(integer)) {
+        return false;  // beyond int64_t: an unsigned or a float in the tree
+      }
+      value = static_cast<double>(integer);
+      return true;
+    }
+    const auto [end, ec] = std::from_chars(start, at_, value, std::chars_format::general);
+    return ec == std::errc() && end == at_ && std::isfinite(value);
+  }
+
+ private:
+  // Decimal digits without a leading zero (a lone 0 is fine), at most what a uint64_t holds.
+  bool Digits(uint64_t& value) {
+    const char* start = at_;
+    value = 0;
+    while (at_ != end_ && *at_ >= '0' && *at_ <= '9') {
+      const auto digit = static_cast<uint64_t>(*at_ - '0');
+      if (value > (UINT64_MAX - digit) / 10) {
+        return false;
+      }
+      value = value * 10 + digit;
+      ++at_;
+    }
+    return at_ != start && !(*start == '0' && at_ - start > 1);
+  }
+  bool SkipDigits() {
+    const char* start = at_;
+    while (at_ != end_ && *at_ >= '0' && *at_ <= '9') {
+      ++at_;
+    }
+    return at_ != start;
+  }
+  // What may follow a number in JSON: whitespace, a separator, the end of a container.
+  bool AtValueEnd() const {
+    if (at_ == end_) {
+      return true;
+    }
+    const char c = *at_;
+    return c == ',' || c == '}' || c == ']' || c == ' ' || c == '\n' || c == '\r' || c == '\t';
+  }
+
+  const char* at_;
+  const char* end_;
+};
+
+// The members the direct reader knows, as bits of a mask of those seen.
+enum Member : unsigned {
+  kType = 1u << 0,
+  kJob = 1u << 1,
+  kAttempt = 1u << 2,
+  kTest = 1u << 3,
+  kOpponent = 1u << 4,
+  kGame = 1u << 5,
+  kSeed = 1u << 6,
+  kSide = 1u << 7,
+  kDesign = 1u << 8,
+  kOutcome = 1u << 9,
+  kJobs = 1u << 10,
+};
+
+struct DirectFields {
+  unsigned seen = 0;
+  std::string_view type, side;
+  int64_t job = 0, attempt = 0, test = 0, opponent = 0, game = 0;
+  uint64_t seed = 0;
+  std::vector<int64_t> integers;  // design or jobs
+  int64_t goals_for = 0, goals_against = 0;
+  double duration_s = 0;
+};
+
+bool InRange(int64_t value, int64_t min, int64_t max) {
+  return value >= min && value <= max;
+}
+
+bool ReadIntegers(DirectReader& in, std::vector<int64_t>& values) {
+  if (!in.Take('[')) {
+    return false;
+  }
+  if (in.Take(']')) {
+    return true;
+  }
+  do {
+    int64_t value = 0;
+    if (!in.Int(value)) {
+      return false;
+    }
+    values.push_back(value);
+  } while (in.Take(','));
+  return in.Take(']');
+}
+
+bool ReadOutcome(DirectReader& in, DirectFields& f) {
+  if (!in.Take('{')) {
+    return false;
+  }
+  unsigned seen = 0;
+  do {
+    std::string_view key;
+    if (!in.Key(key)) {
+      return false;
+    }
+    unsigned bit = 0;
+    bool ok = false;
+    if (key == "goals_for") {
+      bit = 1;
+      ok = in.Int(f.goals_for);
+    } else if (key == "goals_against") {
+      bit = 2;
+      ok = in.Int(f.goals_against);
+    } else if (key == "duration_s") {
+      bit = 4;
+      ok = in.Number(f.duration_s);
+    }
+    if (!ok || (seen & bit) != 0) {
+      return false;
+    }
+    seen |= bit;
+  } while (in.Take(','));
+  return seen == 7 && in.Take('}');
+}
+
+bool ReadMember(DirectReader& in, std::string_view key, DirectFields& f) {
+  unsigned bit = 0;
+  bool ok = false;
+  if (key == "type") {
+    bit = kType;
+    ok = in.String(f.type);
+  } else if (key == "job") {
+    bit = kJob;
+    ok = in.Int(f.job);
+  } else if (key == "attempt") {
+    bit = kAttempt;
+    ok = in.Int(f.attempt);
+  } else if (key == "outcome") {
+    bit = kOutcome;
+    ok = ReadOutcome(in, f);
+  } else if (key == "test") {
+    bit = kTest;
+    ok = in.Int(f.test);
+  } else if (key == "opponent") {
+    bit = kOpponent;
+    ok = in.Int(f.opponent);
+  } else if (key == "game") {
+    bit = kGame;
+    ok = in.Int(f.game);
+  } else if (key == "seed") {
+    bit = kSeed;
+    ok = in.Unsigned(f.seed);
+  } else if (key == "side") {
+    bit = kSide;
+    ok = in.String(f.side);
+  } else if (key == "design" || key == "jobs") {
+    bit = key == "design" ? kDesign : kJobs;
+    ok = (f.seen & (kDesign | kJobs)) == 0 && ReadIntegers(in, f.integers);
+  }
+  if (!ok || (f.seen & bit) != 0) {
+    return false;  // an unknown key, a value out of the subset, or a key seen twice
+  }
+  f.seen |= bit;
+  return true;
+}
+
+constexpr int kMaxInt = std::numeric_limits<int>::max();
+
+bool TryDecodeDirect(std::string_view frame, Message& message) {
+  DirectReader in(frame);
+  DirectFields f;
+  if (!in.Take('{')) {
+    return false;
+  }
+  do {
+    std::string_view key;
+    if (!in.Key(key) || !ReadMember(in, key, f)) {
+      return false;
+    }
+  } while (in.Take(','));
+  if (!in.Take('}') || !in.AtEnd()) {
+    return false;
+  }
+  if (f.type == "result") {
+    if (f.seen != (kType | kJob | kAttempt | kOutcome) || !InRange(f.job, 0, kMaxId) ||
+        !InRange(f.attempt, 1, kMaxInt) || !InRange(f.goals_for, 0, 1000) ||
+        !InRange(f.goals_against, 0, 1000) || !(f.duration_s >= 0.0)) {
+      return false;
+    }
+    message = Result{
+        f.job, static_cast<int>(f.attempt),
+        GameOutcome{static_cast<int>(f.goals_for), static_cast<int>(f.goals_against), f.duration_s},
+        std::nullopt};
+    return true;
+  }
+  if (f.type == "job") {
+    if (f.seen != (kType | kJob | kAttempt | kTest | kOpponent | kGame | kSeed | kSide | kDesign) ||
+        !InRange(f.job, 0, kMaxId) || !InRange(f.attempt, 1, kMaxInt) ||
+        !InRange(f.test, 0, kMaxId) || !InRange(f.opponent, 0, kMaxInt) ||
+        !InRange(f.game, 0, kMaxInt) || (f.side != "left" && f.side != "right")) {
+      return false;
+    }
+    std::vector<Element> order;
+    order.reserve(f.integers.size());
+    for (const int64_t e : f.integers) {
+      if (!InRange(e, std::numeric_limits<Element>::min(), std::numeric_limits<Element>::max())) {
+        return false;
+      }
+      order.push_back(static_cast<Element>(e));
+    }
+    Job m;
+    m.job = f.job;
+    m.attempt = static_cast<int>(f.attempt);
+    m.match.test = f.test;
+    m.match.opponent = static_cast<int>(f.opponent);
+    m.match.game_index = static_cast<int>(f.game);
+    m.match.seed = f.seed;
+    m.match.side = f.side == "left" ? Side::kLeft : Side::kRight;
+    m.match.design = DesignPoint(std::move(order));
+    message = std::move(m);
+    return true;
+  }
+  if (f.type == "ack") {
+    if (f.seen != (kType | kJobs) ||
+        std::any_of(f.integers.begin(), f.integers.end(), [](int64_t id) { return id < 0; })) {
+      return false;
+    }
+    message = Ack{std::move(f.integers)};
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 Message Decode(std::string_view frame) {
+  try {
+    Message message;
+    if (TryDecodeDirect(frame, message)) {
+      return message;
+    }
+  } catch (const std::exception&) {
+    // Only allocation can fail here; the tree fails the same way, as a WireError.
+  }
+  return DecodeAsJson(frame);
+}
+
+Message DecodeAsJson(std::string_view frame) {
   try {
     // nlohmann parses iteratively but copies and dumps recursively, so a deeply nested value
     // (a welcome's "runner") would overflow the stack later. Real messages nest a few levels.

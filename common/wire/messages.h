@@ -115,6 +115,9 @@ std::string EncodeAsJson(const Message& message);
 // Throws WireError naming the field and what was expected ("job.seed: expected an unsigned
 // integer"). Never throws anything else, whatever the bytes.
 Message Decode(std::string_view frame);
+// The same through a JSON tree for every frame, the reference Decode's direct readers (of the
+// result, job and ack frames) are tested against: the same messages, the same errors.
+Message DecodeAsJson(std::string_view frame);
 
 // The "type" value of a message, e.g. "hello".
 std::string_view TypeName(const Message& message);

@@ -24,8 +24,25 @@ namespace {
 
 }  // namespace
 
+// What a decoder makes of the frame: the message as the JSON tree writes it, or the error.
+template <typename DecodeFunction>
+std::string Outcome(DecodeFunction decode, std::string_view frame) {
+  try {
+    return "ok " + dca::wire::EncodeAsJson(decode(frame));
+  } catch (const dca::wire::WireError& e) {
+    return std::string("error ") + e.what();
+  }
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view frame(reinterpret_cast<const char*>(data), size);
+  // Decode reads the hot frames (result, job, ack) directly and leaves everything else to the
+  // JSON tree (DecodeAsJson); the two must agree on every frame, message or error.
+  const std::string direct = Outcome(dca::wire::Decode, frame);
+  const std::string tree = Outcome(dca::wire::DecodeAsJson, frame);
+  if (direct != tree) {
+    RoundTripFailure(direct, tree, "the direct reader and the JSON tree disagree");
+  }
   dca::wire::Message message;
   try {
     message = dca::wire::Decode(frame);

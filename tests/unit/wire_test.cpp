@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <climits>
+#include <cmath>
+#include <limits>
+#include <random>
+
 namespace dca::wire {
 namespace {
 
@@ -121,6 +126,263 @@ TEST(Wire, RejectsDeepNestingAndOutOfRangeElements) {
   EXPECT_THROW(Decode(R"({"type": "job", "job": 1, "attempt": 1, "test": 0, "opponent": 0,
                "game": 0, "seed": 5, "side": "left", "design": [4294967298]})"),
                WireError);
+}
+
+}  // namespace
+}  // namespace dca::wire
+
+namespace dca::wire {
+namespace {
+
+// Doubles of every kind a duration could be written as: zeros, subnormals, integers, the
+// largest finite, and random ones over 40 orders of magnitude.
+std::vector<double> SomeDoubles() {
+  std::vector<double> values = {0.0,
+                                -0.0,
+                                0.1,
+                                61.5,
+                                1.0 / 3.0,
+                                1e15,
+                                1e16,
+                                123456789012345678.0,
+                                1e21,
+                                1e-5,
+                                5e-324,
+                                2.2250738585072014e-308,
+                                std::numeric_limits<double>::max()};
+  std::mt19937_64 random(8);
+  std::uniform_real_distribution<double> mantissa(0.0, 10.0);
+  for (int i = 0; i < 2000; ++i) {
+    values.push_back(mantissa(random) * std::pow(10.0, i % 40 - 20));
+  }
+  return values;
+}
+
+TEST(Wire, TheDirectEncodersWriteWhatTheJsonTreeWould) {
+  for (const double duration : SomeDoubles()) {
+    for (const Result& result :
+         {Result{0, 1, GameOutcome{0, 0, duration}, std::nullopt},
+          Result{INT64_MAX, INT_MAX, GameOutcome{1000, 7, duration}, std::nullopt},
+          Result{-3, -1, GameOutcome{-2, 3, -duration}, std::nullopt}}) {
+      EXPECT_EQ(Encode(result), EncodeAsJson(result)) << duration;
+    }
+  }
+  for (const double odd :
+       {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::quiet_NaN()}) {
+    const Result result{5, 1, GameOutcome{1, 2, odd}, std::nullopt};
+    EXPECT_EQ(Encode(result), EncodeAsJson(result));
+  }
+  const Result both{5, 1, GameOutcome{1, 2, 3.0}, Failure{"x", "y"}};
+  EXPECT_EQ(Encode(both), EncodeAsJson(both));
+  for (const std::vector<int64_t>& ids :
+       std::vector<std::vector<int64_t>>{{}, {0}, {1, 2, 3}, {INT64_MAX, -1, INT64_MIN, 657000}}) {
+    EXPECT_EQ(Encode(Ack{ids}), EncodeAsJson(Ack{ids}));
+    EXPECT_EQ(Encode(Cancel{ids}), EncodeAsJson(Cancel{ids}));
+  }
+  EXPECT_EQ(Encode(Heartbeat{}), EncodeAsJson(Heartbeat{}));
+}
+
+// What a decoder makes of a frame: the message as the tree writes it (every field, doubles to
+// the bit), or the error.
+template <typename DecodeFunction>
+std::string Outcome(DecodeFunction decode, const std::string& frame) {
+  try {
+    const Message message = decode(frame);
+    return std::string(TypeName(message)) + " " + EncodeAsJson(message);
+  } catch (const WireError& e) {
+    return std::string("error: ") + e.what();
+  }
+}
+
+void ExpectDecodersAgree(const std::string& frame) {
+  EXPECT_EQ(Outcome(Decode, frame), Outcome(DecodeAsJson, frame)) << "frame: " << frame;
+}
+
+// Frames of the hot path as the encoders write them.
+std::vector<std::string> CanonicalFrames() {
+  std::vector<std::string> frames;
+  std::mt19937_64 random(3);
+  const std::vector<double> durations = SomeDoubles();
+  for (size_t i = 0; i < durations.size(); i += 7) {
+    const int64_t id = static_cast<int64_t>(random() >> (i % 64));
+    frames.push_back(Encode(Result{id, static_cast<int>(random() % INT_MAX) + 1,
+                                   GameOutcome{static_cast<int>(random() % 1001),
+                                               static_cast<int>(random() % 1001), durations[i]},
+                                   std::nullopt}));
+  }
+  MatchJob match;
+  for (int i = 0; i < 200; ++i) {
+    match.test = static_cast<int64_t>(random() >> (i % 64));
+    match.opponent = static_cast<int>(random() % 4);
+    match.game_index = static_cast<int>(random() % INT_MAX);
+    match.seed = random() >> (i % 64);
+    match.side = i % 2 == 0 ? Side::kLeft : Side::kRight;
+    std::vector<Element> order;
+    for (int e = 0; e < i % 12; ++e) {
+      order.push_back(static_cast<Element>(static_cast<int64_t>(random() % 4294967296) - INT_MAX));
+    }
+    match.design = DesignPoint(order);
+    frames.push_back(Encode(Job{i * 1000003LL, i + 1, match}));
+    std::vector<int64_t> ids(static_cast<size_t>(i % 20));
+    for (int64_t& id : ids) {
+      id = static_cast<int64_t>(random() >> 1);
+    }
+    frames.push_back(Encode(Ack{ids}));
+  }
+  return frames;
+}
+
+TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnCanonicalFrames) {
+  for (const std::string& frame : CanonicalFrames()) {
+    ExpectDecodersAgree(frame);
+  }
+}
+
+TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnUnusualFrames) {
+  const std::string result = R"({"attempt":2,"job":42,"outcome":{"duration_s":61.5,)"
+                             R"("goals_against":4,"goals_for":1},"type":"result"})";
+  const std::vector<std::string> frames = {
+      result,
+      // Layout: whitespace, key order, a byte order mark, trailing bytes.
+      " \t\r\n" + result + " \n",
+      R"({ "type" : "result" , "outcome" : { "goals_for" : 1 , "goals_against" : 4 ,
+          "duration_s" : 61.5 } , "job" : 42 , "attempt" : 2 })",
+      "\xEF\xBB\xBF" + result,
+      result + "x",
+      result + "{}",
+      result + std::string(1, '\0'),
+      // Numbers: every JSON form, and forms JSON does not have.
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":61}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":-0}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":-0.0}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":6.15E+1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":615e-1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1e400}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1e-400}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":4.9e-324}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":18446744073709551615}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":123456789012345678901234567890}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":0.10000000000000000555111512312578270211815834045410156250000001}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":-1.5}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":.5}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":5.}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":05}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":+5}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1e}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":NaN}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":"1"}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1.0,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1e0,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":-0,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1001,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":01,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":-1,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":9223372036854775807,"attempt":2147483647,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":9223372036854775808,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":99999999999999999999999,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2147483648,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":0,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":true,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":null,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      // Members: missing, extra, repeated, escaped, of another type, nested.
+      R"({"type":"result","job":42,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1,"x":2}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_for":2,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"job":43,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1},"extra":[1,{"a":null}]})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1},"failure":{"kind":"x","detail":""}})",
+      R"({"type":"result","job":42,"attempt":2,"failure":{"kind":"timeout","detail":"no end"}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":[1,4,1]})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1})",
+      R"({"type":"res\u0075lt","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"\u0074ype":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"Result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":5,"job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","type":"job","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1},})",
+      R"({"type":"result","job":42,"attempt":2,,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result" "job":42})",
+      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}}})",
+      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"outcome\":{\"goals_for\":1,\"goals_"
+      "against\":4,\"duration_s\":1},\"x\":\"\x01\"}",
+      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"outcome\":{\"goals_for\":1,\"goals_"
+      "against\":4,\"duration_s\":1},\"x\":\"\xff\"}",
+      R"({})",
+      R"([])",
+      "",
+      // Jobs and acks.
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2,-3]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":18446744073709551615,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":18446744073709551616,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":-0,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":-5,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"up","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[4294967298]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2147483647,-2147483648]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2147483648]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[-2147483649]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2,]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2.0]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":-1,"game":0,"seed":5,"side":"left","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":2147483648,"seed":5,"side":"left","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left"})",
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2],"jobs":[1]})",
+      R"({"type":"ack","jobs":[]})",
+      R"({"type":"ack","jobs":[1, 2 ,3]})",
+      R"({"type":"ack","jobs":[1,-2]})",
+      R"({"type":"ack","jobs":[9223372036854775807]})",
+      R"({"type":"ack","jobs":[9223372036854775808]})",
+      R"({"type":"ack","jobs":[1,"x"]})",
+      R"({"type":"ack","jobs":[[1]]})",
+      R"({"type":"ack","jobs":{}})",
+      R"({"type":"ack"})",
+      R"({"type":"ack","jobs":[1],"design":[2]})",
+      R"({"type":"cancel","jobs":[1,2]})",
+      R"({"type":"heartbeat"})",
+  };
+  for (const std::string& frame : frames) {
+    ExpectDecodersAgree(frame);
+  }
+  // The fast path takes the frames it should, and they decode as the tree does.
+  EXPECT_EQ(std::get<Result>(Decode(frames[1])).outcome->duration_s, 61.5);
+}
+
+TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnMutatedFrames) {
+  // Every one-byte deletion, replacement and insertion of bytes that matter to the readers, in
+  // one frame of each kind the direct readers take.
+  MatchJob match;
+  match.test = 52;
+  match.opponent = 2;
+  match.game_index = 2999;
+  match.seed = 1234567890123;
+  match.design = DesignPoint({2, 3, 5, 4, 8, 10, 11, 9, 6, 7});
+  const std::vector<std::string> frames = {
+      Encode(Result{657000, 1, GameOutcome{3, 1, 0.0}, std::nullopt}),
+      Encode(Result{12, 2, GameOutcome{0, 10, 61.25}, std::nullopt}), Encode(Job{657000, 1, match}),
+      Encode(Ack{{657000, 657001, 9}})};
+  const std::string bytes = std::string("09-+.eE\"\\,:}]{[ \tx") + '\0';
+  int mutations = 0;
+  for (const std::string& frame : frames) {
+    for (size_t at = 0; at <= frame.size(); ++at) {
+      if (at < frame.size()) {
+        ExpectDecodersAgree(frame.substr(0, at) + frame.substr(at + 1));
+        ++mutations;
+      }
+      for (const char byte : bytes) {
+        if (at < frame.size()) {
+          std::string replaced = frame;
+          replaced[at] = byte;
+          ExpectDecodersAgree(replaced);
+        }
+        ExpectDecodersAgree(frame.substr(0, at) + byte + frame.substr(at));
+        mutations += 2;
+      }
+    }
+  }
+  EXPECT_GT(mutations, 10000);
 }
 
 }  // namespace
