@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <unordered_map>
 #include <utility>
 
 namespace dca {
@@ -20,18 +22,33 @@ namespace sqlite {
   throw StoreError(path.string() + ": " + std::string(what));
 }
 
+// SQLite counts every allocation under a global mutex for sqlite3_memory_used(), which dca never
+// asks for; Debian's build has no lookaside allocator either, so each statement the broker runs
+// allocates and frees a few times, and that count was a tenth of the commit's instructions
+// (docs/benchmarks.md). Off before SQLite's first use in the process; once SQLite is initialized
+// (a program that used it before opening a store) the call is refused and changes nothing.
+static void DisableMemoryStatistics() {
+  static const int once = sqlite3_config(SQLITE_CONFIG_MEMSTATUS, 0);
+  (void)once;
+}
+
 // One open database handle and the clock of the timestamps it writes. Not thread-safe; the
 // store has a single user at a time.
 class Connection {
  public:
   Connection(const std::filesystem::path& path, bool read_only, bool immutable, StoreClock clock)
       : path_(path), clock_(std::move(clock)) {
-    int flags = read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
+    // NOMUTEX: the connection has one user at a time (see above), so SQLite's per-connection
+    // mutex, taken by every bind, step and reset, only cost time (the broker makes a few of
+    // those calls per game; docs/benchmarks.md).
+    int flags = (read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE) |
+                SQLITE_OPEN_NOMUTEX;
     std::string name = path.string();
     if (immutable) {
       flags |= SQLITE_OPEN_URI;
       name = ImmutableUri(path);
     }
+    DisableMemoryStatistics();
     const int rc = sqlite3_open_v2(name.c_str(), &db_, flags, nullptr);
     if (rc != SQLITE_OK) {
       // Even a failed open may allocate a handle that carries the message.
@@ -96,6 +113,15 @@ class Connection {
 
   sqlite3* handle() const { return db_; }
   const std::filesystem::path& path() const { return path_; }
+
+  // Where the attempts rows of the leases this connection inserted are: job -> (attempt, rowid).
+  // Ending a lease then updates its row by rowid instead of through the (job, attempt) index;
+  // the update checks job and attempt, and falls back to the index when the row is not there.
+  struct LeaseRow {
+    int attempt = 0;
+    int64_t rowid = 0;
+  };
+  std::unordered_map<int64_t, LeaseRow>& lease_rows() { return lease_rows_; }
   void RestoreRollbackJournalOnClose() { restore_rollback_journal_ = true; }
   // The timestamp to write now.
   std::string Now() const {
@@ -127,6 +153,7 @@ class Connection {
   sqlite3* db_ = nullptr;
   bool restore_rollback_journal_ = false;
   std::map<std::string, sqlite3_stmt*, std::less<>> prepared_;
+  std::unordered_map<int64_t, LeaseRow> lease_rows_;
 };
 
 // Asks Statement for the connection's cached copy of a statement (Connection::Prepared).
@@ -140,9 +167,13 @@ class Statement {
       connection_.Fail(std::string("cannot prepare '") + sql + "'");
     }
   }
-  // The connection's cached statement for `sql`: reset, not finalized, at the end.
-  Statement(Connection& connection, const char* sql, Cached)
-      : connection_(connection), sql_(sql), stmt_(connection.Prepared(sql)), owned_(false) {}
+  // The connection's cached statement for `sql`: reset, not finalized, at the end. Errors name
+  // the statement as `shown` when given (a statement of many rows by the one row it repeats).
+  Statement(Connection& connection, const char* sql, Cached, const char* shown = nullptr)
+      : connection_(connection),
+        sql_(shown != nullptr ? shown : sql),
+        stmt_(connection.Prepared(sql)),
+        owned_(false) {}
   ~Statement() {
     if (owned_) {
       sqlite3_finalize(stmt_);
@@ -173,6 +204,13 @@ class Statement {
                               SQLITE_UTF8));
     return *this;
   }
+  // Binds the text without copying it: `value` must outlive every Step until the statement is
+  // reset and bound again (the broker's commit binds the fields of the writes it runs).
+  Statement& BindStatic(int index, std::string_view value) {
+    Check(
+        sqlite3_bind_text64(stmt_, index, value.data(), value.size(), SQLITE_STATIC, SQLITE_UTF8));
+    return *this;
+  }
   Statement& Bind(int index, const char* value) { return Bind(index, std::string_view(value)); }
   Statement& Bind(int index, const std::string& value) {
     return Bind(index, std::string_view(value));
@@ -199,6 +237,10 @@ class Statement {
     sqlite3_reset(stmt_);
     sqlite3_clear_bindings(stmt_);
   }
+  // Makes the statement ready to run again, keeping its bindings (and the memory of its text
+  // parameters) for a caller that binds every parameter again: clearing them only to bind them
+  // again freed and allocated that memory for every row.
+  void Rewind() { sqlite3_reset(stmt_); }
 
   bool IsNull(int column) const { return sqlite3_column_type(stmt_, column) == SQLITE_NULL; }
   sqlite3_stmt* handle() const { return stmt_; }
@@ -662,6 +704,22 @@ class ReadTransaction {
   bool owner_ = false;
 };
 
+// DesignPoint::ToString's text ("2 3 5 4"), written without a stream: EnsureJobs makes one for
+// every job of a test.
+std::string AssignmentText(const DesignPoint& design) {
+  std::string text;
+  text.reserve(design.order().size() * 3);
+  char digits[16];
+  for (const Element e : design.order()) {
+    if (!text.empty()) {
+      text += ' ';
+    }
+    const auto [end, ec] = std::to_chars(digits, digits + sizeof digits, e);
+    text.append(digits, end);
+  }
+  return text;
+}
+
 int64_t SingleInt(Statement& statement) {
   return statement.Step() ? statement.Int(0) : 0;
 }
@@ -1031,15 +1089,15 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
   std::vector<JobRecord> records;
   records.reserve(jobs.size());
   for (const MatchJob& job : jobs) {
-    const std::string assignment = job.design.ToString();
+    const std::string assignment = AssignmentText(job.design);
     insert.Bind(1, job.test)
         .Bind(2, job.opponent)
         .Bind(3, job.game_index)
         .Bind(4, static_cast<int64_t>(job.seed))
-        .Bind(5, job.side == Side::kLeft ? "left" : "right")
-        .Bind(6, assignment)
+        .BindStatic(5, job.side == Side::kLeft ? "left" : "right")
+        .BindStatic(6, assignment)
         .Run();
-    insert.Reset();
+    insert.Rewind();
     if (sqlite3_changes(db_->handle()) == 1) {
       // A new job: it is exactly what was inserted, and has no attempts yet, so there is
       // nothing to read back (a run's jobs are mostly new; reading each back doubled the cost).
@@ -1114,30 +1172,104 @@ std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
   return record;
 }
 
+namespace {
+
+constexpr const char* kInsertLease =
+    "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES (?1, ?2, ?3, ?4)";
+constexpr int kMaxLeaseRows = 32;  // a power of two
+
+// kInsertLease for `rows` rows at once (a power of two up to kMaxLeaseRows): one statement per
+// row cost SQLite about as much again for starting and ending the statement as for the row.
+const char* InsertLeasesSql(int rows) {
+  static const std::array<std::string, 6> kSql = [] {
+    std::array<std::string, 6> sql;
+    for (size_t k = 0; k < sql.size(); ++k) {
+      std::string text = "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES ";
+      for (int row = 0; row < (1 << k); ++row) {
+        text += row == 0 ? "(?, ?, ?, ?)" : ", (?, ?, ?, ?)";
+      }
+      sql[k] = std::move(text);
+    }
+    return sql;
+  }();
+  static_assert(kMaxLeaseRows == 1 << (kSql.size() - 1));
+  return kSql[static_cast<size_t>(std::countr_zero(static_cast<unsigned>(rows)))].c_str();
+}
+
+}  // namespace
+
 void RunStore::Commit(const JobWrites& writes) {
   RequireWritable("record games");
   if (writes.empty()) {
     return;
   }
+  // One timestamp for the batch; the texts are bound without copies (they live in `writes` and
+  // here until the statements are rewound) and each statement is rewound, not cleared, between
+  // rows, since every row binds all its parameters.
   const std::string now = db_->Now();
   Transaction transaction(*db_);
-  {
-    Statement lease(*db_,
-                    "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES (?1, ?2, ?3, ?4)",
-                    sqlite::Cached{});
-    for (const AttemptRecord& a : writes.leased) {
-      lease.Bind(1, a.job).Bind(2, a.attempt).Bind(3, a.worker).Bind(4, now).Run();
-      lease.Reset();
+  auto& lease_rows = db_->lease_rows();
+  if (lease_rows.size() > 100000) {
+    lease_rows.clear();  // leases that never ended; the map only saves time, so forget them
+  }
+  // The leases in order, in statements of the largest power of two of rows that is left (the
+  // rowids and rows are those of one statement per lease; a failure names kInsertLease).
+  for (size_t first = 0; first < writes.leased.size();) {
+    const int rows = static_cast<int>(
+        std::bit_floor(std::min<size_t>(writes.leased.size() - first, kMaxLeaseRows)));
+    Statement lease(*db_, InsertLeasesSql(rows), sqlite::Cached{}, kInsertLease);
+    for (int row = 0; row < rows; ++row) {
+      const AttemptRecord& a = writes.leased[first + static_cast<size_t>(row)];
+      const int at = 4 * row;
+      lease.Bind(at + 1, a.job)
+          .Bind(at + 2, a.attempt)
+          .BindStatic(at + 3, a.worker)
+          .BindStatic(at + 4, now);
     }
+    lease.Run();
+    // A statement's rows get consecutive rowids, each the largest so far plus one; should they
+    // not (a table whose largest rowid is the largest possible), the checked update finds out.
+    const int64_t last = sqlite3_last_insert_rowid(db_->handle());
+    for (int row = 0; row < rows; ++row) {
+      const AttemptRecord& a = writes.leased[first + static_cast<size_t>(row)];
+      lease_rows[a.job] = {a.attempt, last - (rows - 1 - row)};
+    }
+    first += static_cast<size_t>(rows);
   }
   {
-    Statement end(*db_,
-                  "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
-                  "WHERE job = ?1 AND attempt = ?2",
-                  sqlite::Cached{});
+    constexpr const char* kEndAttempt =
+        "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
+        "WHERE job = ?1 AND attempt = ?2";
+    Statement end(*db_, kEndAttempt, sqlite::Cached{});
+    Statement end_row(*db_,
+                      "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
+                      "WHERE rowid = ?6 AND job = ?1 AND attempt = ?2",
+                      sqlite::Cached{}, kEndAttempt);
     for (const AttemptRecord& a : writes.ended) {
-      end.Bind(1, a.job).Bind(2, a.attempt).Bind(3, now).Bind(4, a.result).Bind(5, a.detail).Run();
-      end.Reset();
+      if (auto row = lease_rows.find(a.job); row != lease_rows.end()) {
+        const Connection::LeaseRow known = row->second;
+        lease_rows.erase(row);
+        if (known.attempt == a.attempt) {
+          end_row.Bind(1, a.job)
+              .Bind(2, a.attempt)
+              .BindStatic(3, now)
+              .BindStatic(4, a.result)
+              .BindStatic(5, a.detail)
+              .Bind(6, known.rowid)
+              .Run();
+          end_row.Rewind();
+          if (sqlite3_changes(db_->handle()) == 1) {
+            continue;
+          }
+        }
+      }
+      end.Bind(1, a.job)
+          .Bind(2, a.attempt)
+          .BindStatic(3, now)
+          .BindStatic(4, a.result)
+          .BindStatic(5, a.detail)
+          .Run();
+      end.Rewind();
     }
   }
   {
@@ -1148,14 +1280,14 @@ void RunStore::Commit(const JobWrites& writes) {
                    sqlite::Cached{});
     for (const JobWrites::Done& d : writes.done) {
       done.Bind(1, d.job)
-          .Bind(2, d.worker)
+          .BindStatic(2, d.worker)
           .Bind(3, d.attempt)
           .Bind(4, d.outcome.goals_for)
           .Bind(5, d.outcome.goals_against)
           .Bind(6, d.outcome.duration_s)
-          .Bind(7, now)
+          .BindStatic(7, now)
           .Run();
-      done.Reset();
+      done.Rewind();
     }
   }
   {
@@ -1163,7 +1295,7 @@ void RunStore::Commit(const JobWrites& writes) {
                      sqlite::Cached{});
     for (int64_t job : writes.failed) {
       failed.Bind(1, job).Run();
-      failed.Reset();
+      failed.Rewind();
     }
   }
   PutMeta(*db_, "updated_at", now);
