@@ -6,7 +6,8 @@
 //      loopback play a surrogate config of zero-length games to its end; every result is
 //      durable in the SQLite file (WAL, synchronous=NORMAL) before it is acknowledged.
 //      Reported: games/s from the master's start to its exit, its CPU seconds per 1,000 games
-//      and peak RSS (wait4), the database's bytes per game, the broker's commits.
+//      and peak RSS (wait4), the workers' CPU seconds, the database's bytes per game, the
+//      broker's commits.
 //   2. ZeroMQ floor: the same number of job-sized frames out and result-sized frames back
 //      (sizes of the real wire messages of this run) between a ROUTER and W DEALERs with the
 //      same credit.
@@ -35,6 +36,7 @@ struct DcaRun {
   int64_t commits = 0;
   double seconds = 0;
   double master_cpu = 0;
+  double workers_cpu = 0;  // all worker processes together
   int64_t master_rss_kib = 0;
   int64_t db_bytes = 0;
   std::string worker, assignment;
@@ -143,6 +145,7 @@ DcaRun RunDca(const std::string& master, const std::string& worker, const fs::pa
   run.master_rss_kib = master_process.max_rss_kib();
   for (auto& w : worker_processes) {
     w->Wait(std::chrono::seconds(15));
+    run.workers_cpu += w->cpu_seconds();
   }
   ReadRun(db, run);
   run.db_bytes = static_cast<int64_t>(fs::file_size(db));
@@ -220,7 +223,9 @@ int Main(int argc, char** argv) {
             << Fixed(static_cast<double>(run.db_bytes) / static_cast<double>(run.games), 1)
             << " B/game; job " << run.job_bytes << " B, result " << run.result_bytes << " B\n";
   std::cout << "master CPU " << Fixed(run.master_cpu, 2) << " s over " << Fixed(run.seconds, 2)
-            << " s wall (" << Fixed(100.0 * run.master_cpu / run.seconds, 0) << "% of a core)\n";
+            << " s wall (" << Fixed(100.0 * run.master_cpu / run.seconds, 0)
+            << "% of a core); workers CPU " << Fixed(run.workers_cpu, 2) << " s ("
+            << per_1000(run.workers_cpu, run.games) << " s per 1,000 games)\n";
 
   if (!csv.empty()) {
     WriteText(csv, table.Csv());
@@ -242,6 +247,7 @@ int Main(int argc, char** argv) {
          {{"seconds", run.seconds},
           {"games_per_s", dca_rate},
           {"master_cpu_s", run.master_cpu},
+          {"workers_cpu_s", run.workers_cpu},
           {"master_peak_rss_kib", run.master_rss_kib}}},
         {"zeromq_floor",
          {{"seconds", zmq.seconds}, {"games_per_s", zmq.rate()}, {"cpu_s", zmq.cpu_seconds}}},
