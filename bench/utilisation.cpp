@@ -1,9 +1,12 @@
 // dca-bench-utilisation: how busy the cluster's slots stay over a whole search, replayed with
 // simulated game durations (issue 7). The real dca-master and one real dca-worker with S slots
 // play configs/demo.json with surrogate games that sleep `--game-ms` (a 2-minute game scaled
-// down), once with the paper's fixed game counts and once with sequential stopping; the master's
-// own counters (busy slot-seconds / available slot-seconds, `dca-master status`) give the
-// utilisation, wall time and games of each.
+// down), once with the paper's fixed game counts and with sequential stopping, each sequential
+// mode with and without speculative games (idle slots playing the next stages of the tests
+// being compared). The master's own counters (busy slot-seconds / available slot-seconds,
+// `dca-master status`) give the utilisation; the games the tests count, times the game length,
+// over the slot-seconds give the useful share, which speculative games that were not needed do
+// not raise.
 #include <filesystem>
 #include <iostream>
 
@@ -19,14 +22,27 @@ namespace fs = std::filesystem;
 
 struct ModeRun {
   std::string mode;
-  int64_t games = 0;
+  int64_t games = 0;           // played (done)
+  int64_t games_in_tests = 0;  // counted by the tests
+  int64_t speculative = 0;     // leases of speculative games
+  int64_t cancelled = 0;       // ... cancelled
   double seconds = 0;
   double utilisation = 0;
+  double useful = 0;
   double slot_seconds = 0;
 };
 
-ModeRun RunMode(const fs::path& run_dir, const std::string& mode, nlohmann::json config, int slots,
-                double game_ms) {
+// Runs `command` into `file` and parses its output as JSON.
+nlohmann::json CommandJson(const std::vector<std::string>& command, const fs::path& file) {
+  Child child(command, file.string());
+  if (child.Wait(std::chrono::minutes(1)) != 0) {
+    throw std::runtime_error(command.at(1) + " failed; see " + file.string());
+  }
+  return nlohmann::json::parse(ReadText(file.string()));
+}
+
+ModeRun RunMode(const fs::path& run_dir, const std::string& mode, bool speculate,
+                nlohmann::json config, int slots, double game_ms) {
   config["surrogate"]["game_seconds"] = game_ms / 1000.0;
   if (mode != "paper") {
     config["search"]["sequential"] = nlohmann::json::parse(mode);
@@ -36,28 +52,35 @@ ModeRun RunMode(const fs::path& run_dir, const std::string& mode, nlohmann::json
   const std::string db = (run_dir / "run.db").string();
   WriteText(config_file, config.dump(2));
   const Clock::time_point start = Clock::now();
-  Child master({DCA_MASTER_BINARY, "run", "--config", config_file, "--db", db, "--local-workers",
-                "1", "--worker-slots", std::to_string(slots)},
-               (run_dir / "master.log").string());
+  std::vector<std::string> command = {
+      DCA_MASTER_BINARY, "run", "--config",       config_file,          "--db", db,
+      "--local-workers", "1",   "--worker-slots", std::to_string(slots)};
+  if (!speculate) {
+    command.push_back("--no-speculation");
+  }
+  Child master(command, (run_dir / "master.log").string());
   if (master.Wait(std::chrono::hours(2)) != 0) {
     throw std::runtime_error("dca-master failed; see " + (run_dir / "master.log").string());
   }
   ModeRun run;
   run.mode = mode;
   run.seconds = Seconds(Clock::now() - start);
-  const fs::path status_file = run_dir / "status.json";
-  Child status({DCA_MASTER_BINARY, "status", "--db", db, "--format", "json"}, status_file.string());
-  if (status.Wait(std::chrono::minutes(1)) != 0) {
-    throw std::runtime_error("dca-master status failed; see " + status_file.string());
-  }
-  const nlohmann::json s = nlohmann::json::parse(ReadText(status_file.string()));
+  const nlohmann::json s = CommandJson(
+      {DCA_MASTER_BINARY, "status", "--db", db, "--format", "json"}, run_dir / "status.json");
   run.games = s["games"]["done"].get<int64_t>();
+  for (const nlohmann::json& test : CommandJson(
+           {DCA_MASTER_BINARY, "tests", "--db", db, "--format", "json"}, run_dir / "tests.json")) {
+    run.games_in_tests += test["games"].get<int64_t>();
+  }
   const nlohmann::json& broker = s["broker"];
   if (!broker["slot_utilisation"].is_number()) {
     throw std::runtime_error("status has no slot utilisation: " + broker.dump());
   }
   run.utilisation = broker["slot_utilisation"].get<double>();
   run.slot_seconds = broker["slot_seconds"].get<double>();
+  run.speculative = broker.value("speculative", int64_t{0});
+  run.cancelled = broker.value("cancelled", int64_t{0});
+  run.useful = static_cast<double>(run.games_in_tests) * game_ms / 1000.0 / run.slot_seconds;
   return run;
 }
 
@@ -88,16 +111,26 @@ int Main(int argc, char** argv) {
   const nlohmann::json machine = MachineFacts();
   std::cerr << "machine: " << machine.dump() << "\n";
 
-  Table table({"mode", "games", "seconds", "slot_seconds", "utilisation"});
+  Table table({"mode", "speculation", "games", "games_in_tests", "speculative", "cancelled",
+               "seconds", "slot_seconds", "utilisation", "useful"});
   for (size_t m = 0; m < modes.size(); ++m) {
-    std::cerr << "running " << modes[m] << "\n";
-    const ModeRun run =
-        RunMode(dir / ("mode" + std::to_string(m)), modes[m], config, slots, game_ms);
-    char utilisation[16], seconds[16], slot_seconds[24];
-    std::snprintf(utilisation, sizeof utilisation, "%.4f", run.utilisation);
-    std::snprintf(seconds, sizeof seconds, "%.1f", run.seconds);
-    std::snprintf(slot_seconds, sizeof slot_seconds, "%.1f", run.slot_seconds);
-    table.Add({run.mode, std::to_string(run.games), seconds, slot_seconds, utilisation});
+    // The paper's tests play all their games at once: nothing to speculate on.
+    for (const bool speculate :
+         modes[m] == "paper" ? std::vector{false} : std::vector{true, false}) {
+      std::cerr << "running " << modes[m] << (speculate ? " with" : " without") << " speculation\n";
+      const ModeRun run = RunMode(dir / ("mode" + std::to_string(m) + (speculate ? "s" : "")),
+                                  modes[m], speculate, config, slots, game_ms);
+      auto fixed = [](const char* format, double value) {
+        char text[32];
+        std::snprintf(text, sizeof text, format, value);
+        return std::string(text);
+      };
+      table.Add({run.mode, speculate ? "on" : "off", std::to_string(run.games),
+                 std::to_string(run.games_in_tests), std::to_string(run.speculative),
+                 std::to_string(run.cancelled), fixed("%.1f", run.seconds),
+                 fixed("%.1f", run.slot_seconds), fixed("%.4f", run.utilisation),
+                 fixed("%.4f", run.useful)});
+    }
   }
   fs::remove_all(dir);
   std::cout << slots << " slots, games of " << game_ms << " ms, " << config_file << "\n\n"

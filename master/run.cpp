@@ -259,6 +259,7 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
                   [&](Broker& broker) {
                     DistributedEvaluator distributed(config, store, broker, stop,
                                                      [&] { return observer.BestSoFar(); });
+                    distributed.set_speculation(options.speculate);
                     search(distributed);
                   });
     } catch (const Interrupted&) {

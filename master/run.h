@@ -21,6 +21,9 @@ struct RunOptions {
   std::string bind = "tcp://127.0.0.1:*";     // where workers connect
   std::optional<std::filesystem::path> keys;  // CURVE key directory (dca-master keygen)
   bool insecure = false;                      // allow a non-local bind without keys
+  // Idle slots play the games a sequential search will probably ask for next (Broker::Play's
+  // speculative games); they never change its results.
+  bool speculate = true;
 };
 
 struct RunSummary {

@@ -53,6 +53,7 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
   }
   broker.StopWorkers(finished, grace);
   workers.StopAndWait(grace);
+  store.PutInfo("broker", StatusJson(broker.stats()));  // what `status` shows of a finished run
 }
 
 }  // namespace dca

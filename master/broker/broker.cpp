@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <tuple>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -26,12 +27,18 @@ struct Broker::Session {
   int credit() const {
     return leaving ? 0 : std::max(0, slots + prefetch - static_cast<int>(leased.size()));
   }
+  // Slots with no game: what speculative games may use. Prefetch credit stays for the games
+  // the search does ask for, which would otherwise queue behind speculative ones.
+  int idle_slots() const {
+    return leaving ? 0 : std::max(0, slots - static_cast<int>(leased.size()));
+  }
   std::string Describe() const { return name + " (" + host + ":" + std::to_string(pid) + ")"; }
 };
 
 struct Broker::OpenJob {
-  JobRecord& record;        // in records_, which does not change size during a Play
+  JobRecord& record;        // in records_ or speculative_records_, stable during a Play
   std::string leased_peer;  // the connection holding the current lease, if any
+  bool speculative = false;
 };
 
 namespace {
@@ -215,6 +222,8 @@ void Broker::OnReady(Session& session, const wire::Ready& ready) {
 void Broker::OnResult(Session& session, const wire::Result& result) {
   // Whatever happens to the result, the game no longer occupies this connection's slot.
   session.leased.erase(result.job);
+  carried_.erase(result.job);
+  const bool was_cancelled = cancelled_.erase(result.job) > 0;
 
   auto it = jobs_.find(result.job);
   std::optional<JobRecord> stored;
@@ -253,13 +262,19 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
     ++stats_.results;
     if (it != jobs_.end()) {
       it->second.leased_peer.clear();
-      --open_;
+      open_ -= !it->second.speculative;
     }
     return;
   }
 
-  ++stats_.failures;
   const wire::Failure& failure = *result.failure;
+  if (was_cancelled && it == jobs_.end()) {
+    // The master's own cancel, answered: the lease ended "cancelled" when it was sent.
+    spdlog::debug("job {} attempt {} cancelled on {}: {}", result.job, result.attempt,
+                  session.Describe(), failure.detail);
+    return;
+  }
+  ++stats_.failures;
   spdlog::warn("job {} attempt {} failed on {}: {}: {}", result.job, result.attempt,
                session.Describe(), failure.kind, failure.detail);
   if (options_.fatal_failures.contains(failure.kind)) {
@@ -271,15 +286,17 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
                       "\nfix the config and run the same command to resume");
   }
   if (it == jobs_.end()) {
-    // Not part of this test (a stale failure after a restart); the job is played again when
-    // its test comes.
+    // Not part of this test (a stale failure after a restart, or a game the master cancelled);
+    // the job is played again when its test comes.
     pending_.ended.push_back(
         {result.job, result.attempt, session.name, failure.kind, failure.detail});
     return;
   }
   if (it->second.leased_peer == session.peer && record->attempts == result.attempt) {
     it->second.leased_peer.clear();
-    Requeue(it->second, nullptr, failure.kind + ": " + failure.detail, failure.kind != "abandoned");
+    // Neither a worker stopping nor the master's own cancel is the job's fault.
+    Requeue(it->second, nullptr, failure.kind + ": " + failure.detail,
+            failure.kind != "abandoned" && failure.kind != "cancelled");
   } else {
     pending_.ended.push_back(
         {result.job, result.attempt, session.name, failure.kind, failure.detail});
@@ -299,6 +316,9 @@ void Broker::Requeue(OpenJob& job, Session* session, const std::string& why, boo
   job.leased_peer.clear();
   if (counts) {
     ++record.failures;
+  }
+  if (job.speculative) {
+    return;  // not retried on speculation: the search plays it if it asks for it
   }
   if (record.failures >= options_.max_attempts) {
     record.state = "failed";
@@ -330,6 +350,19 @@ void Broker::ExpireSilentSessions() {
         ++stats_.lost_leases;
         Requeue(job->second, &session, "lost: worker " + session.name + " went silent", true);
       }
+    }
+    for (const int64_t id : session.leased) {
+      cancelled_.erase(id);
+    }
+    for (auto carried = carried_.begin(); carried != carried_.end();) {
+      if (carried->second.peer != session.peer) {
+        ++carried;
+        continue;
+      }
+      const JobRecord& record = carried->second.record;
+      pending_.ended.push_back({record.id, record.attempts, session.name, "lost",
+                                "lost: worker " + session.name + " went silent"});
+      carried = carried_.erase(carried);
     }
     it = sessions_.erase(it);
   }
@@ -364,14 +397,12 @@ void Broker::Dispatch() {
       if (job.record.state != "queued") {
         continue;
       }
-      const int attempt = ++job.record.attempts;
-      job.record.leased_to[attempt] = session.name;
-      job.leased_peer = peer;
-      session.leased.insert(id);
-      pending_.leased.push_back({id, attempt, session.name, "", ""});
-      outgoing.push_back({peer, wire::Job{id, attempt, job.record.match}});
+      Lease(session, job, outgoing);
       gave = true;
     }
+  }
+  if (queue_.empty()) {
+    DispatchSpeculative(outgoing);
   }
   if (outgoing.empty()) {
     return;
@@ -380,6 +411,115 @@ void Broker::Dispatch() {
   CommitIfDue(true);
   for (const auto& [peer, job] : outgoing) {
     Send(peer, job);
+  }
+}
+
+void Broker::Lease(Session& session, OpenJob& job,
+                   std::vector<std::pair<std::string, wire::Job>>& outgoing) {
+  const int64_t id = job.record.id;
+  const int attempt = ++job.record.attempts;
+  job.record.leased_to[attempt] = session.name;
+  job.leased_peer = session.peer;
+  session.leased.insert(id);
+  pending_.leased.push_back({id, attempt, session.name, "", ""});
+  outgoing.push_back({session.peer, wire::Job{id, attempt, job.record.match}});
+}
+
+void Broker::DispatchSpeculative(std::vector<std::pair<std::string, wire::Job>>& outgoing) {
+  while (!speculative_queue_.empty()) {
+    size_t idle = 0;
+    for (const auto& [peer, session] : sessions_) {
+      idle += static_cast<size_t>(session.idle_slots());
+    }
+    if (idle == 0) {
+      return;
+    }
+    // Into the store only now, so a speculative game that never starts leaves no trace.
+    std::vector<MatchJob> batch;
+    while (batch.size() < idle && !speculative_queue_.empty()) {
+      batch.push_back(std::move(speculative_queue_.front()));
+      speculative_queue_.pop_front();
+    }
+    std::vector<OpenJob*> fresh;
+    for (JobRecord& record : store_.EnsureJobs(batch)) {
+      if (record.state != "queued" || jobs_.contains(record.id)) {
+        continue;  // played before, or already part of this Play
+      }
+      const int64_t id = record.id;
+      speculative_records_.push_back(std::move(record));
+      fresh.push_back(
+          &jobs_.emplace(id, OpenJob{speculative_records_.back(), "", true}).first->second);
+    }
+    // Round robin, as for the jobs asked for.
+    size_t next = 0;
+    for (bool gave = true; next < fresh.size() && gave;) {
+      gave = false;
+      for (auto& [peer, session] : sessions_) {
+        if (next < fresh.size() && session.idle_slots() > 0) {
+          Lease(session, *fresh[next++], outgoing);
+          ++stats_.speculative;
+          gave = true;
+        }
+      }
+    }
+  }
+}
+
+void Broker::AdoptOrCancelCarried() {
+  if (carried_.empty()) {
+    return;
+  }
+  // A job the new Play asks for, either way, keeps its running game.
+  std::map<std::tuple<int64_t, int, int>, int64_t> carried_by_key;
+  for (const auto& [id, carried] : carried_) {
+    const MatchJob& m = carried.record.match;
+    carried_by_key.emplace(std::tuple{m.test, m.opponent, m.game_index}, id);
+  }
+  for (auto& [id, job] : jobs_) {
+    auto carried = carried_.find(id);
+    if (carried != carried_.end() && job.record.state == "queued" &&
+        sessions_.contains(carried->second.peer)) {
+      job.leased_peer = carried->second.peer;
+      carried_.erase(carried);
+    }
+  }
+  std::deque<MatchJob> still_queued;
+  for (MatchJob& match : speculative_queue_) {
+    auto key = carried_by_key.find({match.test, match.opponent, match.game_index});
+    auto carried = key == carried_by_key.end() ? carried_.end() : carried_.find(key->second);
+    if (carried == carried_.end() || !sessions_.contains(carried->second.peer)) {
+      still_queued.push_back(std::move(match));
+      continue;
+    }
+    speculative_records_.push_back(std::move(carried->second.record));
+    jobs_.emplace(carried->first, OpenJob{speculative_records_.back(), carried->second.peer, true});
+    carried_.erase(carried);
+  }
+  speculative_queue_ = std::move(still_queued);
+  CancelCarried("the search asked for other games");
+}
+
+void Broker::CancelCarried(const std::string& why) {
+  std::map<std::string, wire::Cancel> cancels;  // by peer
+  for (const auto& [id, carried] : carried_) {
+    const JobRecord& record = carried.record;
+    // The lease ends now: whatever the worker does with it, nothing waits for it. A result that
+    // still comes is stored like any other.
+    pending_.ended.push_back(
+        {id, record.attempts,
+         record.leased_to.count(record.attempts) ? record.leased_to.at(record.attempts) : "",
+         "cancelled", why});
+    cancels[carried.peer].jobs.push_back(id);
+    cancelled_.insert(id);
+    ++stats_.cancelled;
+  }
+  carried_.clear();
+  if (cancels.empty()) {
+    return;
+  }
+  CommitIfDue(true);
+  for (const auto& [peer, cancel] : cancels) {
+    Send(peer, cancel);
   }
 }
 
@@ -425,7 +565,7 @@ void Broker::AccountSlots() {
 }
 
 std::vector<JobRecord> Broker::Play(
-    std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
+    std::vector<JobRecord> jobs, std::vector<MatchJob> speculative, const std::atomic<bool>& stop,
     const std::function<void(const BrokerStats&, int64_t, int64_t)>& progress) {
   // The previous test's jobs are gone by now (the caller pooled and dropped them). A
   // sequential search plays many small stages, so at most every 10 s.
@@ -439,11 +579,16 @@ std::vector<JobRecord> Broker::Play(
   records_ = std::move(jobs);
   jobs_.reserve(records_.size());
   for (JobRecord& record : records_) {
-    if (record.state == "queued") {
-      ++open_;
+    open_ += record.state == "queued";
+    jobs_.emplace(record.id, OpenJob{record, ""});
+  }
+  speculative_queue_.assign(std::make_move_iterator(speculative.begin()),
+                            std::make_move_iterator(speculative.end()));
+  AdoptOrCancelCarried();
+  for (JobRecord& record : records_) {
+    if (record.state == "queued" && jobs_.at(record.id).leased_peer.empty()) {
       queue_.push_back(record.id);
     }
-    jobs_.emplace(record.id, OpenJob{record, ""});
   }
   const int64_t total = static_cast<int64_t>(records_.size());
   Clock::time_point last_progress = Clock::now();
@@ -481,6 +626,15 @@ std::vector<JobRecord> Broker::Play(
       progress(stats_, total - open_, total);
     }
   }
+  // Speculative games still running carry over; the next Play adopts or cancels them.
+  for (auto& [id, job] : jobs_) {
+    if (job.speculative && !job.leased_peer.empty() && job.record.state == "queued") {
+      carried_.emplace(id, Carried{std::move(job.record), job.leased_peer});
+    }
+  }
+  jobs_.clear();
+  speculative_queue_.clear();
+  speculative_records_.clear();
   CommitIfDue(true);
   AccountSlots();
   UpdateStats();
@@ -493,7 +647,6 @@ std::vector<JobRecord> Broker::Play(
                   std::to_string(record.match.game_index) + ")";
     }
   }
-  jobs_.clear();
   std::vector<JobRecord> finished = std::move(records_);
   records_.clear();  // a moved-from vector is valid but unspecified
   if (!failures.empty() && !options_.allow_failed_games) {
@@ -513,11 +666,14 @@ nlohmann::json StatusJson(const BrokerStats& stats) {
           {"malformed", stats.malformed},
           {"lost_leases", stats.lost_leases},
           {"failures", stats.failures},
+          {"speculative", stats.speculative},
+          {"cancelled", stats.cancelled},
           {"slot_seconds", stats.slot_seconds},
           {"busy_slot_seconds", stats.busy_slot_seconds}};
 }
 
 void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds grace) {
+  CancelCarried("the run is over");
   for (const auto& [peer, session] : sessions_) {
     Send(peer, wire::Stop{reason});
   }

@@ -64,6 +64,8 @@ struct BrokerStats {
   int64_t lost_leases = 0;  // leases re-queued because their worker went silent
   int64_t failures = 0;     // failure results
   int64_t commits = 0;      // store transactions of game writes (the batches)
+  int64_t speculative = 0;  // leases of speculative jobs (Play's `speculative`)
+  int64_t cancelled = 0;    // ... of those, cancelled because the search did not ask for them
   int workers = 0;          // connections welcomed and alive
   int slots = 0;            // their slots
   int busy = 0;             // leased jobs
@@ -96,11 +98,18 @@ class Broker {
   // is held once however long the run (memory must not grow with finished games). `progress`
   // is called about every two seconds. Throws Interrupted when `stop` becomes true, BrokerError
   // as documented above.
+  //
+  // `speculative` are games the search will probably ask for next. They go only to idle slots
+  // (never to prefetch credit), once `jobs` has nothing left to lease, and enter the store when
+  // leased; their results are stored like any other. A speculative game still running when
+  // `jobs` are done carries over to the next Play, which adopts it if it asks for the job again
+  // (either way) and otherwise cancels it (wire cancel; the lease ends "cancelled").
   std::vector<JobRecord> Play(
-      std::vector<JobRecord> jobs, const std::atomic<bool>& stop,
+      std::vector<JobRecord> jobs, std::vector<MatchJob> speculative, const std::atomic<bool>& stop,
       const std::function<void(const BrokerStats&, int64_t done, int64_t total)>& progress);
 
-  // Tells every worker to stop and waits up to `grace` for their last results (and acks them).
+  // Cancels the speculative games still running, tells every worker to stop and waits up to
+  // `grace` for their last results (and acks them).
   void StopWorkers(const std::string& reason, std::chrono::milliseconds grace);
 
   const BrokerStats& stats() const { return stats_; }
@@ -118,6 +127,13 @@ class Broker {
   void OnReady(Session& session, const wire::Ready& ready);
   void OnResult(Session& session, const wire::Result& result);
   void Dispatch();
+  // Leases speculative jobs to idle slots; returns the jobs to send.
+  void DispatchSpeculative(std::vector<std::pair<std::string, wire::Job>>& outgoing);
+  void Lease(Session& session, OpenJob& job,
+             std::vector<std::pair<std::string, wire::Job>>& outgoing);
+  // Takes over the speculative leases of the last Play that this one asks for; cancels the rest.
+  void AdoptOrCancelCarried();
+  void CancelCarried(const std::string& why);
   void ExpireSilentSessions();
   void SendHeartbeats();
   void Requeue(OpenJob& job, Session* session, const std::string& why, bool counts);
@@ -134,12 +150,24 @@ class Broker {
   zmq::socket_t router_;
   std::string endpoint_;
 
+  // A speculative lease that outlived its Play: the job and the connection playing it.
+  struct Carried {
+    JobRecord record;
+    std::string peer;
+  };
+
   std::map<std::string, Session> sessions_;    // by ZeroMQ routing id
   std::vector<JobRecord> records_;             // the jobs of the current Play
-  std::unordered_map<int64_t, OpenJob> jobs_;  // ... by id, pointing into records_
+  std::deque<JobRecord> speculative_records_;  // its speculative jobs in the store (stable)
+  std::unordered_map<int64_t, OpenJob> jobs_;  // both by id, pointing into them
   std::deque<int64_t> queue_;                  // job ids waiting for a slot
-  int64_t open_ = 0;                           // jobs of the current Play neither done nor failed
-  JobWrites pending_;                          // not yet committed
+  std::deque<MatchJob> speculative_queue_;     // speculative jobs not leased yet, likeliest first
+  std::unordered_map<int64_t, Carried> carried_;  // by job id
+  // Jobs whose lease the master cancelled, until their worker answers: that lease stays ended
+  // "cancelled" whatever failure the worker reports (a stop abandons it too).
+  std::set<int64_t> cancelled_;
+  int64_t open_ = 0;   // jobs of the current Play (not speculative) neither done nor failed
+  JobWrites pending_;  // not yet committed
   std::map<std::string, std::vector<int64_t>> pending_acks_;  // by peer
   Clock::time_point last_commit_ = Clock::now();
   std::optional<Clock::time_point> last_account_;

@@ -169,6 +169,9 @@ int MasterMain(int argc, char** argv) {
   run->add_option("--bind", run_options.bind,
                   "endpoint for workers, e.g. tcp://*:5555 (default tcp://127.0.0.1:*)")
       ->each([&](const std::string&) { bind_given = true; });
+  run->add_flag("!--no-speculation", run_options.speculate,
+                "with sequential stopping, leave idle slots idle instead of playing the next "
+                "stages of the tests being compared");
   run->add_option("--keys", keys_dir, "CURVE key directory from dca-master keygen");
   run->add_flag("--insecure", run_options.insecure,
                 "allow binding beyond loopback without keys (anyone who can reach the port "

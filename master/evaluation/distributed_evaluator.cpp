@@ -9,6 +9,21 @@
 
 namespace dca {
 
+std::vector<MatchJob> DistributedEvaluator::SpeculativeJobs(
+    const EvaluationRequest& request) const {
+  std::vector<MatchJob> jobs;
+  for (const EvaluationRequest& likely : likely_) {
+    for (MatchJob& job : ShardTest(config_, likely)) {
+      const bool asked = job.test == request.test && job.game_index >= request.first_game &&
+                         job.game_index < request.first_game + request.games;
+      if (!asked) {
+        jobs.push_back(std::move(job));
+      }
+    }
+  }
+  return jobs;
+}
+
 Evaluation DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
   using Clock = std::chrono::steady_clock;
   std::vector<JobRecord> stored = store_.EnsureJobs(ShardTest(config_, request));
@@ -45,7 +60,8 @@ Evaluation DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
   };
   // A phase-2 test holds tens of thousands of jobs: hand them over and pool them in place
   // rather than copy them (and their design points) again.
-  const std::vector<JobRecord> finished = broker_.Play(std::move(stored), stop_, progress);
+  const std::vector<JobRecord> finished =
+      broker_.Play(std::move(stored), SpeculativeJobs(request), stop_, progress);
   GamePool pool(config_, request);
   for (const JobRecord& job : finished) {
     if (job.outcome) {

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "common/config.h"
 #include "master/broker/broker.h"
@@ -25,13 +26,26 @@ class DistributedEvaluator : public Evaluator {
         best_so_far_(std::move(best_so_far)) {}
 
   Evaluation Evaluate(const EvaluationRequest& request) override;
+  // Idle slots play these games while a request's games finish (Broker::Play's speculative).
+  void Anticipate(std::vector<EvaluationRequest> likely) override {
+    if (speculate_) {
+      likely_ = std::move(likely);
+    }
+  }
+  // Off: Anticipate is ignored (dca-master run --no-speculation).
+  void set_speculation(bool on) { speculate_ = on; }
 
  private:
+  // The anticipated games that `request` does not ask for itself.
+  std::vector<MatchJob> SpeculativeJobs(const EvaluationRequest& request) const;
+
   const Config& config_;
   RunStore& store_;
   Broker& broker_;
   const std::atomic<bool>& stop_;
   std::function<std::string()> best_so_far_;
+  bool speculate_ = true;
+  std::vector<EvaluationRequest> likely_;
 };
 
 }  // namespace dca

@@ -34,6 +34,12 @@ class Evaluator {
   // Blocks until the games are played. Throws on failure (for example a design point the
   // table lacks).
   virtual Evaluation Evaluate(const EvaluationRequest& request) = 0;
+
+  // The games the search will probably ask for next, likeliest first (for example the next
+  // stage of the tests a decision compares). An evaluator with idle capacity may start them
+  // early; the results of each Evaluate stay exactly what they would be without. Replaces the
+  // previous list; an empty one withdraws it.
+  virtual void Anticipate(std::vector<EvaluationRequest> likely) { (void)likely; }
 };
 
 }  // namespace dca

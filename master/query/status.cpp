@@ -238,10 +238,19 @@ std::string StatusTable(const RunStatus& s) {
                           " done, " + std::to_string(s.games.failed) + " failed, " +
                           std::to_string(s.games.queued()) + " queued");
   std::string failures;
+  int64_t cancelled = 0;
   for (const auto& [result, count] : s.failures) {
+    if (result == "cancelled") {
+      cancelled = count;  // the master's own choice, not a failure
+      continue;
+    }
     failures += (failures.empty() ? "" : ", ") + result + " " + std::to_string(count);
   }
-  line("failures", failures.empty() ? "none" : failures + " (failed attempts)");
+  line("failures", (failures.empty() ? "none" : failures + " (failed attempts)") +
+                       (cancelled > 0 ? "; " + std::to_string(cancelled) +
+                                            " speculative games cancelled (their jobs stay "
+                                            "queued until a test asks for them)"
+                                      : ""));
   std::string rates;
   for (size_t i = 0; i < kRateWindowsMin.size(); ++i) {
     // A window longer than the run so far is the run so far.
@@ -283,7 +292,11 @@ std::string StatusTable(const RunStatus& s) {
                        std::to_string(Counter(b, "duplicates")) + ", malformed " +
                        std::to_string(Counter(b, "malformed")) + ", lost leases " +
                        std::to_string(Counter(b, "lost_leases")) + ", failures " +
-                       std::to_string(Counter(b, "failures")));
+                       std::to_string(Counter(b, "failures")) +
+                       (Counter(b, "speculative") > 0
+                            ? ", speculative " + std::to_string(Counter(b, "speculative")) +
+                                  " (cancelled " + std::to_string(Counter(b, "cancelled")) + ")"
+                            : ""));
     if (const std::optional<double> utilisation = SlotUtilisation(b)) {
       line("slots", Fixed(100.0 * *utilisation, 1) + "% busy since the master started (" +
                         Fixed(b["busy_slot_seconds"].get<double>(), 0) + " of " +

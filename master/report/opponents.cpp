@@ -1,8 +1,31 @@
 #include "master/report/opponents.h"
 
 #include <algorithm>
+#include <limits>
+#include <map>
 
 namespace dca::report {
+
+namespace {
+
+// How many game indices a staged test used: the fewest whose done games add up to its game
+// count. Its jobs beyond are speculative games it did not ask for (or has not yet).
+int OwnGamesPerOpponent(const std::vector<JobRecord>& jobs, int64_t games) {
+  std::map<int, int64_t> done_by_index;
+  for (const JobRecord& job : jobs) {
+    done_by_index[job.match.game_index] += job.state == "done";
+  }
+  int64_t done = 0;
+  for (const auto& [index, count] : done_by_index) {
+    if (done >= games) {
+      return index;
+    }
+    done += count;
+  }
+  return std::numeric_limits<int>::max();
+}
+
+}  // namespace
 
 std::vector<TestBreakdown> BreakdownByOpponent(const RunStore& store,
                                                const std::vector<TestRecord>& tests,
@@ -15,7 +38,13 @@ std::vector<TestBreakdown> BreakdownByOpponent(const RunStore& store,
     breakdown.opponents.resize(opponent_count);
     JobFilter filter;
     filter.test = test.index;
-    for (const JobRecord& job : store.LoadJobs(filter)) {
+    const std::vector<JobRecord> jobs = store.LoadJobs(filter);
+    const int games_below = test.stopped.empty() ? std::numeric_limits<int>::max()
+                                                 : OwnGamesPerOpponent(jobs, test.fitness.games);
+    for (const JobRecord& job : jobs) {
+      if (job.match.game_index >= games_below) {
+        continue;  // a speculative game beyond the test's last stage
+      }
       if (job.state == "failed") {
         ++breakdown.failed;
         continue;

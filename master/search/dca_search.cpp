@@ -10,9 +10,11 @@
 namespace dca {
 
 TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserver& observer) {
-  const std::optional<int> first_stage =
-      config.sequential.enabled ? std::optional<int>(config.sequential.first_stage) : std::nullopt;
-  TestLedger ledger(evaluator, observer, config.OpponentWeights(), first_stage);
+  std::optional<TestLedger::Staging> staging;
+  if (config.sequential.enabled) {
+    staging = TestLedger::Staging{config.sequential.first_stage, config.sequential.stage};
+  }
+  TestLedger ledger(evaluator, observer, config.OpponentWeights(), staging);
   Judge judge(config.sequential, config.phase1.threshold_se, ledger);
   const Phase1Result phase1 = RunPhase1(config.phase1, config.initial, ledger, judge);
   TestRecord best = phase1.best;

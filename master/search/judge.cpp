@@ -96,9 +96,13 @@ bool Judge::SettledAbove(int a, int b, double threshold, const std::string& abov
       if (mean_difference) {
         *mean_difference = differences.mean();
       }
+      ledger_.Anticipate({});  // this decision needs no more games
       return is_above;
     }
     const int target = std::min(cap, pairs + sequential_.stage);
+    // Should this look not settle it, the next one plays on both tests.
+    const int after = std::min(cap, target + sequential_.stage);
+    ledger_.Anticipate({{a, after}, {b, after}});
     played_a = ledger_.Extend(a, target) || played_a;
     played_b = ledger_.Extend(b, target) || played_b;
   }

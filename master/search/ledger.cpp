@@ -21,10 +21,15 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
   state.record.design = design;
   state.record.note = std::move(note);
   state.cap = games;
-  const int first = first_stage_ ? std::min(*first_stage_, games) : games;
+  const int first = staging_ ? std::min(staging_->first, games) : games;
+  if (first < games) {
+    // Whatever decision comes next will most likely want its second stage.
+    evaluator_.Anticipate(
+        {{state.record.index, design, std::min(games - first, staging_->next), phase, first}});
+  }
   Evaluation evaluation = evaluator_.Evaluate({state.record.index, design, first, phase, 0});
   state.record.fitness = evaluation.fitness;
-  if (first_stage_) {
+  if (staging_) {
     state.record.stopped = kFirstStage;
   }
   state.opponents = std::move(evaluation.opponents);
@@ -53,6 +58,19 @@ void TestLedger::Annotate(const TestRecord& record) {
   if (static_cast<size_t>(record.index) < published_) {
     observer_.OnTest(stored);
   }
+}
+
+void TestLedger::Anticipate(const std::vector<Next>& next) {
+  std::vector<EvaluationRequest> likely;
+  for (const Next& n : next) {
+    const TestState& state = tests_.at(n.index);
+    const int have = static_cast<int>(state.scores.size());
+    const int target = std::min(n.games, state.cap);
+    if (target > have) {
+      likely.push_back({n.index, state.record.design, target - have, state.record.phase, have});
+    }
+  }
+  evaluator_.Anticipate(std::move(likely));
 }
 
 bool TestLedger::Extend(int index, int games) {

@@ -18,15 +18,21 @@ class TestLedger {
   // The `stopped` of a staged test that no decision has played on yet.
   static constexpr const char* kFirstStage = "first stage";
 
-  // With `first_stage` (sequential stopping), a new test plays only that many of the games it
+  // Games per opponent of a staged test's first stage, and of each stage after it.
+  struct Staging {
+    int first = 0;
+    int next = 0;
+  };
+
+  // With `staging` (sequential stopping), a new test plays only its first stage of the games it
   // asks for; Extend plays the rest when a decision needs them, and pools them with the
   // opponents' `weights`. Without, it plays them all.
   TestLedger(Evaluator& evaluator, SearchObserver& observer, std::vector<double> weights = {},
-             std::optional<int> first_stage = std::nullopt)
+             std::optional<Staging> staging = std::nullopt)
       : evaluator_(evaluator),
         observer_(observer),
         weights_(std::move(weights)),
-        first_stage_(first_stage) {}
+        staging_(staging) {}
 
   // The latest test of `design`, or nullptr if it was never evaluated.
   const TestRecord* Latest(const DesignPoint& design) const;
@@ -46,6 +52,14 @@ class TestLedger {
   // Plays test `index` on to `games` games per opponent, never beyond what it asked for, and
   // tells the observer. Returns whether it played any.
   bool Extend(int index, int games);
+  // Tells the evaluator which tests the search will probably play on next, each to `games` per
+  // opponent (within its cap), so idle slots can start them (Evaluator::Anticipate). Replaces
+  // what was anticipated before; an empty list withdraws it.
+  struct Next {
+    int index = 0;
+    int games = 0;
+  };
+  void Anticipate(const std::vector<Next>& next);
   // Games per opponent played so far, and the most the test may play.
   int GamesOf(int index) const { return static_cast<int>(tests_.at(index).scores.size()); }
   int CapOf(int index) const { return tests_.at(index).cap; }
@@ -68,7 +82,7 @@ class TestLedger {
   Evaluator& evaluator_;
   SearchObserver& observer_;
   std::vector<double> weights_;
-  std::optional<int> first_stage_;
+  std::optional<Staging> staging_;
   std::vector<TestState> tests_;  // by index; the last may be evaluated but not yet published
   size_t published_ = 0;
   std::map<DesignPoint, int> latest_;  // test index by design point

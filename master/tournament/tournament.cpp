@@ -66,7 +66,7 @@ BatchSummary RunTournament(const Config& plan, RunStore& store, const RunOptions
                 done, total, stats.workers, stats.busy, stats.slots, rate,
                 rate > 0 ? static_cast<double>(total - done) / rate : 0.0);
           };
-          broker.Play(jobs, stop, progress);
+          broker.Play(jobs, {}, stop, progress);
         });
   } catch (const Interrupted&) {
     summary.interrupted = true;

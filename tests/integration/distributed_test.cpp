@@ -131,6 +131,38 @@ TEST(Distributed, ThreeLocalWorkersGiveTheInProcessResult) {
   EXPECT_GT(broker["slot_seconds"].get<double>(), 0.0);
 }
 
+// With sequential stopping, idle slots play the next stages of the tests being compared: the
+// run plays speculative games, cancels those the search did not ask for, leaves none running,
+// and ends with the in-process result, as it does without speculation.
+TEST(Distributed, SpeculativeGamesChangeNoResultAndNoneIsLeftRunning) {
+  TempDir dir;
+  const std::string config = integration::WriteSmallSequentialConfig(dir, 0.005);
+  const std::string reference = ReferenceCsv(dir, config);
+  auto counters = [](const std::string& db) {
+    const CommandResult status = RunCommand(kMaster + " status --db " + db + " --format json");
+    EXPECT_EQ(status.exit_code, 0) << status.err;
+    return nlohmann::json::parse(status.out)["broker"];
+  };
+  for (const bool speculate : {true, false}) {
+    SCOPED_TRACE(speculate ? "speculating" : "--no-speculation");
+    const std::string db = dir.File(speculate ? "speculating.db" : "not-speculating.db");
+    const CommandResult run =
+        RunCommand(kMaster + " run --config " + config + " --db " + db +
+                   " --local-workers 1 --worker-slots 16" + (speculate ? "" : " --no-speculation"));
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_EQ(TestsCsv(db), reference);
+    ExpectEveryTestHasExactlyItsGames(db);
+    integration::ExpectNoGameLeftRunning(db);
+    const nlohmann::json broker = counters(db);
+    if (speculate) {
+      EXPECT_GT(broker["speculative"].get<int64_t>(), 0) << broker.dump();
+      EXPECT_LE(broker["cancelled"].get<int64_t>(), broker["speculative"].get<int64_t>());
+    } else {
+      EXPECT_EQ(broker["speculative"].get<int64_t>(), 0) << broker.dump();
+    }
+  }
+}
+
 TEST(Distributed, AWorkerKilledMidTestLosesNoGame) {
   BoundRun run(0.01);
   auto victim = run.Worker("victim", 2);

@@ -60,33 +60,69 @@ std::string ReferenceCsv(const testing::TempDir& dir, const std::string& config)
   return TestsCsv(db);
 }
 
+namespace {
+
+// The rows of a two-column integer query, the first column as the key.
+std::map<int64_t, int64_t> QueryPairs(sqlite3* db, const std::string& sql) {
+  std::map<int64_t, int64_t> rows;
+  sqlite3_stmt* statement = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
+  while (sqlite3_step(statement) == SQLITE_ROW) {
+    rows[sqlite3_column_int64(statement, 0)] = sqlite3_column_int64(statement, 1);
+  }
+  sqlite3_finalize(statement);
+  return rows;
+}
+
+}  // namespace
+
 void ExpectEveryTestHasExactlyItsGames(const std::string& db_path) {
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  auto query = [&](const std::string& sql) {
-    std::map<int64_t, int64_t> rows;
-    sqlite3_stmt* statement = nullptr;
-    EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
-    while (sqlite3_step(statement) == SQLITE_ROW) {
-      rows[sqlite3_column_int64(statement, 0)] = sqlite3_column_int64(statement, 1);
-    }
-    sqlite3_finalize(statement);
-    return rows;
-  };
+  auto query = [&](const std::string& sql) { return QueryPairs(db, sql); };
+  // A test's own games are those below its game count per opponent; a staged test may have
+  // speculative ones above it (played or cancelled), which it does not count.
   const auto games = query("SELECT test, games FROM tests");
-  const auto done = query("SELECT test, COUNT(*) FROM jobs WHERE state = 'done' GROUP BY test");
-  const auto jobs = query("SELECT test, COUNT(*) FROM jobs GROUP BY test");
+  const auto staged = query("SELECT test, stopped != '' FROM tests");
+  const int64_t opponents = query("SELECT 0, COUNT(DISTINCT opponent) FROM jobs").at(0);
+  const std::string own = "game < (SELECT t.games FROM tests t WHERE t.test = jobs.test) / " +
+                          std::to_string(std::max<int64_t>(opponents, 1));
+  const auto done =
+      query("SELECT test, COUNT(*) FROM jobs WHERE state = 'done' AND " + own + " GROUP BY test");
+  const auto jobs = query("SELECT test, COUNT(*) FROM jobs WHERE " + own + " GROUP BY test");
+  const auto beyond =
+      query("SELECT test, COUNT(*) FROM jobs WHERE NOT (" + own + ") GROUP BY test");
   for (const auto& [test, count] : games) {
     if (jobs.count(test) == 0) {
       continue;  // a phase-1 test answered from the cache has no jobs of its own
     }
     EXPECT_EQ(done.count(test) ? done.at(test) : 0, count) << "test " << test;
     EXPECT_EQ(jobs.at(test), count) << "test " << test << " has jobs that are not done";
+    if (beyond.count(test) && !staged.at(test)) {
+      ADD_FAILURE() << "test " << test << " played all its games yet has " << beyond.at(test)
+                    << " more";
+    }
   }
   const auto duplicates = query(
       "SELECT 0, COUNT(*) FROM (SELECT test, opponent, game FROM jobs GROUP BY 1, 2, 3 "
       "HAVING COUNT(*) > 1)");
   EXPECT_EQ(duplicates.at(0), 0);
+  sqlite3_close(db);
+}
+
+void ExpectNoGameLeftRunning(const std::string& db_path) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  EXPECT_EQ(QueryPairs(db, "SELECT 0, COUNT(*) FROM attempts WHERE ended_at IS NULL").at(0), 0)
+      << "leases the finished run never ended";
+  // A game the master stopped waiting for either finished all the same or was cancelled.
+  EXPECT_EQ(QueryPairs(db,
+                       "SELECT 0, COUNT(*) FROM jobs WHERE state = 'queued' AND NOT EXISTS "
+                       "(SELECT 1 FROM attempts a WHERE a.job = jobs.job AND a.result = "
+                       "'cancelled')")
+                .at(0),
+            0)
+      << "queued jobs that no cancel explains";
   sqlite3_close(db);
 }
 

@@ -25,8 +25,13 @@ std::string TestsCsv(const std::string& db);
 // equal it, since the outcome of a game depends only on its job.
 std::string ReferenceCsv(const testing::TempDir& dir, const std::string& config);
 
-// From the database itself: the done jobs of each test equal its game count, no job of a
-// stored test is unfinished, and no job is stored twice.
+// From the database itself: the done jobs of each test's own games (those below its game count
+// per opponent) equal its game count, none of them is unfinished, only a staged test has jobs
+// beyond them (speculative ones), and no job is stored twice.
 void ExpectEveryTestHasExactlyItsGames(const std::string& db_path);
+
+// From the database of a finished run: every lease has ended, and every job not done was a
+// speculative game the master cancelled.
+void ExpectNoGameLeftRunning(const std::string& db_path);
 
 }  // namespace dca::integration

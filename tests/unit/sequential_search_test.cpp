@@ -49,7 +49,8 @@ struct Bench {
       : model(config.surrogate, config.opponents),
         runner(model),
         evaluator(config, runner),
-        ledger(evaluator, observer, config.OpponentWeights(), config.sequential.first_stage),
+        ledger(evaluator, observer, config.OpponentWeights(),
+               TestLedger::Staging{config.sequential.first_stage, config.sequential.stage}),
         judge(config.sequential, config.phase1.threshold_se, ledger) {}
 
   int Test(const DesignPoint& design, int cap) {
