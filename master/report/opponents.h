@@ -22,7 +22,8 @@ struct TestBreakdown {
 
 // The breakdown of every test in `tests`, loaded one test at a time so that a long run's
 // millions of games never sit in memory together. A test without stored jobs (a run played
-// --in-process, or a table replay) has done == failed == pending == 0.
+// --in-process, or a table replay) has done == failed == pending == 0. A staged test counts
+// only the games below its last stage, not speculative ones beyond it.
 std::vector<TestBreakdown> BreakdownByOpponent(const RunStore& store,
                                                const std::vector<TestRecord>& tests,
                                                size_t opponent_count);

@@ -585,8 +585,8 @@ void AddAttempt(const Statement& row, JobRecord& job) {
     return;  // still leased
   }
   const std::string result = row.Text(3);
-  if (result == "ok") {
-    return;
+  if (result == "ok" || result == "cancelled") {
+    return;  // a cancelled speculative game was the master's choice, not the job's failure
   }
   job.failures += result != "abandoned";
   if (!job.last_failure || job.last_failure->attempt < attempt) {

@@ -11,6 +11,7 @@
 
 #include "master/report/graphviz.h"
 #include "master/report/html.h"
+#include "master/report/opponents.h"
 #include "master/report/plot.h"
 #include "master/report/report.h"
 #include "master/store/run_store.h"
@@ -325,6 +326,43 @@ TEST_F(ReportPageTest, ShowsEveryTestAndTheBreakdownOfStoredGames) {
   EXPECT_NE(page.find("0 / 0 / 1"), std::string::npos);
   EXPECT_NE(page.find("1 failed"), std::string::npos);
   EXPECT_NE(page.find("&rho;(3) &lt; &rho;(2)"), std::string::npos);
+}
+
+// Speculative games beyond a staged test's last stage are in the database but not the test's.
+TEST(OpponentBreakdownTest, AStagedTestCountsOnlyTheGamesBelowItsLastStage) {
+  TempDir dir;
+  RunStore store = RunStore::Open(dir.File("run.db"), RunStore::Mode::kReadWrite);
+  std::vector<MatchJob> jobs;
+  for (int opponent : {0, 1}) {
+    for (int game = 0; game < 3; ++game) {
+      MatchJob job;
+      job.test = 0;
+      job.opponent = opponent;
+      job.game_index = game;
+      job.design = DesignPoint({1, 2, 3});
+      jobs.push_back(job);
+    }
+  }
+  const std::vector<JobRecord> stored = store.EnsureJobs(jobs);
+  JobWrites writes;
+  for (int i : {0, 1, 2, 3, 4}) {  // games 0 and 1 of both opponents, and game 2 of opponent 0
+    writes.done.push_back({stored[i].id, 1, "w1", {1, 0, 1.0}});
+  }
+  store.Commit(writes);
+  TestRecord test = MakeTest(0, 1, {1, 2, 3}, 1.0, 0.0);
+  test.fitness.games = 4;
+  for (const std::string stopped : {"beats 3 (sprt)", ""}) {
+    SCOPED_TRACE(stopped.empty() ? "fixed sample" : "staged");
+    test.stopped = stopped;
+    const std::vector<report::TestBreakdown> breakdown =
+        report::BreakdownByOpponent(store, {test}, 2);
+    ASSERT_EQ(breakdown.size(), 1u);
+    // A fixed-sample test owns all its jobs: a stopped run's unfinished one is pending.
+    EXPECT_EQ(breakdown[0].done, stopped.empty() ? 5 : 4);
+    EXPECT_EQ(breakdown[0].pending, stopped.empty() ? 1 : 0);
+    EXPECT_EQ(breakdown[0].opponents[0].games(), stopped.empty() ? 3 : 2);
+    EXPECT_EQ(breakdown[0].opponents[1].games(), 2);
+  }
 }
 
 TEST_F(ReportPageTest, ShowsTheDotTextWhenGraphvizIsMissing) {

@@ -768,8 +768,10 @@ TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   End(store, 8, 2, "w1", "abandoned", "abandoned: worker stopping");
   Lease(store, 8, 3, "w3");
   End(store, 8, 3, "w3", "runner_error", "player 7 died");
-  Lease(store, 8, 4, "w1");
-  Done(store, 8, 4, "w1", 3, 1);
+  Lease(store, 8, 4, "w2");
+  End(store, 8, 4, "w2", "cancelled", "the search asked for other games");
+  Lease(store, 8, 5, "w1");
+  Done(store, 8, 5, "w1", 3, 1);
   Done(store, 1, 1, "w1", 0, 2);
   Lease(store, 5, 1, "w3");
   End(store, 5, 1, "w3", "timeout", "timeout: killed");
@@ -796,10 +798,10 @@ TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   const JobRecord& eight = jobs[7];
   EXPECT_EQ(eight.state, "done");
   EXPECT_EQ(eight.worker, "w1");
-  EXPECT_EQ(eight.attempts, 4);
-  EXPECT_EQ(eight.failures, 2);  // lost and runner_error; abandoned does not count
+  EXPECT_EQ(eight.attempts, 5);
+  EXPECT_EQ(eight.failures, 2);  // lost and runner_error; abandoned and cancelled do not count
   EXPECT_EQ(eight.leased_to,
-            (std::map<int, std::string>{{1, "w2"}, {2, "w1"}, {3, "w3"}, {4, "w1"}}));
+            (std::map<int, std::string>{{1, "w2"}, {2, "w1"}, {3, "w3"}, {4, "w2"}, {5, "w1"}}));
   ASSERT_TRUE(eight.last_failure.has_value());
   EXPECT_EQ(eight.last_failure->attempt, 3);
   EXPECT_EQ(eight.last_failure->worker, "w3");
@@ -823,7 +825,7 @@ TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   EXPECT_EQ(Ids(store.LoadJobs(Filter({}, {}, {}, "w1"))), (std::vector<int64_t>{1, 8}));
   const std::vector<JobRecord> filtered = store.LoadJobs(Filter(1, 1, "done", "w1"));
   ASSERT_EQ(Ids(filtered), (std::vector<int64_t>{8}));
-  EXPECT_EQ(filtered[0].leased_to.size(), 4u);
+  EXPECT_EQ(filtered[0].leased_to.size(), 5u);
   EXPECT_TRUE(store.LoadJobs(Filter(7)).empty());
 
   // ForEachJob yields the same, one at a time.
