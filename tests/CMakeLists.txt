@@ -1,6 +1,7 @@
 include(GoogleTest)
 
 add_executable(dca_unit_tests
+  unit/broker_test.cpp
   unit/config_test.cpp
   unit/constraint_test.cpp
   unit/design_point_test.cpp
@@ -13,6 +14,7 @@ add_executable(dca_unit_tests
   unit/store_test.cpp
   unit/surrogate_test.cpp
   unit/wire_test.cpp
+  support/process.cpp
 )
 target_link_libraries(dca_unit_tests PRIVATE dca_master_lib GTest::gtest_main)
 target_compile_definitions(dca_unit_tests PRIVATE

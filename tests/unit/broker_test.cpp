@@ -1,0 +1,207 @@
+// The broker's speculative games, against a scripted worker on a real ROUTER/DEALER pair and a
+// real run database: they take idle slots only, a running one carries over to the next Play,
+// which adopts it if it asks for its job and cancels it otherwise.
+#include "master/broker/broker.h"
+
+#include <algorithm>
+#include <atomic>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/process.h"
+
+namespace dca {
+namespace {
+
+using namespace std::chrono_literals;
+
+MatchJob Game(int game_index) {
+  MatchJob job;
+  job.test = 0;
+  job.opponent = 0;
+  job.game_index = game_index;
+  job.seed = 100 + static_cast<uint64_t>(game_index);
+  job.design = DesignPoint({1, 2, 3});
+  return job;
+}
+
+// A worker with two slots and two jobs of prefetch that finishes a game only when the test
+// releases it, and answers a cancel as dca-worker does.
+class ScriptedWorker {
+ public:
+  ScriptedWorker(zmq::context_t& context, const std::string& endpoint)
+      : socket_(context, zmq::socket_type::dealer) {
+    socket_.set(zmq::sockopt::linger, 0);
+    socket_.connect(endpoint);
+    thread_ = std::thread([this] { Serve(); });
+  }
+  ~ScriptedWorker() {
+    done_ = true;
+    thread_.join();
+  }
+
+  // Lets the game of this index end with a result.
+  void Release(int game_index) {
+    std::lock_guard lock(mutex_);
+    released_.insert(game_index);
+  }
+  std::vector<int> Received() {
+    std::lock_guard lock(mutex_);
+    return received_;
+  }
+  std::set<int64_t> Cancelled() {
+    std::lock_guard lock(mutex_);
+    return cancelled_;
+  }
+  int MostInFlight() {
+    std::lock_guard lock(mutex_);
+    return most_in_flight_;
+  }
+
+ private:
+  void Send(const wire::Message& message) {
+    const std::string frame = wire::Encode(message);
+    socket_.send(zmq::buffer(frame), zmq::send_flags::none);
+  }
+
+  void Serve() {
+    Send(wire::Hello{wire::kProtocolVersion, "scripted", "localhost", 1, {"surrogate"}});
+    std::map<int64_t, wire::Job> held;  // by job id
+    while (!done_) {
+      zmq::message_t frame;
+      if (socket_.recv(frame, zmq::recv_flags::dontwait)) {
+        const wire::Message message = wire::Decode(frame.to_string_view());
+        std::lock_guard lock(mutex_);
+        if (std::holds_alternative<wire::Welcome>(message)) {
+          Send(wire::Ready{2, 2});
+        } else if (const auto* job = std::get_if<wire::Job>(&message)) {
+          received_.push_back(job->match.game_index);
+          held.emplace(job->job, *job);
+          most_in_flight_ = std::max(most_in_flight_, static_cast<int>(held.size()));
+        } else if (const auto* cancel = std::get_if<wire::Cancel>(&message)) {
+          for (int64_t id : cancel->jobs) {
+            if (auto it = held.find(id); it != held.end()) {
+              cancelled_.insert(id);
+              Send(wire::Result{id, it->second.attempt, std::nullopt,
+                                wire::Failure{"cancelled", "cancelled by the master"}});
+              held.erase(it);
+            }
+          }
+        }
+        continue;
+      }
+      {
+        std::lock_guard lock(mutex_);
+        for (auto it = held.begin(); it != held.end();) {
+          if (released_.contains(it->second.match.game_index)) {
+            Send(wire::Result{it->first, it->second.attempt, GameOutcome{1, 0, 0.0}, std::nullopt});
+            it = held.erase(it);
+          } else {
+            ++it;
+          }
+        }
+      }
+      std::this_thread::sleep_for(1ms);
+    }
+  }
+
+  zmq::socket_t socket_;
+  std::atomic<bool> done_{false};
+  std::mutex mutex_;
+  std::set<int> released_;
+  std::vector<int> received_;  // game indices, in the order their jobs came
+  std::set<int64_t> cancelled_;
+  int most_in_flight_ = 0;
+  std::thread thread_;
+};
+
+TEST(BrokerSpeculation, IdleSlotsOnlyThenAdoptedIfAskedForAndCancelledIfNot) {
+  testing::TempDir dir;
+  RunStore store = RunStore::Open(dir.File("run.db"), RunStore::Mode::kReadWrite);
+  zmq::context_t context;
+  BrokerOptions options;
+  options.heartbeat_ms = 200;
+  options.runner = {{"kind", "surrogate"}};
+  Broker broker(context, options, store);
+  broker.Bind();
+  ScriptedWorker worker(context, broker.endpoint());
+  const std::atomic<bool> stop{false};
+
+  // Releases `game` once the worker holds `other` too, so that one is surely running when the
+  // Play that waits for `game` ends.
+  auto release_once_out = [&](int game, int other) {
+    return std::thread([&worker, game, other] {
+      for (;;) {
+        const std::vector<int> received = worker.Received();
+        if (std::find(received.begin(), received.end(), other) != received.end()) {
+          break;
+        }
+        std::this_thread::sleep_for(1ms);
+      }
+      worker.Release(game);
+    });
+  };
+  auto count = [&](int game) {
+    const std::vector<int> received = worker.Received();
+    return std::count(received.begin(), received.end(), game);
+  };
+
+  // Play 1 asks for game 0; games 1, 2 and 3 are speculative, likeliest first.
+  std::thread release = release_once_out(0, 1);
+  std::vector<JobRecord> first =
+      broker.Play(store.EnsureJobs({Game(0)}), {Game(1), Game(2), Game(3)}, stop, {});
+  release.join();
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(first[0].state, "done");
+  ASSERT_GE(worker.Received().size(), 2u);
+  EXPECT_EQ(worker.Received()[0], 0) << "the game asked for goes first";
+  EXPECT_EQ(worker.Received()[1], 1) << "then the likeliest speculative one";
+  // Two slots: a speculative game never takes the prefetch credit.
+  EXPECT_LE(worker.MostInFlight(), 2);
+
+  // Play 2 asks for game 1, which is running: adopted, not leased again. Game 2, speculative
+  // again, is out (or goes out) and still runs when game 1 ends.
+  release = release_once_out(1, 2);
+  std::vector<JobRecord> second =
+      broker.Play(store.EnsureJobs({Game(1)}), {Game(2), Game(3)}, stop, {});
+  release.join();
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0].state, "done");
+  EXPECT_EQ(second[0].attempts, 1) << "game 1 was leased again instead of adopted";
+  EXPECT_EQ(count(1), 1);
+  EXPECT_EQ(count(2), 1);
+
+  // Play 3 asks for game 4 only: game 2 (and game 3, if it went out) is cancelled.
+  worker.Release(4);
+  std::vector<JobRecord> third = broker.Play(store.EnsureJobs({Game(4)}), {}, stop, {});
+  ASSERT_EQ(third.size(), 1u);
+  EXPECT_EQ(third[0].state, "done");
+  broker.StopWorkers("the test is over", 1s);
+  EXPECT_GE(broker.stats().speculative, 2);
+
+  // The worker was told, and the leases ended so; a speculative game never leased is not in the
+  // store at all.
+  const std::set<int> cancelled = count(3) ? std::set<int>{2, 3} : std::set<int>{2};
+  EXPECT_EQ(worker.Cancelled().size(), cancelled.size());
+  std::set<int> stored_cancelled;
+  for (const JobRecord& job : store.LoadJobs({})) {
+    if (job.match.game_index == 2 || job.match.game_index == 3) {
+      stored_cancelled.insert(job.match.game_index);
+      EXPECT_EQ(job.state, "queued") << "game " << job.match.game_index;
+      EXPECT_EQ(job.attempts, 1) << "game " << job.match.game_index;
+      EXPECT_EQ(job.failures, 0) << "a cancel is not the job's failure";
+    }
+  }
+  EXPECT_EQ(stored_cancelled, cancelled);
+  const std::map<std::string, int64_t> ended = store.CountFailedAttempts();
+  EXPECT_EQ(ended.contains("cancelled") ? ended.at("cancelled") : 0,
+            static_cast<int64_t>(cancelled.size()));
+  EXPECT_EQ(broker.stats().cancelled, static_cast<int64_t>(cancelled.size()));
+}
+
+}  // namespace
+}  // namespace dca
