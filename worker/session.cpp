@@ -4,10 +4,12 @@
 #include <cerrno>
 #include <vector>
 
+#include <spdlog/fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include "worker/cores.h"
 #include "worker/eintr.h"
+#include "worker/runners/game_failure.h"
 #include "worker/signals.h"
 
 namespace dca::worker {
@@ -181,6 +183,8 @@ void Session::OnFrame(const Connection::Received& received) {
     OnAck(*ack);
   } else if (std::holds_alternative<wire::Heartbeat>(message)) {
     // Liveness only; TryReceive noted the time.
+  } else if (const auto* cancel = std::get_if<wire::Cancel>(&message)) {
+    OnCancel(*cancel);
   } else if (const auto* stop = std::get_if<wire::Stop>(&message)) {
     // The master accepts no result once it has gone: a game still running is lost anyway, so
     // end it now rather than leave rcssserver and its teams running behind the worker.
@@ -295,6 +299,42 @@ void Session::OnAck(const wire::Ack& ack) {
   }
 }
 
+void Session::OnCancel(const wire::Cancel& cancel) {
+  // Every attempt of each job this run's master leased here: it wants none of them. A job of
+  // an earlier run may carry the same id, but its result is dropped anyway (OnPoolResult).
+  std::vector<SlotPool::JobKey> held;
+  std::vector<int64_t> not_held;
+  for (const int64_t id : cancel.jobs) {
+    bool found = false;
+    for (auto it = in_pool_.lower_bound({id, 0}); it != in_pool_.end() && it->first.first == id;
+         ++it) {
+      if (it->second.run == runs_) {
+        held.push_back(it->first);
+        found = true;
+      }
+    }
+    if (!found) {
+      not_held.push_back(id);
+    }
+  }
+  if (!not_held.empty()) {
+    // Reported already (its result stands, acknowledged or not) or never leased here: the
+    // cancel crossed the result on the wire, which is no one's fault.
+    spdlog::debug("cancel of {} jobs not held here, ignored: {}", not_held.size(),
+                  fmt::join(not_held, " "));
+  }
+  if (held.empty()) {
+    return;
+  }
+  // Jobs the pool no longer finds have their result on its way to results(): it stands.
+  const SlotPool::Cancellation cancelled = pool_->CancelJobs(held);
+  spdlog::info("the master cancelled {} jobs: {} dropped from the queue, {} games ending",
+               held.size(), cancelled.dequeued.size(), cancelled.ending.size());
+  for (const wire::Result& result : cancelled.dequeued) {
+    OnPoolResult(result);
+  }
+}
+
 void Session::OnPoolResult(const wire::Result& result) {
   const JobKey key{result.job, result.attempt};
   const auto it = in_pool_.find(key);
@@ -302,8 +342,11 @@ void Session::OnPoolResult(const wire::Result& result) {
   if (it != in_pool_.end()) {
     in_pool_.erase(it);
   }
-  ++(result.outcome ? games_done_ : games_failed_);
-  if (result.failure) {
+  const bool cancelled = result.failure && result.failure->kind == failure::kCancelled;
+  ++(result.outcome ? games_done_ : cancelled ? games_cancelled_ : games_failed_);
+  if (cancelled) {
+    spdlog::info("job {} attempt {} cancelled", result.job, result.attempt);
+  } else if (result.failure) {
     spdlog::warn("job {} attempt {} failed: {}: {}", result.job, result.attempt,
                  result.failure->kind, result.failure->detail);
   }
@@ -403,10 +446,11 @@ void Session::LogProgress(Clock::time_point now, bool force) {
   }
   if (pool_) {
     const double seconds_since = std::chrono::duration<double>(now - last_log_).count();
-    const int64_t games = games_done_ + games_failed_;
+    const int64_t games = games_done_ + games_failed_ + games_cancelled_;
     spdlog::info(
-        "games done {} ({} failed), {:.2f} games/s, {} in progress, {} unacknowledged", games_done_,
-        games_failed_,
+        "games done {} ({} failed{}), {:.2f} games/s, {} in progress, {} unacknowledged",
+        games_done_, games_failed_,
+        games_cancelled_ > 0 ? fmt::format(", {} cancelled", games_cancelled_) : "",
         seconds_since > 0 ? static_cast<double>(games - games_at_last_log_) / seconds_since : 0.0,
         in_pool_.size(), unacknowledged_.size());
     games_at_last_log_ = games;

@@ -58,6 +58,7 @@ class Session {
   void OnWelcome(const wire::Welcome& welcome);
   void OnJob(const wire::Job& job);
   void OnAck(const wire::Ack& ack);
+  void OnCancel(const wire::Cancel& cancel);
   void OnPoolResult(const wire::Result& result);
 
   // Keeps a result until acknowledged and sends it if a master is listening.
@@ -107,7 +108,8 @@ class Session {
   std::optional<int> exit_code_;
 
   int64_t games_done_ = 0;
-  int64_t games_failed_ = 0;
+  int64_t games_failed_ = 0;  // not counting cancelled ones: the master asked for those
+  int64_t games_cancelled_ = 0;
   int64_t games_at_last_log_ = 0;
   Clock::time_point last_log_;
 };

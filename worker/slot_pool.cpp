@@ -34,6 +34,11 @@ wire::Result Play(MatchRunner& runner, const wire::Job& job) {
   return result;
 }
 
+wire::Result CancelledResult(const wire::Job& job) {
+  return wire::Result{job.job, job.attempt, std::nullopt,
+                      wire::Failure{failure::kCancelled, "cancelled by the master"}};
+}
+
 }  // namespace
 
 SlotPool::SlotPool(zmq::context_t& context, int slots)
@@ -43,7 +48,7 @@ SlotPool::SlotPool(zmq::context_t& context, int slots)
   results_.set(zmq::sockopt::rcvhwm, 0);
   results_.set(zmq::sockopt::linger, 0);
   results_.bind(endpoint_);
-  playing_.assign(static_cast<size_t>(slots), nullptr);
+  slots_.assign(static_cast<size_t>(slots), Slot{});
   threads_.reserve(static_cast<size_t>(slots));
   for (int i = 0; i < slots; ++i) {
     threads_.emplace_back([this, i] { Serve(i); });
@@ -84,13 +89,40 @@ int SlotPool::CancelGames() {
   std::lock_guard lock(mutex_);
   cancelling_ = true;
   int running = 0;
-  for (MatchRunner* runner : playing_) {
-    if (runner != nullptr) {
-      runner->Cancel();
+  for (const Slot& slot : slots_) {
+    if (slot.runner != nullptr) {
+      slot.runner->Cancel();
       ++running;
     }
   }
   return running;
+}
+
+SlotPool::Cancellation SlotPool::CancelJobs(const std::vector<JobKey>& jobs) {
+  Cancellation found;
+  std::lock_guard lock(mutex_);
+  for (const JobKey& key : jobs) {
+    for (auto it = queue_.begin(); it != queue_.end();) {
+      if (JobKey{it->job.job, it->job.attempt} == key) {
+        found.dequeued.push_back(CancelledResult(it->job));
+        it = queue_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    for (Slot& slot : slots_) {
+      if (slot.job != key) {
+        continue;
+      }
+      // A slot still making its runner sees the flag before it starts the game.
+      if (slot.runner != nullptr && !slot.cancelled) {
+        slot.runner->Cancel();
+      }
+      slot.cancelled = true;
+      found.ending.push_back(key);
+    }
+  }
+  return found;
 }
 
 void SlotPool::Serve(int index) {
@@ -99,7 +131,9 @@ void SlotPool::Serve(int index) {
   push.set(zmq::sockopt::sndhwm, 0);
   push.set(zmq::sockopt::linger, 0);
   push.connect(endpoint_);
-  // A runner is reused while jobs come with the same factory (the same run).
+  Slot& slot = slots_[static_cast<size_t>(index)];
+  // A runner is reused while jobs come with the same factory (the same run) and none of its
+  // games was cancelled.
   std::shared_ptr<const RunnerFactory> factory;
   std::unique_ptr<MatchRunner> runner;
   while (true) {
@@ -112,28 +146,44 @@ void SlotPool::Serve(int index) {
       }
       task = std::move(queue_.front());
       queue_.pop_front();
+      // From here until its result is sent, CancelJobs finds the job in this slot.
+      slot = Slot{JobKey{task.job.job, task.job.attempt}, nullptr, false};
     }
     wire::Result result;
     try {
-      if (task.factory != factory) {
+      if (task.factory != factory || !runner) {
         runner = task.factory->NewRunner();
         factory = task.factory;
       }
+      bool play = false;
       {
         std::lock_guard lock(mutex_);
-        if (cancelling_) {
-          runner->Cancel();
+        if (!slot.cancelled) {
+          if (cancelling_) {
+            runner->Cancel();
+          }
+          slot.runner = runner.get();
+          play = true;
         }
-        playing_[static_cast<size_t>(index)] = runner.get();
       }
-      result = Play(*runner, task.job);
-      std::lock_guard lock(mutex_);
-      playing_[static_cast<size_t>(index)] = nullptr;
+      if (play) {
+        result = Play(*runner, task.job);
+      }
     } catch (const std::exception& e) {
       runner.reset();
       factory.reset();
       result = wire::Result{task.job.job, task.job.attempt, std::nullopt,
                             wire::Failure{"runner_error", e.what()}};
+    }
+    {
+      std::lock_guard lock(mutex_);
+      if (slot.cancelled) {
+        result = CancelledResult(task.job);
+        if (slot.runner != nullptr) {
+          runner.reset();  // it was cancelled: it would refuse every later game
+        }
+      }
+      slot = Slot{};
     }
     spdlog::debug("slot {}: job {} attempt {} done", index, task.job.job, task.job.attempt);
     const std::string frame = wire::Encode(result);

@@ -6,9 +6,12 @@
 #include <chrono>
 #include <climits>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -19,6 +22,7 @@
 #include "common/config.h"
 #include "common/surrogate.h"
 #include "common/wire/messages.h"
+#include "tests/rcss/rcss_test_support.h"
 #include "tests/support/process.h"
 #include "tests/worker/fake_master.h"
 #include "worker/cores.h"
@@ -143,6 +147,81 @@ std::string HostName() {
   char name[HOST_NAME_MAX + 1] = {};
   gethostname(name, sizeof(name) - 1);
   return name;
+}
+
+// One process of /proc, as far as it could be read (it may have gone meanwhile).
+struct ProcessEntry {
+  pid_t pid = 0;
+  pid_t parent = 0;
+  char state = '?';
+  std::map<std::string, std::string> env;  // empty for a zombie
+};
+
+std::vector<ProcessEntry> ListProcesses() {
+  std::vector<ProcessEntry> processes;
+  std::error_code error;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc", error)) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) {
+      continue;
+    }
+    ProcessEntry process;
+    process.pid = std::stoi(name);
+    std::ifstream stat(entry.path() / "stat");
+    std::string line;
+    std::getline(stat, line);
+    const size_t close = line.rfind(')');  // the command may hold spaces and parentheses
+    if (close == std::string::npos || close + 4 >= line.size()) {
+      continue;
+    }
+    std::istringstream fields(line.substr(close + 2));
+    fields >> process.state >> process.parent;
+    std::ifstream environ(entry.path() / "environ", std::ios::binary);
+    for (std::string item; std::getline(environ, item, '\0');) {
+      const size_t equals = item.find('=');
+      if (equals != std::string::npos) {
+        process.env[item.substr(0, equals)] = item.substr(equals + 1);
+      }
+    }
+    processes.push_back(std::move(process));
+  }
+  return processes;
+}
+
+// The live processes of the rcss games a test started (DCA_TEST_TAG=tag), by the seed of
+// their game: every process of a game carries its marker (DCA_GAME), the teams its seed too.
+std::map<uint64_t, std::set<pid_t>> GamesBySeed(const std::string& tag) {
+  std::map<std::string, std::set<pid_t>> by_marker;
+  std::map<std::string, uint64_t> seed_of_marker;
+  for (const ProcessEntry& process : ListProcesses()) {
+    const auto test_tag = process.env.find("DCA_TEST_TAG");
+    const auto marker = process.env.find("DCA_GAME");
+    if (test_tag == process.env.end() || test_tag->second != tag || marker == process.env.end()) {
+      continue;
+    }
+    by_marker[marker->second].insert(process.pid);
+    if (const auto seed = process.env.find("DCA_SEED"); seed != process.env.end()) {
+      seed_of_marker[marker->second] = std::stoull(seed->second);
+    }
+  }
+  std::map<uint64_t, std::set<pid_t>> games;
+  for (const auto& [marker, pids] : by_marker) {
+    // A game whose teams are not started yet has no seed to show: 0 stands for it.
+    const auto seed = seed_of_marker.find(marker);
+    games[seed == seed_of_marker.end() ? 0 : seed->second].insert(pids.begin(), pids.end());
+  }
+  return games;
+}
+
+// The children of `parent`, zombies included, as "pid state".
+std::vector<std::string> ChildrenOf(pid_t parent) {
+  std::vector<std::string> children;
+  for (const ProcessEntry& process : ListProcesses()) {
+    if (process.parent == parent) {
+      children.push_back(std::to_string(process.pid) + " " + process.state);
+    }
+  }
+  return children;
 }
 
 TEST_F(WorkerTest, SaysHelloTakesWelcomeAndPlaysJobsLikeTheModel) {
@@ -466,6 +545,231 @@ TEST_F(WorkerTest, StopFromTheMasterEndsTheWorker) {
   master.Expect("bye", kWait);
   EXPECT_EQ(worker_->Wait(kWait), 0);
   EXPECT_NE(worker_->Log().find("run finished"), std::string::npos);
+}
+
+TEST_F(WorkerTest, CancelEndsTheGameInProgressAndTheSlotPlaysTheNextJobWithAFreshRunner) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1"});
+  constexpr double kGame = 6.0;
+  const std::string id = Handshake(master, Welcome(50, kGame), 1);
+  master.KeepAlive(id);
+  master.Send(id, Job(60, 0));
+  std::this_thread::sleep_for(milliseconds(300));
+  master.Send(id, wire::Cancel{{60}});
+  // Well before the game's 6 s: the cancel ended it.
+  const wire::Result cancelled = ExpectResult(master, milliseconds(3000));
+  EXPECT_EQ(cancelled.job, 60);
+  EXPECT_EQ(cancelled.attempt, 1);
+  ASSERT_TRUE(cancelled.failure.has_value()) << wire::Encode(cancelled);
+  EXPECT_EQ(cancelled.failure->kind, "cancelled");
+  master.Send(id, wire::Ack{{60}});
+  // The cancelled runner would refuse this game ("abandoned"); a fresh one plays it in full.
+  const wire::Job next = Job(61, 1);
+  master.Send(id, next);
+  ExpectPlayed(ExpectResult(master, milliseconds(static_cast<int>(kGame * 1000)) + kWait), next,
+               kGame);
+  EXPECT_TRUE(worker_->Running());
+  EXPECT_NE(worker_->Log().find("0 dropped from the queue, 1 games ending"), std::string::npos)
+      << worker_->Log();
+}
+
+TEST_F(WorkerTest, CancelOfAQueuedJobReportsItUnplayedAndTheOthersPlayOn) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1", "--prefetch", "2"});
+  constexpr double kGame = 3.0;
+  const std::string id = Handshake(master, Welcome(50, kGame), 1);
+  master.KeepAlive(id);
+  const wire::Job first = Job(70, 0), queued = Job(71, 1), last = Job(72, 2);
+  master.Send(id, first);
+  master.Send(id, queued);
+  master.Send(id, last);
+  master.Send(id, wire::Cancel{{71}});
+  // Job 71 waits behind the 3 s game of job 70: its result comes first, unplayed.
+  const wire::Result cancelled = ExpectResult(master);
+  EXPECT_EQ(cancelled.job, 71);
+  ASSERT_TRUE(cancelled.failure.has_value()) << wire::Encode(cancelled);
+  EXPECT_EQ(cancelled.failure->kind, "cancelled");
+  // The game in progress and the other queued job are played as if nothing happened.
+  const milliseconds game_and_more = milliseconds(static_cast<int>(kGame * 1000)) + kWait;
+  ExpectPlayed(ExpectResult(master, game_and_more), first, kGame);
+  ExpectPlayed(ExpectResult(master, game_and_more), last, kGame);
+  // The cancelled result is kept like any other until acknowledged: asked again, it is resent.
+  master.Send(id, queued);
+  const wire::Result resent = ExpectResult(master);
+  EXPECT_EQ(resent.job, 71);
+  ASSERT_TRUE(resent.failure.has_value()) << wire::Encode(resent);
+  EXPECT_EQ(resent.failure->kind, "cancelled");
+  EXPECT_NE(worker_->Log().find("1 dropped from the queue, 0 games ending"), std::string::npos)
+      << worker_->Log();
+}
+
+TEST_F(WorkerTest, CancelOfAnUnknownOrFinishedJobChangesNothing) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1", "--log-level", "debug"});
+  const std::string id = Handshake(master, Welcome(), 1);
+  master.KeepAlive(id);
+  const wire::Job acked = Job(80, 0), unacked = Job(81, 1), after = Job(82, 2);
+  master.Send(id, acked);
+  ExpectPlayed(ExpectResult(master), acked);
+  master.Send(id, wire::Ack{{80}});
+  master.Send(id, unacked);
+  ExpectPlayed(ExpectResult(master), unacked);
+  // 80 is acknowledged, 81's result waits for its ack, 999 was never leased here.
+  master.Send(id, wire::Cancel{{80, 81, 999}});
+  // Nothing comes of it: the next result is the next job's, played by the same runner.
+  master.Send(id, after);
+  ExpectPlayed(ExpectResult(master), after);
+  // 81's kept result is still its outcome.
+  master.Send(id, unacked);
+  ExpectPlayed(ExpectResult(master), unacked);
+  const auto deadline = std::chrono::steady_clock::now() + milliseconds(300);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::optional<FromWorker> got = master.Receive(milliseconds(100));
+    if (got) {
+      EXPECT_EQ(wire::TypeName(got->message), "heartbeat") << wire::Encode(got->message);
+    }
+  }
+  EXPECT_TRUE(worker_->Running());
+  const std::string log = worker_->Log();
+  EXPECT_NE(log.find("cancel of 3 jobs not held here, ignored: 80 81 999"), std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("the master cancelled"), std::string::npos) << log;
+}
+
+// Real games against the fakes of tests/fakes (tests/rcss): the processes of a cancelled game.
+class WorkerRcssCancelTest : public WorkerTest {
+ protected:
+  void SetUp() override {
+    WorkerTest::SetUp();
+    tag_ = testing::UniqueTag();
+    doc_ = testing::FakeRcssConfig(dir_.path(), tag_);
+    // A game that only a cancel (or game_s) ends: the server stops mid-match.
+    doc_["rcss"]["server"]["env"]["FAKE_RCSS_FAULT"] = "hang";
+    doc_["rcss"]["timeouts"]["game_s"] = 120;
+  }
+
+  void TearDown() override {
+    if (worker_ && worker_->Running()) {
+      worker_->Signal(SIGTERM);  // --on-term abandon: it cancels what it still plays
+      worker_->Wait(milliseconds(20000));
+    }
+    WorkerTest::TearDown();
+    const std::vector<std::string> left = testing::ProcessesTagged(tag_);
+    EXPECT_TRUE(left.empty()) << left.size() << " game processes left, e.g. " << left.front();
+    for (const ProcessEntry& process : ListProcesses()) {  // so that a failure leaves none
+      const auto test_tag = process.env.find("DCA_TEST_TAG");
+      if (test_tag != process.env.end() && test_tag->second == tag_) {
+        kill(process.pid, SIGKILL);
+      }
+    }
+  }
+
+  void StartRcssWorker(const std::string& endpoint, int slots) {
+    StartWorker(endpoint, {"--slots", std::to_string(slots), "--on-term", "abandon"});
+  }
+
+  wire::Welcome RcssWelcome() {
+    rcss_config_ = ParseConfig(doc_, dir_.path());
+    const nlohmann::json runner = {
+        {"kind", "rcss"}, {"cores_per_game", 1.0}, {"config", rcss_config_.effective}};
+    return wire::Welcome{wire::kProtocolVersion, "rcss-test", runner, 100, 50};
+  }
+
+  wire::Job RcssJob(int64_t id, int game) const {
+    wire::Job job;
+    job.job = id;
+    job.attempt = 1;
+    job.match.test = 1;
+    job.match.opponent = 0;
+    job.match.game_index = game;
+    job.match.seed = GameSeed(rcss_config_.seed, 0, game);
+    job.match.side = game % 2 == 0 ? Side::kLeft : Side::kRight;
+    job.match.design = rcss_config_.initial;
+    return job;
+  }
+
+  // True once the game of `job` runs with its server and both teams.
+  bool GameUnderWay(const wire::Job& job) const {
+    const auto games = GamesBySeed(tag_);
+    const auto game = games.find(job.match.seed);
+    return game != games.end() && game->second.size() >= 3;
+  }
+
+  testing::TempDir dir_;
+  std::string tag_;
+  nlohmann::json doc_;
+  Config rcss_config_;
+};
+
+TEST_F(WorkerRcssCancelTest, CancelEndsOneGameWithAllItsProcessesAndLeavesTheOtherPlaying) {
+  // Teams of the opponent that stop answering and ignore SIGTERM: only SIGKILL ends them.
+  for (const char* arg : {"--fault", "hang", "--at", "5"}) {
+    doc_["rcss"]["opponents"]["Opp"]["command"].push_back(arg);
+  }
+  FakeMaster master;
+  StartRcssWorker(master.endpoint(), 2);
+  const std::string id = Handshake(master, RcssWelcome(), 2);
+  master.KeepAlive(id);
+  const wire::Job cancelled = RcssJob(90, 0), kept = RcssJob(91, 1);
+  master.Send(id, cancelled);
+  master.Send(id, kept);
+  ASSERT_TRUE(testing::WaitFor([&] { return GameUnderWay(cancelled) && GameUnderWay(kept); },
+                               std::chrono::seconds(20)))
+      << testing::ProcessesTagged(tag_).size() << " game processes";
+  const std::set<pid_t> kept_processes = GamesBySeed(tag_).at(kept.match.seed);
+
+  master.Send(id, wire::Cancel{{90}});
+  // Well within the 120 s the game could last.
+  const wire::Result result = ExpectResult(master, milliseconds(20000));
+  EXPECT_EQ(result.job, 90);
+  ASSERT_TRUE(result.failure.has_value()) << wire::Encode(result);
+  EXPECT_EQ(result.failure->kind, "cancelled");
+  // Its result comes once every process of the game is gone; the other game is untouched.
+  const auto games = GamesBySeed(tag_);
+  EXPECT_FALSE(games.contains(cancelled.match.seed));
+  ASSERT_TRUE(games.contains(kept.match.seed));
+  EXPECT_EQ(games.at(kept.match.seed), kept_processes);
+
+  master.Send(id, wire::Cancel{{91}});
+  const wire::Result second = ExpectResult(master, milliseconds(20000));
+  EXPECT_EQ(second.job, 91);
+  ASSERT_TRUE(second.failure.has_value()) << wire::Encode(second);
+  EXPECT_EQ(second.failure->kind, "cancelled");
+  // No game left: no process of any, and nothing the worker would still have to reap.
+  EXPECT_TRUE(testing::ProcessesTagged(tag_).empty());
+  EXPECT_TRUE(ChildrenOf(worker_->pid()).empty()) << ChildrenOf(worker_->pid()).front();
+  EXPECT_TRUE(worker_->Running());
+}
+
+TEST_F(WorkerRcssCancelTest, CancelledGameLeavesNoProcessAndTheSlotPlaysTheNextGame) {
+  // The server hangs in the first game only.
+  doc_["rcss"]["server"]["env"]["FAKE_RCSS_MARKER"] = dir_.File("hung-once");
+  FakeMaster master;
+  StartRcssWorker(master.endpoint(), 1);
+  const std::string id = Handshake(master, RcssWelcome(), 1);
+  master.KeepAlive(id);
+  const wire::Job hung = RcssJob(95, 0);
+  master.Send(id, hung);
+  ASSERT_TRUE(testing::WaitFor([&] { return GameUnderWay(hung); }, std::chrono::seconds(20)))
+      << testing::ProcessesTagged(tag_).size() << " game processes";
+  master.Send(id, wire::Cancel{{95}});
+  const wire::Result cancelled = ExpectResult(master, milliseconds(20000));
+  EXPECT_EQ(cancelled.job, 95);
+  ASSERT_TRUE(cancelled.failure.has_value()) << wire::Encode(cancelled);
+  EXPECT_EQ(cancelled.failure->kind, "cancelled");
+  EXPECT_TRUE(testing::ProcessesTagged(tag_).empty());
+  EXPECT_TRUE(ChildrenOf(worker_->pid()).empty()) << ChildrenOf(worker_->pid()).front();
+  master.Send(id, wire::Ack{{95}});
+
+  // The slot's next game, with a fresh runner (the cancelled one refuses every game).
+  const wire::Job next = RcssJob(96, 1);
+  master.Send(id, next);
+  const wire::Result played = ExpectResult(master, milliseconds(30000));
+  EXPECT_EQ(played.job, 96);
+  ASSERT_TRUE(played.outcome.has_value()) << wire::Encode(played);
+  EXPECT_EQ(played.outcome->goals_for, testing::FakeRightGoals(next.match.seed));  // right side
+  EXPECT_EQ(played.outcome->goals_against, testing::FakeLeftGoals(next.match.seed));
+  EXPECT_TRUE(testing::ProcessesTagged(tag_).empty());
 }
 
 TEST_F(WorkerTest, UnreadableKeysAreACommandLineError) {

@@ -19,6 +19,9 @@ inline constexpr const char* kUnparseable = "unparseable";
 // Not the game's fault: the worker cancelled it (it is stopping). The master re-queues the job
 // without counting the attempt against it.
 inline constexpr const char* kAbandoned = "abandoned";
+// Not the game's fault either: the master no longer wants the job (wire::Cancel), so the
+// worker dropped it or ended its game early and sends this in place of an outcome.
+inline constexpr const char* kCancelled = "cancelled";
 }  // namespace failure
 
 class GameFailure : public std::runtime_error {
