@@ -441,7 +441,7 @@ void Broker::DispatchSpeculative(std::vector<std::pair<std::string, wire::Job>>&
       speculative_queue_.pop_front();
     }
     std::vector<OpenJob*> fresh;
-    for (JobRecord& record : store_.EnsureJobs(batch)) {
+    for (JobRecord& record : store_.EnsureJobs(batch, RunStore::OnConflict::kLeaveOut)) {
       if (record.state != "queued" || jobs_.contains(record.id)) {
         continue;  // played before, or already part of this Play
       }

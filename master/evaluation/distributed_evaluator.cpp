@@ -26,7 +26,8 @@ std::vector<MatchJob> DistributedEvaluator::SpeculativeJobs(
 
 Evaluation DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
   using Clock = std::chrono::steady_clock;
-  std::vector<JobRecord> stored = store_.EnsureJobs(ShardTest(config_, request));
+  std::vector<JobRecord> stored =
+      store_.EnsureJobs(ShardTest(config_, request), RunStore::OnConflict::kParkGuesses);
   int64_t already_done = 0;
   for (const JobRecord& job : stored) {
     already_done += job.state == "done";

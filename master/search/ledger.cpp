@@ -22,6 +22,7 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
   state.record.note = std::move(note);
   state.cap = games;
   const int first = staging_ ? std::min(staging_->first, games) : games;
+  new_test_.reset();  // this is the next new test, guessed right or not
   if (first < games) {
     // Whatever decision comes next will most likely want its second stage.
     evaluator_.Anticipate(
@@ -70,7 +71,18 @@ void TestLedger::Anticipate(const std::vector<Next>& next) {
       likely.push_back({n.index, state.record.design, target - have, state.record.phase, have});
     }
   }
+  if (new_test_) {
+    likely.push_back(*new_test_);  // a guess, so after the looks a decision may need
+  }
   evaluator_.Anticipate(std::move(likely));
+}
+
+void TestLedger::AnticipateNewTest(int phase, const DesignPoint& design, int games) {
+  if (staging_) {
+    // The number the next new test gets: after the one evaluated but not yet published, if any.
+    const int index = static_cast<int>(tests_.size());
+    new_test_ = EvaluationRequest{index, design, std::min(staging_->first, games), phase, 0};
+  }
 }
 
 bool TestLedger::Extend(int index, int games) {

@@ -60,6 +60,10 @@ class TestLedger {
     int games = 0;
   };
   void Anticipate(const std::vector<Next>& next);
+  // The design point the search will probably evaluate as its next new test (the scan's next
+  // rank, the next proposal), with the games it would ask for: its first stage is anticipated
+  // after every look until the next new test is evaluated, whatever design that turns out to be.
+  void AnticipateNewTest(int phase, const DesignPoint& design, int games);
   // Games per opponent played so far, and the most the test may play.
   int GamesOf(int index) const { return static_cast<int>(tests_.at(index).scores.size()); }
   int CapOf(int index) const { return tests_.at(index).cap; }
@@ -83,6 +87,7 @@ class TestLedger {
   SearchObserver& observer_;
   std::vector<double> weights_;
   std::optional<Staging> staging_;
+  std::optional<EvaluationRequest> new_test_;  // AnticipateNewTest's first stage
   std::vector<TestState> tests_;  // by index; the last may be evaluated but not yet published
   size_t published_ = 0;
   std::map<DesignPoint, int> latest_;  // test index by design point

@@ -47,6 +47,10 @@ class Phase1 {
       if (r == 1) {
         continue;
       }
+      if (judge_.sequential() && r < n && !ledger_.WasEvaluated(design.WithMoved(e, r + 1))) {
+        // While the judge compares, the scan's next rank is the likeliest new test.
+        ledger_.AnticipateNewTest(1, design.WithMoved(e, r + 1), config_.games);
+      }
       const Judge::Step step = judge_.Compare(path[r - 2].test, path[r - 1].test);
       if (step == Judge::Step::kDrop && (rising || r - 1 == start_rank)) {
         peak = r - 1;

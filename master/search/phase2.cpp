@@ -34,6 +34,20 @@ TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1
     // The decisions come before the candidate is published, so a fixed-sample test is stored
     // once, complete; a sequential one may have played further stages by then.
     ledger.Evaluate(2, move->result, config.games, move->Describe());
+    if (judge.sequential() && k + 1 < config.tests) {
+      // While the judge decides, the likeliest next candidate: the next proposal from X, should
+      // this one be rejected, as the next round will draw it.
+      Rng next_rng(HashSeed(Stream::kProposal, {run_seed, static_cast<uint64_t>(index + 1)}));
+      const double next_t = config.t_start - (k + 1) * config.t_step;
+      const std::optional<Move> next = Propose(
+          ledger.Test(current).design, phase1.constraints,
+          MaxShift(shift_at_start, next_t, config.t_start),
+          [&](const DesignPoint& d) { return d == move->result || ledger.WasEvaluated(d); },
+          next_rng);
+      if (next) {
+        ledger.AnticipateNewTest(2, next->result, config.games);
+      }
+    }
     const double u = UniformDraw(Stream::kAcceptance, {run_seed, static_cast<uint64_t>(index)});
     double p = 0.0;
     const bool accepted = judge.Accepts(index, current, t, u, &p);

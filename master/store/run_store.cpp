@@ -1018,9 +1018,12 @@ std::vector<StoredEvent> RunStore::LoadEvents() const {
   return events;
 }
 
-std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
+std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
+                                            OnConflict on_conflict) {
   RequireWritable("create jobs");
   Transaction transaction(*db_);
+  Statement test_stored(*db_, "SELECT 1 FROM tests WHERE test = ?1");
+  Statement park(*db_, "UPDATE jobs SET test = -job WHERE job = ?1");
   Statement insert(*db_,
                    "INSERT OR IGNORE INTO jobs(test, opponent, game, seed, side, assignment, "
                    "state) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued')");
@@ -1030,23 +1033,28 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
   Statement attempts(*db_, kSelectAttemptsOfJob);
   std::vector<JobRecord> records;
   records.reserve(jobs.size());
-  for (const MatchJob& job : jobs) {
-    const std::string assignment = job.design.ToString();
+  // A new job is exactly what was inserted and has no attempts yet, so there is nothing to
+  // read back (a run's jobs are mostly new; reading each back doubled the cost).
+  auto insert_new = [&](const MatchJob& job) {
     insert.Bind(1, job.test)
         .Bind(2, job.opponent)
         .Bind(3, job.game_index)
         .Bind(4, static_cast<int64_t>(job.seed))
         .Bind(5, job.side == Side::kLeft ? "left" : "right")
-        .Bind(6, assignment)
+        .Bind(6, job.design.ToString())
         .Run();
     insert.Reset();
-    if (sqlite3_changes(db_->handle()) == 1) {
-      // A new job: it is exactly what was inserted, and has no attempts yet, so there is
-      // nothing to read back (a run's jobs are mostly new; reading each back doubled the cost).
-      JobRecord record;
-      record.id = sqlite3_last_insert_rowid(db_->handle());
-      record.match = job;
-      records.push_back(std::move(record));
+    if (sqlite3_changes(db_->handle()) != 1) {
+      return false;
+    }
+    JobRecord record;
+    record.id = sqlite3_last_insert_rowid(db_->handle());
+    record.match = job;
+    records.push_back(std::move(record));
+    return true;
+  };
+  for (const MatchJob& job : jobs) {
+    if (insert_new(job)) {
       continue;
     }
     select.Bind(1, job.test).Bind(2, job.opponent).Bind(3, job.game_index);
@@ -1056,10 +1064,24 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs) {
     JobRecord record = ReadJob(path_, select);
     select.Reset();
     if (record.match.design != job.design || record.match.seed != job.seed) {
-      sqlite::Throw(path_, "job " + std::to_string(record.id) + " of test " +
-                               std::to_string(job.test) +
-                               " is stored with another design point "
-                               "or seed; the database belongs to a different search");
+      if (on_conflict == OnConflict::kLeaveOut) {
+        continue;
+      }
+      test_stored.Bind(1, job.test);
+      const bool stored = test_stored.Step();
+      test_stored.Reset();
+      if (stored || on_conflict == OnConflict::kRefuse) {
+        sqlite::Throw(path_, "job " + std::to_string(record.id) + " of test " +
+                                 std::to_string(job.test) +
+                                 " is stored with another design point "
+                                 "or seed; the database belongs to a different search");
+      }
+      park.Bind(1, record.id).Run();
+      park.Reset();
+      if (!insert_new(job)) {
+        sqlite::Throw(path_, "job of test " + std::to_string(job.test) + " could not be made");
+      }
+      continue;
     }
     ReadAttempts(attempts, record);
     records.push_back(std::move(record));
@@ -1197,7 +1219,7 @@ JobCounts RunStore::CountJobsByState(std::optional<int64_t> test) const {
 }
 
 std::optional<std::pair<int64_t, int64_t>> RunStore::TestsWithJobs() const {
-  Statement range(*db_, "SELECT MIN(test), MAX(test) FROM jobs");
+  Statement range(*db_, "SELECT MIN(test), MAX(test) FROM jobs WHERE test >= 0");
   if (!range.Step() || range.IsNull(0)) {
     return std::nullopt;
   }

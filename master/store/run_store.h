@@ -198,9 +198,19 @@ class RunStore {
   std::vector<InducedConstraint> LoadConstraints() const;  // ordered by id (saving order)
   std::vector<StoredEvent> LoadEvents() const;             // ordered by id
 
+  // What EnsureJobs does with a stored job of another design point or seed.
+  enum class OnConflict {
+    kRefuse,  // throws StoreError: the database belongs to a different run
+    // The search's jobs: a conflicting job of a test not in `tests` yet is a speculative game
+    // of a guess that turned out wrong (another design point became that test). It is parked,
+    // its test set to minus its job id, and a new job is made. Other conflicts are refused.
+    kParkGuesses,
+    kLeaveOut,  // speculative jobs, guesses themselves: left out of the result
+  };
   // Creates the jobs of a test that are not stored yet (a job is identified by test, opponent
   // and game index) and returns all of them, stored state included, in the given order.
-  std::vector<JobRecord> EnsureJobs(const std::vector<MatchJob>& jobs);
+  std::vector<JobRecord> EnsureJobs(const std::vector<MatchJob>& jobs,
+                                    OnConflict on_conflict = OnConflict::kRefuse);
   // Jobs matching the filter, ordered by test, opponent and game, with their attempts.
   std::vector<JobRecord> LoadJobs(const JobFilter& filter) const;
   // The same jobs one at a time, in two statements whatever their number: for runs with

@@ -757,6 +757,48 @@ TEST_F(RunStoreTest, EveryTimestampComesFromTheInjectedClock) {
             (std::vector<std::string>{"2019-07-02T08:03:00.000Z", "2019-07-02T08:04:00.000Z"}));
 }
 
+// A speculative guess at the next new test holds jobs under its number; if the search then
+// evaluates another design point as that test, the guess's games are parked, not lost.
+TEST_F(RunStoreTest, AWrongGuessIsParkedAndTheTestGetsJobsOfItsOwn) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  using OnConflict = RunStore::OnConflict;
+  const std::vector<MatchJob> guess = {Job(3, 0, 0), Job(3, 0, 1)};  // design {2, 3, 4}
+  const std::vector<JobRecord> guessed = store.EnsureJobs(guess, OnConflict::kLeaveOut);
+  ASSERT_EQ(guessed.size(), 2u);
+  Done(store, guessed[0].id, 1, "w1", 2, 0);
+
+  std::vector<MatchJob> asked = guess;
+  for (MatchJob& job : asked) {
+    job.design = DesignPoint({4, 3, 2});
+  }
+  EXPECT_THROW(store.EnsureJobs(asked), StoreError) << "conflicts are refused unless asked";
+  // Another guess never displaces one: the conflicting jobs are left out.
+  EXPECT_TRUE(store.EnsureJobs(asked, OnConflict::kLeaveOut).empty());
+
+  const std::vector<JobRecord> own = store.EnsureJobs(asked, OnConflict::kParkGuesses);
+  ASSERT_EQ(own.size(), 2u);
+  for (const JobRecord& job : own) {
+    EXPECT_EQ(job.state, "queued");
+    EXPECT_EQ(job.match.design, DesignPoint({4, 3, 2}));
+    EXPECT_NE(job.id, guessed[0].id);
+    EXPECT_NE(job.id, guessed[1].id);
+  }
+  const std::optional<JobRecord> parked = store.LoadJob(guessed[0].id);
+  ASSERT_TRUE(parked.has_value());
+  EXPECT_EQ(parked->match.test, -guessed[0].id);
+  EXPECT_EQ(parked->state, "done") << "the guess's finished game is kept";
+  EXPECT_EQ(parked->match.design, DesignPoint({2, 3, 4}));
+  EXPECT_EQ(store.CountJobsByState(3).total, 2);
+  EXPECT_EQ(store.TestsWithJobs(), (std::pair<int64_t, int64_t>{3, 3}));
+
+  // Once the test is stored, a conflict is a different search again.
+  TestRecord test = FixtureTests()[1];
+  test.design = DesignPoint({4, 3, 2});
+  store.SaveTest(test);
+  EXPECT_THROW(store.EnsureJobs(guess, OnConflict::kParkGuesses), StoreError);
+  EXPECT_EQ(store.CountJobsByState(3).total, 2);
+}
+
 TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
   store.EnsureJobs(TwoTests());
