@@ -487,8 +487,9 @@ void Broker::AdoptOrCancelCarried() {
   for (MatchJob& match : speculative_queue_) {
     auto key = carried_by_key.find({match.test, match.opponent, match.game_index});
     auto carried = key == carried_by_key.end() ? carried_.end() : carried_.find(key->second);
-    if (carried == carried_.end() || !sessions_.contains(carried->second.peer)) {
-      still_queued.push_back(std::move(match));
+    if (carried == carried_.end() || carried->second.record.match.design != match.design ||
+        !sessions_.contains(carried->second.peer)) {
+      still_queued.push_back(std::move(match));  // a guess at another design point is not it
       continue;
     }
     speculative_records_.push_back(std::move(carried->second.record));
