@@ -72,7 +72,7 @@ void TestLedger::Anticipate(const std::vector<Next>& next) {
     }
   }
   if (new_test_) {
-    likely.push_back(*new_test_);  // a guess, so after the looks a decision may need
+    likely.push_back(*new_test_);  // last: a guess, less likely wanted than the looks
   }
   evaluator_.Anticipate(std::move(likely));
 }
