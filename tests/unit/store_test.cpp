@@ -757,6 +757,48 @@ TEST_F(RunStoreTest, EveryTimestampComesFromTheInjectedClock) {
             (std::vector<std::string>{"2019-07-02T08:03:00.000Z", "2019-07-02T08:04:00.000Z"}));
 }
 
+// A speculative guess at the next new test holds jobs under its number; if the search then
+// evaluates another design point as that test, the guess's games are parked, not lost.
+TEST_F(RunStoreTest, AWrongGuessIsParkedAndTheTestGetsJobsOfItsOwn) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  using OnConflict = RunStore::OnConflict;
+  const std::vector<MatchJob> guess = {Job(3, 0, 0), Job(3, 0, 1)};  // design {2, 3, 4}
+  const std::vector<JobRecord> guessed = store.EnsureJobs(guess, OnConflict::kLeaveOut);
+  ASSERT_EQ(guessed.size(), 2u);
+  Done(store, guessed[0].id, 1, "w1", 2, 0);
+
+  std::vector<MatchJob> asked = guess;
+  for (MatchJob& job : asked) {
+    job.design = DesignPoint({4, 3, 2});
+  }
+  EXPECT_THROW(store.EnsureJobs(asked), StoreError) << "conflicts are refused unless asked";
+  // Another guess never displaces one: the conflicting jobs are left out.
+  EXPECT_TRUE(store.EnsureJobs(asked, OnConflict::kLeaveOut).empty());
+
+  const std::vector<JobRecord> own = store.EnsureJobs(asked, OnConflict::kParkGuesses);
+  ASSERT_EQ(own.size(), 2u);
+  for (const JobRecord& job : own) {
+    EXPECT_EQ(job.state, "queued");
+    EXPECT_EQ(job.match.design, DesignPoint({4, 3, 2}));
+    EXPECT_NE(job.id, guessed[0].id);
+    EXPECT_NE(job.id, guessed[1].id);
+  }
+  const std::optional<JobRecord> parked = store.LoadJob(guessed[0].id);
+  ASSERT_TRUE(parked.has_value());
+  EXPECT_EQ(parked->match.test, -guessed[0].id);
+  EXPECT_EQ(parked->state, "done") << "the guess's finished game is kept";
+  EXPECT_EQ(parked->match.design, DesignPoint({2, 3, 4}));
+  EXPECT_EQ(store.CountJobsByState(3).total, 2);
+  EXPECT_EQ(store.TestsWithJobs(), (std::pair<int64_t, int64_t>{3, 3}));
+
+  // Once the test is stored, a conflict is a different search again.
+  TestRecord test = FixtureTests()[1];
+  test.design = DesignPoint({4, 3, 2});
+  store.SaveTest(test);
+  EXPECT_THROW(store.EnsureJobs(guess, OnConflict::kParkGuesses), StoreError);
+  EXPECT_EQ(store.CountJobsByState(3).total, 2);
+}
+
 TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
   store.EnsureJobs(TwoTests());
@@ -768,8 +810,10 @@ TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   End(store, 8, 2, "w1", "abandoned", "abandoned: worker stopping");
   Lease(store, 8, 3, "w3");
   End(store, 8, 3, "w3", "runner_error", "player 7 died");
-  Lease(store, 8, 4, "w1");
-  Done(store, 8, 4, "w1", 3, 1);
+  Lease(store, 8, 4, "w2");
+  End(store, 8, 4, "w2", "cancelled", "the search asked for other games");
+  Lease(store, 8, 5, "w1");
+  Done(store, 8, 5, "w1", 3, 1);
   Done(store, 1, 1, "w1", 0, 2);
   Lease(store, 5, 1, "w3");
   End(store, 5, 1, "w3", "timeout", "timeout: killed");
@@ -796,10 +840,10 @@ TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   const JobRecord& eight = jobs[7];
   EXPECT_EQ(eight.state, "done");
   EXPECT_EQ(eight.worker, "w1");
-  EXPECT_EQ(eight.attempts, 4);
-  EXPECT_EQ(eight.failures, 2);  // lost and runner_error; abandoned does not count
+  EXPECT_EQ(eight.attempts, 5);
+  EXPECT_EQ(eight.failures, 2);  // lost and runner_error; abandoned and cancelled do not count
   EXPECT_EQ(eight.leased_to,
-            (std::map<int, std::string>{{1, "w2"}, {2, "w1"}, {3, "w3"}, {4, "w1"}}));
+            (std::map<int, std::string>{{1, "w2"}, {2, "w1"}, {3, "w3"}, {4, "w2"}, {5, "w1"}}));
   ASSERT_TRUE(eight.last_failure.has_value());
   EXPECT_EQ(eight.last_failure->attempt, 3);
   EXPECT_EQ(eight.last_failure->worker, "w3");
@@ -823,7 +867,7 @@ TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   EXPECT_EQ(Ids(store.LoadJobs(Filter({}, {}, {}, "w1"))), (std::vector<int64_t>{1, 8}));
   const std::vector<JobRecord> filtered = store.LoadJobs(Filter(1, 1, "done", "w1"));
   ASSERT_EQ(Ids(filtered), (std::vector<int64_t>{8}));
-  EXPECT_EQ(filtered[0].leased_to.size(), 4u);
+  EXPECT_EQ(filtered[0].leased_to.size(), 5u);
   EXPECT_TRUE(store.LoadJobs(Filter(7)).empty());
 
   // ForEachJob yields the same, one at a time.
