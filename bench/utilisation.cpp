@@ -120,16 +120,10 @@ int Main(int argc, char** argv) {
       std::cerr << "running " << modes[m] << (speculate ? " with" : " without") << " speculation\n";
       const ModeRun run = RunMode(dir / ("mode" + std::to_string(m) + (speculate ? "s" : "")),
                                   modes[m], speculate, config, slots, game_ms);
-      auto fixed = [](const char* format, double value) {
-        char text[32];
-        std::snprintf(text, sizeof text, format, value);
-        return std::string(text);
-      };
       table.Add({run.mode, speculate ? "on" : "off", std::to_string(run.games),
                  std::to_string(run.games_in_tests), std::to_string(run.speculative),
-                 std::to_string(run.cancelled), fixed("%.1f", run.seconds),
-                 fixed("%.1f", run.slot_seconds), fixed("%.4f", run.utilisation),
-                 fixed("%.4f", run.useful)});
+                 std::to_string(run.cancelled), Fixed(run.seconds, 1), Fixed(run.slot_seconds, 1),
+                 Fixed(run.utilisation, 4), Fixed(run.useful, 4)});
     }
   }
   fs::remove_all(dir);
