@@ -20,6 +20,7 @@ struct Broker::Session {
   int slots = 0;     // 0 until ready
   int prefetch = 0;  // jobs it wants queued behind its slots (ready.prefetch)
   bool leaving = false;
+  bool wanting = false;  // in the broker's line of connections with credit (wanting_)
   std::set<int64_t> leased;
   Clock::time_point last_heard;
   Clock::time_point last_sent;
@@ -168,6 +169,9 @@ void Broker::Handle(const std::string& peer, std::string_view frame) {
   } else if (std::holds_alternative<wire::Heartbeat>(message)) {
     // liveness only
   } else if (std::holds_alternative<wire::Bye>(message)) {
+    if (!session.leaving) {
+      stats_.slots -= session.slots;
+    }
     session.leaving = true;
     spdlog::info("worker {} is leaving ({} games still running)", session.Describe(),
                  session.leased.size());
@@ -198,7 +202,7 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
         Requeue(job->second, &old->second, "abandoned", false);
       }
     }
-    sessions_.erase(old);
+    EraseSession(old);
   }
   Session session;
   session.peer = peer;
@@ -207,21 +211,27 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
   session.pid = hello.pid;
   session.last_heard = session.last_sent = Clock::now();
   sessions_.emplace(peer, std::move(session));
+  stats_.workers = static_cast<int>(sessions_.size());
   Send(peer, wire::Welcome{wire::kProtocolVersion, options_.run_name, options_.runner,
                            options_.heartbeat_ms, options_.liveness});
   spdlog::info("worker {} ({}:{}) connected", hello.worker, hello.host, hello.pid);
 }
 
 void Broker::OnReady(Session& session, const wire::Ready& ready) {
+  if (!session.leaving) {
+    stats_.slots += ready.slots - session.slots;
+  }
   session.slots = ready.slots;
   session.prefetch = ready.prefetch;
+  NoteCredit(session);
   spdlog::info("worker {} offers {} slots{}", session.Describe(), ready.slots,
                ready.prefetch > 0 ? fmt::format(" and {} jobs of prefetch", ready.prefetch) : "");
 }
 
 void Broker::OnResult(Session& session, const wire::Result& result) {
   // Whatever happens to the result, the game no longer occupies this connection's slot.
-  session.leased.erase(result.job);
+  stats_.busy -= static_cast<int>(session.leased.erase(result.job));
+  NoteCredit(session);
   carried_.erase(result.job);
   const bool was_cancelled = cancelled_.erase(result.job) > 0;
 
@@ -311,7 +321,8 @@ void Broker::Requeue(OpenJob& job, Session* session, const std::string& why, boo
        record.leased_to.count(record.attempts) ? record.leased_to[record.attempts] : "", kind,
        why});
   if (session != nullptr) {
-    session->leased.erase(record.id);
+    stats_.busy -= static_cast<int>(session->leased.erase(record.id));
+    NoteCredit(*session);
   }
   job.leased_peer.clear();
   if (counts) {
@@ -364,8 +375,22 @@ void Broker::ExpireSilentSessions() {
                                 "lost: worker " + session.name + " went silent"});
       carried = carried_.erase(carried);
     }
-    it = sessions_.erase(it);
+    it = EraseSession(it);
   }
+}
+
+std::chrono::milliseconds Broker::Tick() const {
+  return std::chrono::milliseconds(std::clamp(options_.heartbeat_ms / 4, 1, 50));
+}
+
+void Broker::KeepSessionsAlive() {
+  const Clock::time_point now = Clock::now();
+  if (now < next_keep_alive_) {
+    return;
+  }
+  next_keep_alive_ = now + Tick();
+  ExpireSilentSessions();
+  SendHeartbeats();
 }
 
 void Broker::SendHeartbeats() {
@@ -378,28 +403,44 @@ void Broker::SendHeartbeats() {
   }
 }
 
+void Broker::NoteCredit(Session& session) {
+  if (!session.wanting && session.credit() > 0) {
+    session.wanting = true;
+    wanting_.push_back(&session);
+  }
+}
+
+std::map<std::string, Broker::Session>::iterator Broker::EraseSession(
+    std::map<std::string, Session>::iterator it) {
+  Session& session = it->second;
+  stats_.busy -= static_cast<int>(session.leased.size());
+  stats_.slots -= session.leaving ? 0 : session.slots;
+  if (session.wanting) {
+    wanting_.erase(std::find(wanting_.begin(), wanting_.end(), &session));
+  }
+  auto next = sessions_.erase(it);
+  stats_.workers = static_cast<int>(sessions_.size());
+  return next;
+}
+
 void Broker::Dispatch() {
-  // Round robin, one job per connection per round, so every worker gets work.
+  // Round robin, one job per connection per round, so every worker gets work: a connection
+  // that still has credit after its job goes to the back of the line.
   std::vector<std::pair<std::string, wire::Job>> outgoing;
-  bool gave = true;
-  while (!queue_.empty() && gave) {
-    gave = false;
-    for (auto& [peer, session] : sessions_) {
-      if (queue_.empty()) {
-        break;
-      }
-      if (session.credit() == 0) {
-        continue;
-      }
-      const int64_t id = queue_.front();
-      queue_.pop_front();
-      OpenJob& job = jobs_.at(id);
-      if (job.record.state != "queued") {
-        continue;
-      }
-      Lease(session, job, outgoing);
-      gave = true;
+  while (!queue_.empty() && !wanting_.empty()) {
+    Session& session = *wanting_.front();
+    wanting_.pop_front();
+    session.wanting = false;
+    if (session.credit() == 0) {
+      continue;  // it left, or its credit went to speculative games
     }
+    const int64_t id = queue_.front();
+    queue_.pop_front();
+    OpenJob& job = jobs_.at(id);
+    if (job.record.state == "queued") {
+      Lease(session, job, outgoing);
+    }
+    NoteCredit(session);
   }
   if (queue_.empty()) {
     DispatchSpeculative(outgoing);
@@ -420,16 +461,17 @@ void Broker::Lease(Session& session, OpenJob& job,
   const int attempt = ++job.record.attempts;
   job.record.leased_to[attempt] = session.name;
   job.leased_peer = session.peer;
-  session.leased.insert(id);
+  stats_.busy += static_cast<int>(session.leased.insert(id).second);
   pending_.leased.push_back({id, attempt, session.name, "", ""});
   outgoing.push_back({session.peer, wire::Job{id, attempt, job.record.match}});
 }
 
 void Broker::DispatchSpeculative(std::vector<std::pair<std::string, wire::Job>>& outgoing) {
   while (!speculative_queue_.empty()) {
+    // A connection with an idle slot has credit, so it is in line.
     size_t idle = 0;
-    for (const auto& [peer, session] : sessions_) {
-      idle += static_cast<size_t>(session.idle_slots());
+    for (const Session* session : wanting_) {
+      idle += static_cast<size_t>(session->idle_slots());
     }
     if (idle == 0) {
       return;
@@ -454,9 +496,9 @@ void Broker::DispatchSpeculative(std::vector<std::pair<std::string, wire::Job>>&
     size_t next = 0;
     for (bool gave = true; next < fresh.size() && gave;) {
       gave = false;
-      for (auto& [peer, session] : sessions_) {
-        if (next < fresh.size() && session.idle_slots() > 0) {
-          Lease(session, *fresh[next++], outgoing);
+      for (Session* session : wanting_) {
+        if (next < fresh.size() && session->idle_slots() > 0) {
+          Lease(*session, *fresh[next++], outgoing);
           ++stats_.speculative;
           gave = true;
         }
@@ -540,29 +582,15 @@ void Broker::CommitIfDue(bool force) {
   pending_acks_.clear();
 }
 
-void Broker::UpdateStats() {
-  stats_.workers = static_cast<int>(sessions_.size());
-  stats_.slots = 0;
-  stats_.busy = 0;
-  for (const auto& [peer, session] : sessions_) {
-    stats_.slots += session.leaving ? 0 : session.slots;
-    stats_.busy += static_cast<int>(session.leased.size());
-  }
-}
-
 void Broker::AccountSlots() {
   const Clock::time_point now = Clock::now();
   if (last_account_) {
-    const double seconds = std::chrono::duration<double>(now - *last_account_).count();
-    if (seconds < 0.001) {
-      return;  // with 1,000 sessions a sample costs a walk over all of them
-    }
     // The last sample holds until now.
-    stats_.slot_seconds += stats_.slots * seconds;
-    stats_.busy_slot_seconds += stats_.busy * seconds;
+    const double seconds = std::chrono::duration<double>(now - last_account_->at).count();
+    stats_.slot_seconds += last_account_->slots * seconds;
+    stats_.busy_slot_seconds += last_account_->busy * seconds;
   }
-  last_account_ = now;
-  UpdateStats();
+  last_account_ = SlotSample{now, stats_.slots, stats_.busy};
 }
 
 std::vector<JobRecord> Broker::Play(
@@ -594,7 +622,7 @@ std::vector<JobRecord> Broker::Play(
   const int64_t total = static_cast<int64_t>(records_.size());
   Clock::time_point last_progress = Clock::now();
   Clock::time_point last_waiting = Clock::now();
-  const auto tick = std::chrono::milliseconds(std::clamp(options_.heartbeat_ms / 4, 1, 50));
+  const auto tick = Tick();
   // Lease at once: idle slots would otherwise wait for the first poll's timeout, a cost that
   // every stage of a sequential search pays.
   Dispatch();
@@ -610,8 +638,7 @@ std::vector<JobRecord> Broker::Play(
           "unauthenticated workers");
     }
     Poll(tick);
-    ExpireSilentSessions();
-    SendHeartbeats();
+    KeepSessionsAlive();
     Dispatch();
     CommitIfDue(false);
     AccountSlots();
@@ -623,7 +650,6 @@ std::vector<JobRecord> Broker::Play(
     }
     if (progress && now - last_progress > std::chrono::seconds(2)) {
       last_progress = now;
-      UpdateStats();
       progress(stats_, total - open_, total);
     }
   }
@@ -638,7 +664,6 @@ std::vector<JobRecord> Broker::Play(
   speculative_records_.clear();
   CommitIfDue(true);
   AccountSlots();
-  UpdateStats();
 
   std::string failures;
   for (const JobRecord& record : records_) {
@@ -700,8 +725,7 @@ void Broker::Idle(std::chrono::milliseconds duration) {
   const Clock::time_point deadline = Clock::now() + duration;
   while (Clock::now() < deadline) {
     Poll(std::chrono::milliseconds(20));
-    ExpireSilentSessions();
-    SendHeartbeats();
+    KeepSessionsAlive();
     CommitIfDue(false);
   }
 }

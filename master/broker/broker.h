@@ -70,9 +70,8 @@ struct BrokerStats {
   int slots = 0;            // their slots
   int busy = 0;             // leased jobs
   // Slot utilisation since the master started: slot-seconds available to the run and those
-  // spent on a leased job (sampled after each round of leases, at most every millisecond,
-  // while the broker plays jobs; the pauses between tests, when the search decides, count as
-  // idle).
+  // spent on a leased job (sampled after each round of leases while the broker plays jobs; the
+  // pauses between tests, when the search decides, count as idle).
   double slot_seconds = 0.0;
   double busy_slot_seconds = 0.0;
 };
@@ -134,13 +133,23 @@ class Broker {
   // Takes over the speculative leases of the last Play that this one asks for; cancels the rest.
   void AdoptOrCancelCarried();
   void CancelCarried(const std::string& why);
+  // What the loop does per iteration must not grow with the number of connections: with a
+  // thousand of them, walks over every session on each of hundreds of iterations a second
+  // were a fifth of the master's CPU (docs/benchmarks.md). So connections with credit wait in
+  // a line (wanting_) for Dispatch, the slot counters change with the sessions, and the walks
+  // that remain run once a tick.
+  void NoteCredit(Session& session);  // puts it in line if it has credit and is not in it
+  std::map<std::string, Session>::iterator EraseSession(
+      std::map<std::string, Session>::iterator it);
+  std::chrono::milliseconds Tick() const;  // the loop's poll timeout: heartbeat_ms / 4, <= 50 ms
+  // Expires silent connections and sends due heartbeats, at most once a tick.
+  void KeepSessionsAlive();
   void ExpireSilentSessions();
   void SendHeartbeats();
   void Requeue(OpenJob& job, Session* session, const std::string& why, bool counts);
   void CommitIfDue(bool force);
   void Send(const std::string& peer, const wire::Message& message);
   void Drop(const std::string& peer, const std::string& why);
-  void UpdateStats();
   void AccountSlots();
 
   zmq::context_t& context_;
@@ -157,6 +166,7 @@ class Broker {
   };
 
   std::map<std::string, Session> sessions_;    // by ZeroMQ routing id
+  std::deque<Session*> wanting_;               // sessions with credit, each at most once
   std::vector<JobRecord> records_;             // the jobs of the current Play
   std::deque<JobRecord> speculative_records_;  // its speculative jobs in the store (stable)
   std::unordered_map<int64_t, OpenJob> jobs_;  // both by id, pointing into them
@@ -170,7 +180,13 @@ class Broker {
   JobWrites pending_;  // not yet committed
   std::map<std::string, std::vector<int64_t>> pending_acks_;  // by peer
   Clock::time_point last_commit_ = Clock::now();
-  std::optional<Clock::time_point> last_account_;
+  Clock::time_point next_keep_alive_;
+  struct SlotSample {
+    Clock::time_point at;
+    int slots = 0;
+    int busy = 0;
+  };
+  std::optional<SlotSample> last_account_;
   Clock::time_point last_trim_;  // of freed heap pages (ReleaseFreedMemory)
   BrokerStats stats_;
 };

@@ -1,6 +1,7 @@
-// The broker's speculative games, against a scripted worker on a real ROUTER/DEALER pair and a
-// real run database: they take idle slots only, a running one carries over to the next Play,
-// which adopts it if it asks for its job and cancels it otherwise.
+// The broker against scripted workers on a real ROUTER/DEALER pair and a real run database: its
+// counts of connections, slots and leases as connections come and go, and its speculative
+// games, which take idle slots only and carry over to the next Play, which adopts one if it asks
+// for its job and cancels it otherwise.
 #include "master/broker/broker.h"
 
 #include <algorithm>
@@ -29,12 +30,16 @@ MatchJob Game(int game_index) {
   return job;
 }
 
-// A worker with two slots and two jobs of prefetch that finishes a game only when the test
-// releases it, and answers a cancel as dca-worker does.
+// A worker (by default with two slots and two jobs of prefetch) that finishes a game only when
+// the test releases it, answers a cancel as dca-worker does and sends a heartbeat every 50 ms.
 class ScriptedWorker {
  public:
-  ScriptedWorker(zmq::context_t& context, const std::string& endpoint)
-      : socket_(context, zmq::socket_type::dealer) {
+  ScriptedWorker(zmq::context_t& context, const std::string& endpoint, int slots = 2,
+                 int prefetch = 2, std::string name = "scripted")
+      : socket_(context, zmq::socket_type::dealer),
+        slots_(slots),
+        prefetch_(prefetch),
+        name_(std::move(name)) {
     socket_.set(zmq::sockopt::linger, 0);
     socket_.connect(endpoint);
     thread_ = std::thread([this] { Serve(); });
@@ -49,6 +54,7 @@ class ScriptedWorker {
     std::lock_guard lock(mutex_);
     released_.insert(game_index);
   }
+  void SayBye() { bye_ = true; }
   std::vector<int> Received() {
     std::lock_guard lock(mutex_);
     return received_;
@@ -69,15 +75,23 @@ class ScriptedWorker {
   }
 
   void Serve() {
-    Send(wire::Hello{wire::kProtocolVersion, "scripted", "localhost", 1, {"surrogate"}});
+    Send(wire::Hello{wire::kProtocolVersion, name_, "localhost", 1, {"surrogate"}});
     std::map<int64_t, wire::Job> held;  // by job id
+    auto last_heartbeat = std::chrono::steady_clock::now();
     while (!done_) {
+      if (bye_.exchange(false)) {
+        Send(wire::Bye{});
+      }
+      if (std::chrono::steady_clock::now() - last_heartbeat > 50ms) {
+        Send(wire::Heartbeat{});
+        last_heartbeat = std::chrono::steady_clock::now();
+      }
       zmq::message_t frame;
       if (socket_.recv(frame, zmq::recv_flags::dontwait)) {
         const wire::Message message = wire::Decode(frame.to_string_view());
         std::lock_guard lock(mutex_);
         if (std::holds_alternative<wire::Welcome>(message)) {
-          Send(wire::Ready{2, 2});
+          Send(wire::Ready{slots_, prefetch_});
         } else if (const auto* job = std::get_if<wire::Job>(&message)) {
           received_.push_back(job->match.game_index);
           held.emplace(job->job, *job);
@@ -110,7 +124,10 @@ class ScriptedWorker {
   }
 
   zmq::socket_t socket_;
+  const int slots_, prefetch_;
+  const std::string name_;
   std::atomic<bool> done_{false};
+  std::atomic<bool> bye_{false};
   std::mutex mutex_;
   std::set<int> released_;
   std::vector<int> received_;  // game indices, in the order their jobs came
@@ -118,6 +135,67 @@ class ScriptedWorker {
   int most_in_flight_ = 0;
   std::thread thread_;
 };
+
+TEST(BrokerBookkeeping, ConnectionsSlotsAndLeasesAreCountedAsTheyComeAndGo) {
+  testing::TempDir dir;
+  RunStore store = RunStore::Open(dir.File("run.db"), RunStore::Mode::kReadWrite);
+  zmq::context_t context;
+  BrokerOptions options;
+  options.heartbeat_ms = 100;
+  options.liveness = 3;
+  options.runner = {{"kind", "surrogate"}};
+  Broker broker(context, options, store);
+  broker.Bind();
+  std::vector<std::unique_ptr<ScriptedWorker>> workers;
+  for (int slots = 1; slots <= 3; ++slots) {
+    workers.push_back(std::make_unique<ScriptedWorker>(context, broker.endpoint(), slots, 0,
+                                                       "w" + std::to_string(slots)));
+  }
+  broker.Idle(300ms);  // hello, welcome, ready
+  EXPECT_EQ(broker.stats().workers, 3);
+  EXPECT_EQ(broker.stats().slots, 6);
+  EXPECT_EQ(broker.stats().busy, 0);
+
+  // Twelve games for six slots; the workers hold them until the first progress report, which
+  // comes while every slot has a game.
+  std::vector<MatchJob> games;
+  for (int g = 0; g < 12; ++g) {
+    games.push_back(Game(g));
+  }
+  std::vector<BrokerStats> seen;
+  const std::atomic<bool> stop{false};
+  std::vector<JobRecord> done = broker.Play(store.EnsureJobs(games), {}, stop,
+                                            [&](const BrokerStats& stats, int64_t, int64_t) {
+                                              seen.push_back(stats);
+                                              for (auto& worker : workers) {
+                                                for (int g = 0; g < 12; ++g) {
+                                                  worker->Release(g);
+                                                }
+                                              }
+                                            });
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.front().busy, 6) << "every slot has a game while games are queued";
+  EXPECT_EQ(seen.front().slots, 6);
+  EXPECT_TRUE(
+      std::all_of(done.begin(), done.end(), [](const JobRecord& j) { return j.state == "done"; }));
+  EXPECT_EQ(broker.stats().busy, 0);
+  for (size_t w = 0; w < workers.size(); ++w) {
+    EXPECT_GE(workers[w]->Received().size(), 1u) << "every worker gets work";
+    EXPECT_LE(workers[w]->MostInFlight(), static_cast<int>(w) + 1) << "never beyond its slots";
+  }
+
+  // The 3-slot worker says bye: its slots no longer count, the connection still does.
+  workers[2]->SayBye();
+  broker.Idle(200ms);
+  EXPECT_EQ(broker.stats().workers, 3);
+  EXPECT_EQ(broker.stats().slots, 3);
+  // The 1-slot worker falls silent: after liveness x heartbeat_ms it is gone.
+  workers[0].reset();
+  broker.Idle(600ms);
+  EXPECT_EQ(broker.stats().workers, 2);
+  EXPECT_EQ(broker.stats().slots, 2);
+  EXPECT_EQ(broker.stats().busy, 0);
+}
 
 TEST(BrokerSpeculation, IdleSlotsOnlyThenAdoptedIfAskedForAndCancelledIfNot) {
   testing::TempDir dir;
