@@ -410,8 +410,8 @@ void Broker::NoteCredit(Session& session) {
   }
 }
 
-std::map<std::string, Broker::Session>::iterator Broker::EraseSession(
-    std::map<std::string, Session>::iterator it) {
+std::unordered_map<std::string, Broker::Session>::iterator Broker::EraseSession(
+    std::unordered_map<std::string, Session>::iterator it) {
   Session& session = it->second;
   stats_.busy -= static_cast<int>(session.leased.size());
   stats_.slots -= session.leaving ? 0 : session.slots;

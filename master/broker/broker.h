@@ -139,8 +139,8 @@ class Broker {
   // a line (wanting_) for Dispatch, the slot counters change with the sessions, and the walks
   // that remain run once a tick.
   void NoteCredit(Session& session);  // puts it in line if it has credit and is not in it
-  std::map<std::string, Session>::iterator EraseSession(
-      std::map<std::string, Session>::iterator it);
+  std::unordered_map<std::string, Session>::iterator EraseSession(
+      std::unordered_map<std::string, Session>::iterator it);
   std::chrono::milliseconds Tick() const;  // the loop's poll timeout: heartbeat_ms / 4, <= 50 ms
   // Expires silent connections and sends due heartbeats, at most once a tick.
   void KeepSessionsAlive();
@@ -165,13 +165,13 @@ class Broker {
     std::string peer;
   };
 
-  std::map<std::string, Session> sessions_;    // by ZeroMQ routing id
-  std::deque<Session*> wanting_;               // sessions with credit, each at most once
-  std::vector<JobRecord> records_;             // the jobs of the current Play
-  std::deque<JobRecord> speculative_records_;  // its speculative jobs in the store (stable)
-  std::unordered_map<int64_t, OpenJob> jobs_;  // both by id, pointing into them
-  std::deque<int64_t> queue_;                  // job ids waiting for a slot
-  std::deque<MatchJob> speculative_queue_;     // speculative jobs not leased yet, likeliest first
+  std::unordered_map<std::string, Session> sessions_;  // by ZeroMQ routing id
+  std::deque<Session*> wanting_;                       // sessions with credit, each at most once
+  std::vector<JobRecord> records_;                     // the jobs of the current Play
+  std::deque<JobRecord> speculative_records_;          // its speculative jobs in the store (stable)
+  std::unordered_map<int64_t, OpenJob> jobs_;          // both by id, pointing into them
+  std::deque<int64_t> queue_;                          // job ids waiting for a slot
+  std::deque<MatchJob> speculative_queue_;  // speculative jobs not leased yet, likeliest first
   std::unordered_map<int64_t, Carried> carried_;  // by job id
   // Jobs whose lease the master cancelled, until their worker answers: that lease stays ended
   // "cancelled" whatever failure the worker reports (a stop abandons it too).
