@@ -6,7 +6,8 @@
 //
 //   - the time from a result sent to the next job received on that connection (per slot),
 //     counted only when the next job is of the same test (at the end of a test there is no next
-//     job to give until the search has decided on the next test);
+//     job to give until the search has decided on the next test), and apart for a test's first
+//     3.5 game lengths, whose games all started together and end in waves;
 //   - how many of the slots are busy, second by second;
 //   - the master's CPU and RSS (/proc/PID/stat and status), its database's size, and the games
 //     it has stored, sampled every second: the curve goes to CSV.
@@ -23,6 +24,7 @@
 #include <deque>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <queue>
 #include <random>
@@ -121,6 +123,10 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
   // Real games do not all last the same: +-10 %, so slots do not move in lockstep.
   std::uniform_real_distribution<double> length(0.9 * game_ms, 1.1 * game_ms);
   std::vector<double> same_test_ms, next_test_ms;
+  // For each same-test wait: seconds since this simulator got the first job of that test. A
+  // test starts with every slot idle, so its first games start and end together.
+  std::vector<double> same_test_since_s;
+  std::map<int64_t, Clock::time_point> first_job_of_test;
   nlohmann::json busy = nlohmann::json::array();
   int64_t games = 0;
   int stopped = 0;
@@ -147,11 +153,17 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
       const wire::Message message = wire::Decode(frame.to_string_view());
       if (const auto* job = std::get_if<wire::Job>(&message)) {
         const Clock::time_point got = Clock::now();
+        first_job_of_test.try_emplace(job->match.test, got);
         if (!c.waiting.empty()) {
           const auto [sent, test] = c.waiting.front();
           c.waiting.pop_front();
           const double ms = std::chrono::duration<double, std::milli>(got - sent).count();
-          (test == job->match.test ? same_test_ms : next_test_ms).push_back(ms);
+          if (test == job->match.test) {
+            same_test_ms.push_back(ms);
+            same_test_since_s.push_back(Seconds(got - first_job_of_test.at(test)));
+          } else {
+            next_test_ms.push_back(ms);
+          }
         }
         GameOutcome outcome = model->Play(job->match);
         outcome.duration_s = game_ms / 1000.0;
@@ -226,6 +238,7 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
   }
   const nlohmann::json out = {{"games", games},
                               {"same_test_ms", same_test_ms},
+                              {"same_test_since_s", same_test_since_s},
                               {"next_test_ms", next_test_ms},
                               {"busy", busy}};
   close(epoll);
@@ -332,8 +345,8 @@ int Main(int argc, char** argv) {
         (d / ("sim" + std::to_string(p) + ".log")).string()));
   }
 
-  Table curve(
-      {"t_s", "games_stored", "master_cpu_s", "master_cpu_share", "master_rss_kib", "db_bytes"});
+  Table curve({"t_s", "games_stored", "master_cpu_s", "master_cpu_share",
+               "master_runqueue_wait_share", "master_rss_kib", "db_bytes"});
   std::vector<double> xs_games, ys_rss;
   ProcSample last{};
   double last_t = 0, last_wait = 0;
@@ -373,6 +386,9 @@ int Main(int argc, char** argv) {
     throw std::runtime_error("dca-master failed; see " + (d / "master.log").string());
   }
   std::vector<double> same, next;
+  // Same-test waits in a test's first waves of results, and after them.
+  std::vector<double> early, later;
+  const double early_s = 3.5 * game_ms / 1000.0;
   std::map<int64_t, double> busy_by_second;
   int64_t games = 0;
   for (int p = 0; p < processes; ++p) {
@@ -380,8 +396,12 @@ int Main(int argc, char** argv) {
     const nlohmann::json r =
         nlohmann::json::parse(ReadText((d / ("sim" + std::to_string(p) + ".json")).string()));
     games += r["games"].get<int64_t>();
-    for (double v : r["same_test_ms"]) {
+    const auto& same_ms = r["same_test_ms"];
+    const auto& since = r["same_test_since_s"];
+    for (size_t i = 0; i < same_ms.size(); ++i) {
+      const double v = same_ms[i].get<double>();
       same.push_back(v);
+      (since[i].get<double>() < early_s ? early : later).push_back(v);
     }
     for (double v : r["next_test_ms"]) {
       next.push_back(v);
@@ -425,6 +445,9 @@ int Main(int argc, char** argv) {
   table.Add({"result->job ms p99 (same test)", Fixed(Quantile(same, 0.99), 2)});
   table.Add({"result->job ms max (same test)", Fixed(Quantile(same, 1.0), 2)});
   table.Add({"samples (same test)", std::to_string(same.size())});
+  table.Add({"... p99, a test's first 3.5 game lengths", Fixed(Quantile(early, 0.99), 2)});
+  table.Add({"... p99, after them", Fixed(Quantile(later, 0.99), 2)});
+  table.Add({"... samples after them", std::to_string(later.size())});
   table.Add({"result->job ms p50 (next test)", Fixed(Quantile(next, 0.5), 1)});
   table.Add({"samples (next test)", std::to_string(next.size())});
   table.Add({"master CPU s", Fixed(master_process.cpu_seconds(), 1)});

@@ -214,6 +214,14 @@ nlohmann::json MachineFacts() {
   return {{"nproc", std::thread::hardware_concurrency()}, {"load_average", load}, {"cpu", model}};
 }
 
+void Table::Add(std::vector<std::string> row) {
+  if (row.size() != columns_.size()) {
+    throw std::logic_error("a table row of " + std::to_string(row.size()) + " cells for " +
+                           std::to_string(columns_.size()) + " columns");
+  }
+  rows_.push_back(std::move(row));
+}
+
 std::string Table::Text() const {
   std::vector<size_t> width(columns_.size());
   for (size_t c = 0; c < columns_.size(); ++c) {

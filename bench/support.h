@@ -78,7 +78,8 @@ nlohmann::json MachineFacts();
 class Table {
  public:
   explicit Table(std::vector<std::string> columns) : columns_(std::move(columns)) {}
-  void Add(std::vector<std::string> row) { rows_.push_back(std::move(row)); }
+  // Throws std::logic_error for a row with another number of cells than there are columns.
+  void Add(std::vector<std::string> row);
   std::string Text() const;
   std::string Csv() const;
   nlohmann::json Json() const;
