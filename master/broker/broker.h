@@ -135,9 +135,9 @@ class Broker {
   void CancelCarried(const std::string& why);
   // What the loop does per iteration must not grow with the number of connections: with a
   // thousand of them, walks over every session on each of hundreds of iterations a second
-  // were a fifth of the master's CPU (docs/benchmarks.md). So connections with credit wait in
-  // a line (wanting_) for Dispatch, the slot counters change with the sessions, and the walks
-  // that remain run once a tick.
+  // were an eighth of the master's CPU (docs/benchmarks.md). So connections with credit wait
+  // in a line (wanting_) for Dispatch, the slot counters change with the sessions, and the
+  // walks that remain run once a tick.
   void NoteCredit(Session& session);  // puts it in line if it has credit and is not in it
   std::unordered_map<std::string, Session>::iterator EraseSession(
       std::unordered_map<std::string, Session>::iterator it);
