@@ -136,16 +136,32 @@ class ScriptedWorker {
   std::thread thread_;
 };
 
-TEST(BrokerBookkeeping, ConnectionsSlotsAndLeasesAreCountedAsTheyComeAndGo) {
+// A broker bound on loopback over a fresh run database.
+struct LoopbackBroker {
+  LoopbackBroker(int heartbeat_ms, int liveness)
+      : store(RunStore::Open(dir.File("run.db"), RunStore::Mode::kReadWrite)),
+        broker(context, Options(heartbeat_ms, liveness), store) {
+    broker.Bind();
+  }
+  static BrokerOptions Options(int heartbeat_ms, int liveness) {
+    BrokerOptions options;
+    options.heartbeat_ms = heartbeat_ms;
+    options.liveness = liveness;
+    options.runner = {{"kind", "surrogate"}};
+    return options;
+  }
+
   testing::TempDir dir;
-  RunStore store = RunStore::Open(dir.File("run.db"), RunStore::Mode::kReadWrite);
+  RunStore store;
   zmq::context_t context;
-  BrokerOptions options;
-  options.heartbeat_ms = 100;
-  options.liveness = 3;
-  options.runner = {{"kind", "surrogate"}};
-  Broker broker(context, options, store);
-  broker.Bind();
+  Broker broker;
+};
+
+TEST(BrokerBookkeeping, ConnectionsSlotsAndLeasesAreCountedAsTheyComeAndGo) {
+  LoopbackBroker loopback(100, 3);
+  Broker& broker = loopback.broker;
+  RunStore& store = loopback.store;
+  zmq::context_t& context = loopback.context;
   std::vector<std::unique_ptr<ScriptedWorker>> workers;
   for (int slots = 1; slots <= 3; ++slots) {
     workers.push_back(std::make_unique<ScriptedWorker>(context, broker.endpoint(), slots, 0,
@@ -198,14 +214,10 @@ TEST(BrokerBookkeeping, ConnectionsSlotsAndLeasesAreCountedAsTheyComeAndGo) {
 }
 
 TEST(BrokerSpeculation, IdleSlotsOnlyThenAdoptedIfAskedForAndCancelledIfNot) {
-  testing::TempDir dir;
-  RunStore store = RunStore::Open(dir.File("run.db"), RunStore::Mode::kReadWrite);
-  zmq::context_t context;
-  BrokerOptions options;
-  options.heartbeat_ms = 200;
-  options.runner = {{"kind", "surrogate"}};
-  Broker broker(context, options, store);
-  broker.Bind();
+  LoopbackBroker loopback(200, 5);
+  Broker& broker = loopback.broker;
+  RunStore& store = loopback.store;
+  zmq::context_t& context = loopback.context;
   ScriptedWorker worker(context, broker.endpoint());
   const std::atomic<bool> stop{false};
 
