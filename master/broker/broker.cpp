@@ -25,6 +25,8 @@ struct Broker::Session {
   Clock::time_point last_heard;
   Clock::time_point last_sent;
 
+  // What stats_.slots counts of it: a leaving worker's slots are not the run's any more.
+  int counted_slots() const { return leaving ? 0 : slots; }
   int credit() const {
     return leaving ? 0 : std::max(0, slots + prefetch - static_cast<int>(leased.size()));
   }
@@ -169,9 +171,7 @@ void Broker::Handle(const std::string& peer, std::string_view frame) {
   } else if (std::holds_alternative<wire::Heartbeat>(message)) {
     // liveness only
   } else if (std::holds_alternative<wire::Bye>(message)) {
-    if (!session.leaving) {
-      stats_.slots -= session.slots;
-    }
+    stats_.slots -= session.counted_slots();
     session.leaving = true;
     spdlog::info("worker {} is leaving ({} games still running)", session.Describe(),
                  session.leased.size());
@@ -218,10 +218,9 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
 }
 
 void Broker::OnReady(Session& session, const wire::Ready& ready) {
-  if (!session.leaving) {
-    stats_.slots += ready.slots - session.slots;
-  }
+  stats_.slots -= session.counted_slots();
   session.slots = ready.slots;
+  stats_.slots += session.counted_slots();
   session.prefetch = ready.prefetch;
   NoteCredit(session);
   spdlog::info("worker {} offers {} slots{}", session.Describe(), ready.slots,
@@ -414,7 +413,7 @@ std::unordered_map<std::string, Broker::Session>::iterator Broker::EraseSession(
     std::unordered_map<std::string, Session>::iterator it) {
   Session& session = it->second;
   stats_.busy -= static_cast<int>(session.leased.size());
-  stats_.slots -= session.leaving ? 0 : session.slots;
+  stats_.slots -= session.counted_slots();
   if (session.wanting) {
     wanting_.erase(std::find(wanting_.begin(), wanting_.end(), &session));
   }
