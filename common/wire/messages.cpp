@@ -65,6 +65,13 @@ class Reader {
     }
     return v.get<std::string>();
   }
+  bool Bool(const char* name) const {
+    const json& v = Field(name);
+    if (!v.is_boolean()) {
+      throw WireError(type_ + "." + name + ": expected true or false");
+    }
+    return v.get<bool>();
+  }
   const json& Object(const char* name) const {
     const json& v = Field(name);
     if (!v.is_object()) {
@@ -92,12 +99,20 @@ json OutcomeJson(const GameOutcome& o) {
 
 struct EncodeVisitor {
   json operator()(const Hello& m) const {
-    return {{"type", "hello"}, {"protocol", m.protocol}, {"worker", m.worker},
-            {"host", m.host},  {"pid", m.pid},           {"runners", m.runners}};
+    json j = {{"type", "hello"}, {"protocol", m.protocol}, {"worker", m.worker},
+              {"host", m.host},  {"pid", m.pid},           {"runners", m.runners}};
+    if (m.batches) {
+      j["batches"] = true;  // absent for false: what a worker before batches sent
+    }
+    return j;
   }
   json operator()(const Welcome& m) const {
-    return {{"type", "welcome"},  {"protocol", m.protocol},         {"run", m.run},
-            {"runner", m.runner}, {"heartbeat_ms", m.heartbeat_ms}, {"liveness", m.liveness}};
+    json j = {{"type", "welcome"},  {"protocol", m.protocol},         {"run", m.run},
+              {"runner", m.runner}, {"heartbeat_ms", m.heartbeat_ms}, {"liveness", m.liveness}};
+    if (m.batches) {
+      j["batches"] = true;
+    }
+    return j;
   }
   json operator()(const Refuse& m) const { return {{"type", "refuse"}, {"reason", m.reason}}; }
   json operator()(const Ready& m) const {
@@ -172,6 +187,7 @@ Message DecodeObject(const json& j) {
       }
       m.runners.push_back(kind.get<std::string>());
     }
+    m.batches = r.Has("batches") && r.Bool("batches");
     return m;
   }
   if (type == "welcome") {
@@ -181,6 +197,7 @@ Message DecodeObject(const json& j) {
     m.runner = r.Object("runner");
     m.heartbeat_ms = r.SmallInt("heartbeat_ms", 1);
     m.liveness = r.SmallInt("liveness", 1);
+    m.batches = r.Has("batches") && r.Bool("batches");
     return m;
   }
   if (type == "refuse") {
@@ -377,12 +394,12 @@ namespace {
 // The frames the hot path carries (a result with an outcome, a job, an ack) read without a JSON
 // tree: the master decodes a result per game and the worker a job per game, and nlohmann's
 // parse (a std::map per object, a string per key) cost more than everything else of handling
-// them. The reader accepts only a plain subset of JSON: one object of known keys, each once,
+// them. The reader accepts only a plain subset of JSON: an object of known keys, each once,
 // with integers, numbers, arrays of integers, one nested outcome object and strings without
-// escapes, whitespace anywhere JSON allows it. Whatever it does not recognise, and every frame
-// that fails a check, is left to the tree (TryDecodeDirect returns false), so what a frame
-// decodes to and every error message stay the tree's; tests/unit/wire_test.cpp holds the two to
-// that on many frames.
+// escapes, or a batch array of such objects, whitespace anywhere JSON allows it. Whatever it
+// does not recognise, and every frame that fails a check, is left to the tree (the TryDecode
+// functions return false), so what a frame decodes to and every error message stay the
+// tree's; tests/unit/wire_test.cpp holds the two to that on many frames.
 class DirectReader {
  public:
   explicit DirectReader(std::string_view frame)
@@ -651,8 +668,8 @@ bool ReadMember(DirectReader& in, std::string_view key, DirectFields& f) {
 
 constexpr int kMaxInt = std::numeric_limits<int>::max();
 
-bool TryDecodeDirect(std::string_view frame, Message& message) {
-  DirectReader in(frame);
+// One message object from where `in` stands, leaving it after the closing brace.
+bool ReadDirect(DirectReader& in, Message& message) {
   DirectFields f;
   if (!in.Take('{')) {
     return false;
@@ -663,7 +680,7 @@ bool TryDecodeDirect(std::string_view frame, Message& message) {
       return false;
     }
   } while (in.Take(','));
-  if (!in.Take('}') || !in.AtEnd()) {
+  if (!in.Take('}')) {
     return false;
   }
   if (f.type == "result") {
@@ -716,6 +733,66 @@ bool TryDecodeDirect(std::string_view frame, Message& message) {
   return false;
 }
 
+bool TryDecodeDirect(std::string_view frame, Message& message) {
+  DirectReader in(frame);
+  return ReadDirect(in, message) && in.AtEnd();
+}
+
+// A frame of one message or a batch of them, all of the direct reader's subset.
+bool TryDecodeFrameDirect(std::string_view frame, std::vector<Message>& messages) {
+  DirectReader in(frame);
+  const bool batch = in.Take('[');
+  do {
+    Message message;
+    if (!ReadDirect(in, message)) {
+      return false;
+    }
+    messages.push_back(std::move(message));
+  } while (batch && in.Take(','));
+  return (!batch || in.Take(']')) && in.AtEnd();
+}
+
+// Parses a frame into a tree and decodes it with `decode`; every failure is a WireError.
+template <typename DecodeFunction>
+auto DecodeTree(std::string_view frame, const DecodeFunction& decode) {
+  try {
+    // nlohmann parses iteratively but copies and dumps recursively, so a deeply nested value
+    // (a welcome's "runner") would overflow the stack later. Real messages nest a few levels.
+    const json::parser_callback_t limit_depth = [](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxDepth) {
+        throw WireError("message: nested deeper than " + std::to_string(kMaxDepth) + " levels");
+      }
+      return true;
+    };
+    return decode(json::parse(frame.begin(), frame.end(), limit_depth));
+  } catch (const WireError&) {
+    throw;
+  } catch (const json::exception& e) {
+    throw WireError(std::string("not JSON: ") + e.what());
+  } catch (const std::exception& e) {
+    throw WireError(std::string("malformed: ") + e.what());
+  }
+}
+
+std::vector<Message> DecodeBatchObject(const json& j) {
+  if (!j.is_array()) {
+    return {DecodeObject(j)};
+  }
+  if (j.empty()) {
+    throw WireError("batch: empty");
+  }
+  std::vector<Message> messages;
+  messages.reserve(j.size());
+  for (size_t i = 0; i < j.size(); ++i) {
+    try {
+      messages.push_back(DecodeObject(j[i]));
+    } catch (const WireError& e) {
+      throw WireError("batch[" + std::to_string(i) + "]: " + e.what());
+    }
+  }
+  return messages;
+}
+
 }  // namespace
 
 Message Decode(std::string_view frame) {
@@ -731,23 +808,41 @@ Message Decode(std::string_view frame) {
 }
 
 Message DecodeAsJson(std::string_view frame) {
-  try {
-    // nlohmann parses iteratively but copies and dumps recursively, so a deeply nested value
-    // (a welcome's "runner") would overflow the stack later. Real messages nest a few levels.
-    const json::parser_callback_t limit_depth = [](int depth, json::parse_event_t, json&) {
-      if (depth > kMaxDepth) {
-        throw WireError("message: nested deeper than " + std::to_string(kMaxDepth) + " levels");
-      }
-      return true;
-    };
-    return DecodeObject(json::parse(frame.begin(), frame.end(), limit_depth));
-  } catch (const WireError&) {
-    throw;
-  } catch (const json::exception& e) {
-    throw WireError(std::string("not JSON: ") + e.what());
-  } catch (const std::exception& e) {
-    throw WireError(std::string("malformed: ") + e.what());
+  return DecodeTree(frame, DecodeObject);
+}
+
+std::string EncodeFrame(const std::vector<Message>& messages) {
+  if (messages.size() == 1) {
+    return Encode(messages.front());
   }
+  if (messages.empty()) {
+    throw std::invalid_argument("EncodeFrame: no messages");
+  }
+  std::string out = "[";
+  for (const Message& message : messages) {
+    if (out.size() > 1) {
+      out += ',';
+    }
+    out += Encode(message);
+  }
+  out += ']';
+  return out;
+}
+
+std::vector<Message> DecodeFrame(std::string_view frame) {
+  try {
+    std::vector<Message> messages;
+    if (TryDecodeFrameDirect(frame, messages)) {
+      return messages;
+    }
+  } catch (const std::exception&) {
+    // Only allocation can fail here, as in Decode.
+  }
+  return DecodeFrameAsJson(frame);
+}
+
+std::vector<Message> DecodeFrameAsJson(std::string_view frame) {
+  return DecodeTree(frame, DecodeBatchObject);
 }
 
 std::string_view TypeName(const Message& message) {

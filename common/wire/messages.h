@@ -1,6 +1,6 @@
-// The master-worker wire protocol (docs/protocol.md): one JSON object per ZeroMQ frame, with a
-// "type". Decoding validates every field, so the rest of the program only sees well-formed
-// messages; anything else is a WireError, which receivers log and drop.
+// The master-worker wire protocol (docs/protocol.md): JSON objects with a "type", one per ZeroMQ
+// frame or several in a batch frame. Decoding validates every field, so the rest of the program
+// only sees well-formed messages; anything else is a WireError, which receivers log and drop.
 #pragma once
 
 #include <cstdint>
@@ -31,6 +31,7 @@ struct Hello {
   std::string host;
   int64_t pid = 0;
   std::vector<std::string> runners;  // runner kinds it can play, e.g. "surrogate"
+  bool batches = false;              // it reads batch frames; left out of the frame when false
 };
 
 // Master -> worker, answer to a compatible hello: the run and how to play its games.
@@ -41,6 +42,7 @@ struct Welcome {
   nlohmann::json runner;
   int heartbeat_ms = 1000;
   int liveness = 5;
+  bool batches = false;  // it reads batch frames; left out of the frame when false
 };
 
 // Master -> worker, answer to a hello it cannot accept; the worker exits.
@@ -107,6 +109,7 @@ struct Cancel {
 using Message =
     std::variant<Hello, Welcome, Refuse, Ready, Job, Result, Ack, Heartbeat, Stop, Bye, Cancel>;
 
+// One message as one frame.
 std::string Encode(const Message& message);
 // The same bytes through a JSON tree for every type, the reference Encode's direct writers are
 // tested against.
@@ -118,6 +121,17 @@ Message Decode(std::string_view frame);
 // The same through a JSON tree for every frame, the reference Decode's direct readers (of the
 // result, job and ack frames) are tested against: the same messages, the same errors.
 Message DecodeAsJson(std::string_view frame);
+
+// A frame of several messages, handled in the order given: a batch, the JSON array of their
+// objects. A peer sends batches only to one that said it reads them (hello.batches,
+// welcome.batches), so peers from before batches see one message per frame. EncodeFrame writes
+// a single message as its own frame and needs at least one.
+std::string EncodeFrame(const std::vector<Message>& messages);
+// A frame of either kind, as its messages in order. Throws WireError as Decode does, naming the
+// message of a batch that fails ("batch[2]: job.seed: ..."); a batch decodes whole or not at all.
+std::vector<Message> DecodeFrame(std::string_view frame);
+// The same through a JSON tree, the reference DecodeFrame is tested against.
+std::vector<Message> DecodeFrameAsJson(std::string_view frame);
 
 // The "type" value of a message, e.g. "hello".
 std::string_view TypeName(const Message& message);

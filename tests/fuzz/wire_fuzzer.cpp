@@ -1,5 +1,5 @@
-// libFuzzer target for the wire decoder (tests/fuzz/README.md). Decode faces bytes from any peer
-// that completed the handshake, so it must never crash, hang or throw anything but WireError,
+// libFuzzer target for the wire decoder (tests/fuzz/README.md). DecodeFrame faces bytes from any
+// peer that completed the handshake, so it must never crash, hang or throw anything but WireError,
 // and what it accepts must survive a round trip: a message re-encoded and decoded again must
 // encode to the same bytes, or sender and receiver could disagree about what was said.
 #include <cstddef>
@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "common/wire/messages.h"
 
@@ -24,45 +25,65 @@ namespace {
 
 }  // namespace
 
-// What a decoder makes of the frame: the message as the JSON tree writes it, or the error.
+// What a decoder makes of the frame: each message as the JSON tree writes it, or the error.
 template <typename DecodeFunction>
 std::string Outcome(DecodeFunction decode, std::string_view frame) {
   try {
-    return "ok " + dca::wire::EncodeAsJson(decode(frame));
+    std::string out = "ok";
+    for (const dca::wire::Message& message : decode(frame)) {
+      out += " " + dca::wire::EncodeAsJson(message);
+    }
+    return out;
   } catch (const dca::wire::WireError& e) {
     return std::string("error ") + e.what();
   }
 }
 
+std::vector<dca::wire::Message> One(const dca::wire::Message& message) {
+  return {message};
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view frame(reinterpret_cast<const char*>(data), size);
-  // Decode reads the hot frames (result, job, ack) directly and leaves everything else to the
-  // JSON tree (DecodeAsJson); the two must agree on every frame, message or error.
-  const std::string direct = Outcome(dca::wire::Decode, frame);
-  const std::string tree = Outcome(dca::wire::DecodeAsJson, frame);
+  // The decoders read the hot frames (result, job, ack, and batches of them) directly and leave
+  // everything else to the JSON tree; the two must agree on every frame, messages or error.
+  const auto decode = [](std::string_view f) { return One(dca::wire::Decode(f)); };
+  const auto decode_as_json = [](std::string_view f) { return One(dca::wire::DecodeAsJson(f)); };
+  const std::string direct = Outcome(decode, frame);
+  const std::string tree = Outcome(decode_as_json, frame);
   if (direct != tree) {
     RoundTripFailure(direct, tree, "the direct reader and the JSON tree disagree");
   }
-  dca::wire::Message message;
+  const std::string frame_direct = Outcome(dca::wire::DecodeFrame, frame);
+  const std::string frame_tree = Outcome(dca::wire::DecodeFrameAsJson, frame);
+  if (frame_direct != frame_tree) {
+    RoundTripFailure(frame_direct, frame_tree, "the frame readers disagree");
+  }
+  std::vector<dca::wire::Message> messages;
   try {
-    message = dca::wire::Decode(frame);
+    messages = dca::wire::DecodeFrame(frame);
   } catch (const dca::wire::WireError&) {
     // Rejected input is the expected outcome for most bytes. Any other exception escapes and
-    // libFuzzer reports it as a crash, since Decode promises to throw nothing else.
+    // libFuzzer reports it as a crash, since the decoders promise to throw nothing else.
     return 0;
   }
 
-  const std::string first = dca::wire::Encode(message);
-  dca::wire::Message again;
+  const std::string first = dca::wire::EncodeFrame(messages);
+  std::vector<dca::wire::Message> again;
   try {
-    again = dca::wire::Decode(first);
+    again = dca::wire::DecodeFrame(first);
   } catch (const dca::wire::WireError& e) {
-    RoundTripFailure(first, e.what(), "re-encoded message no longer decodes");
+    RoundTripFailure(first, e.what(), "re-encoded frame no longer decodes");
   }
-  if (again.index() != message.index()) {
-    RoundTripFailure(first, dca::wire::Encode(again), "message type changed");
+  if (again.size() != messages.size()) {
+    RoundTripFailure(first, dca::wire::EncodeFrame(again), "number of messages changed");
   }
-  const std::string second = dca::wire::Encode(again);
+  for (size_t i = 0; i < messages.size(); ++i) {
+    if (again[i].index() != messages[i].index()) {
+      RoundTripFailure(first, dca::wire::EncodeFrame(again), "message type changed");
+    }
+  }
+  const std::string second = dca::wire::EncodeFrame(again);
   if (second != first) {
     RoundTripFailure(first, second, "encoding changed");
   }

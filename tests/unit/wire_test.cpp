@@ -73,13 +73,19 @@ TEST(Wire, ReadyCarriesPrefetchOnlyWhenThereIsOne) {
   EXPECT_EQ(ready.prefetch, 12);
 }
 
-void ExpectError(const std::string& frame, const std::string& fragment) {
+// `decode` (Decode or DecodeFrame) rejects the frame with an error that says `fragment`.
+template <typename DecodeFunction>
+void ExpectErrorOf(DecodeFunction decode, const std::string& frame, const std::string& fragment) {
   try {
-    Decode(frame);
+    decode(frame);
     ADD_FAILURE() << "decoded " << frame;
   } catch (const WireError& e) {
     EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
   }
+}
+
+void ExpectError(const std::string& frame, const std::string& fragment) {
+  ExpectErrorOf(Decode, frame, fragment);
 }
 
 TEST(Wire, RejectsMalformedMessagesWithTheField) {
@@ -350,6 +356,30 @@ TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnUnusualFrames) {
   EXPECT_EQ(std::get<Result>(Decode(frames[1])).outcome->duration_s, 61.5);
 }
 
+// Calls `check` on every one-byte deletion of `frame`, and every replacement and insertion of
+// one of `bytes`; returns how many frames that was.
+int ForEachMutation(const std::string& frame, const std::string& bytes,
+                    void (*check)(const std::string&)) {
+  int mutations = 0;
+  for (size_t at = 0; at <= frame.size(); ++at) {
+    if (at < frame.size()) {
+      check(frame.substr(0, at) + frame.substr(at + 1));
+      ++mutations;
+    }
+    for (const char byte : bytes) {
+      if (at < frame.size()) {
+        std::string replaced = frame;
+        replaced[at] = byte;
+        check(replaced);
+        ++mutations;
+      }
+      check(frame.substr(0, at) + byte + frame.substr(at));
+      ++mutations;
+    }
+  }
+  return mutations;
+}
+
 TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnMutatedFrames) {
   // Every one-byte deletion, replacement and insertion of bytes that matter to the readers, in
   // one frame of each kind the direct readers take.
@@ -366,23 +396,99 @@ TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnMutatedFrames) {
   const std::string bytes = std::string("09-+.eE\"\\,:}]{[ \tx") + '\0';
   int mutations = 0;
   for (const std::string& frame : frames) {
-    for (size_t at = 0; at <= frame.size(); ++at) {
-      if (at < frame.size()) {
-        ExpectDecodersAgree(frame.substr(0, at) + frame.substr(at + 1));
-        ++mutations;
-      }
-      for (const char byte : bytes) {
-        if (at < frame.size()) {
-          std::string replaced = frame;
-          replaced[at] = byte;
-          ExpectDecodersAgree(replaced);
-        }
-        ExpectDecodersAgree(frame.substr(0, at) + byte + frame.substr(at));
-        mutations += 2;
-      }
-    }
+    mutations += ForEachMutation(frame, bytes, ExpectDecodersAgree);
   }
   EXPECT_GT(mutations, 10000);
+}
+
+TEST(Wire, HelloAndWelcomeSayTheyReadBatchesOnlyWhenTheyDo) {
+  // A peer that reads no batches sends what peers before batches did, and their frames mean no.
+  Hello hello{1, "w", "h", 1, {"surrogate"}};
+  EXPECT_EQ(Encode(hello).find("batches"), std::string::npos);
+  EXPECT_FALSE(std::get<Hello>(Decode(Encode(hello))).batches);
+  hello.batches = true;
+  EXPECT_NE(Encode(hello).find(R"("batches":true)"), std::string::npos);
+  EXPECT_TRUE(std::get<Hello>(Decode(Encode(hello))).batches);
+  Welcome welcome{1, "demo", {{"kind", "surrogate"}}, 1000, 5};
+  EXPECT_EQ(Encode(welcome).find("batches"), std::string::npos);
+  welcome.batches = true;
+  EXPECT_TRUE(std::get<Welcome>(Decode(Encode(welcome))).batches);
+  ExpectError(R"({"type": "hello", "protocol": 1, "worker": "w", "host": "h", "pid": 1,
+              "runners": [], "batches": 1})",
+              "hello.batches: expected true or false");
+}
+
+TEST(Wire, ABatchFrameCarriesItsMessagesInOrder) {
+  MatchJob match;
+  match.design = DesignPoint({2, 3, 5, 4});
+  const std::vector<Message> messages = {
+      Ack{{41}},
+      Job{42, 1, match},
+      Job{43, 2, match},
+      Result{42, 1, GameOutcome{1, 4, 61.5}, std::nullopt},
+      Result{43, 2, std::nullopt, Failure{"timeout", "no end after 900 s"}},
+      Heartbeat{},
+      Welcome{1, "demo", {{"kind", "surrogate"}}, 1000, 5, true}};
+  const std::string frame = EncodeFrame(messages);
+  ASSERT_EQ(frame.front(), '[');
+  const std::vector<Message> back = DecodeFrame(frame);
+  ASSERT_EQ(back.size(), messages.size());
+  for (size_t i = 0; i < messages.size(); ++i) {
+    EXPECT_EQ(Encode(back[i]), Encode(messages[i])) << i;
+  }
+  // One message is a frame of its own, which a peer from before batches reads.
+  EXPECT_EQ(EncodeFrame({messages[1]}), Encode(messages[1]));
+  ASSERT_EQ(DecodeFrame(Encode(messages[1])).size(), 1u);
+  EXPECT_THROW(EncodeFrame({}), std::invalid_argument);
+}
+
+TEST(Wire, RejectsMalformedBatchesNamingTheMessage) {
+  const std::string ack = R"({"type":"ack","jobs":[1]})";
+  ExpectErrorOf(DecodeFrame, "[]", "batch: empty");
+  ExpectErrorOf(DecodeFrame, "[1]", "batch[0]: message: expected a JSON object");
+  ExpectErrorOf(DecodeFrame, "[[" + ack + "]]", "batch[0]: message: expected a JSON object");
+  ExpectErrorOf(DecodeFrame, "[" + ack + "," + ack + R"(,{"type":"ready"}])",
+                "batch[2]: ready.slots: missing");
+  ExpectErrorOf(DecodeFrame, "[" + ack + "," + ack, "not JSON");
+  ExpectErrorOf(DecodeFrame, "[" + ack + "],", "not JSON");
+  // A single message decodes as it always did, errors too; Decode reads no batches.
+  ExpectErrorOf(DecodeFrame, R"({"type": "ready"})", "ready.slots: missing");
+  ExpectError("[" + ack + "]", "expected a JSON object");
+}
+
+// What a frame decoder makes of a frame: each message as the tree writes it, or the error.
+template <typename DecodeFunction>
+std::string FrameOutcome(DecodeFunction decode, const std::string& frame) {
+  try {
+    std::string out;
+    for (const Message& message : decode(frame)) {
+      out += std::string(TypeName(message)) + " " + EncodeAsJson(message) + "\n";
+    }
+    return out;
+  } catch (const WireError& e) {
+    return std::string("error: ") + e.what();
+  }
+}
+
+void ExpectFrameDecodersAgree(const std::string& frame) {
+  EXPECT_EQ(FrameOutcome(DecodeFrame, frame), FrameOutcome(DecodeFrameAsJson, frame))
+      << "frame: " << frame;
+}
+
+TEST(Wire, TheDirectFrameDecoderAgreesWithTheJsonTreeOnBatches) {
+  const std::vector<std::string> canonical = CanonicalFrames();
+  for (size_t i = 0; i + 3 <= canonical.size(); i += 3) {
+    ExpectFrameDecodersAgree(canonical[i]);
+    ExpectFrameDecodersAgree("[" + canonical[i] + "," + canonical[i + 1] + "," + canonical[i + 2] +
+                             "]");
+  }
+  // A batch of one message of each kind the direct reader takes, and of one it leaves to the
+  // tree, mutated byte by byte around and between the messages.
+  MatchJob match;
+  match.design = DesignPoint({2, 3, 5});
+  const std::string batch = EncodeFrame({Result{12, 2, GameOutcome{0, 10, 61.25}, std::nullopt},
+                                         Job{657000, 1, match}, Ack{{657000, 9}}, Stop{"done"}});
+  EXPECT_GT(ForEachMutation(batch, ",:}]{[ \"x", ExpectFrameDecodersAgree), 3000);
 }
 
 }  // namespace
