@@ -26,17 +26,34 @@ Connection::Connection(zmq::context_t& context, const std::string& endpoint,
   }
 }
 
-void Connection::Send(const wire::Message& message) {
-  const std::string frame = wire::Encode(message);
+void Connection::Send(wire::Message message) {
+  outbox_.push_back(std::move(message));
+  last_sent_ = Clock::now();
+}
+
+void Connection::Flush() {
+  if (outbox_.empty()) {
+    return;
+  }
+  if (master_reads_batches_) {
+    SendFrame(wire::EncodeFrame(outbox_),
+              outbox_.size() == 1 ? wire::TypeName(outbox_.front()) : "a batch of messages");
+  } else {
+    for (const wire::Message& message : outbox_) {
+      SendFrame(wire::Encode(message), wire::TypeName(message));
+    }
+  }
+  outbox_.clear();
+}
+
+void Connection::SendFrame(const std::string& frame, std::string_view what) {
   const zmq::send_result_t sent =
       RetryOnSignal([&] { return socket_.send(zmq::buffer(frame), zmq::send_flags::dontwait); });
   if (!sent) {
     // Only possible if the queue were bounded; the message is lost to this connection, and
     // an unacknowledged result is resent on the next one.
-    spdlog::warn("could not queue {} for the master", wire::TypeName(message));
-    return;
+    spdlog::warn("could not queue {} for the master", what);
   }
-  last_sent_ = Clock::now();
 }
 
 std::optional<Connection::Received> Connection::TryReceive() {

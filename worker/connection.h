@@ -1,11 +1,13 @@
 // One DEALER connection to the master: created, secured (CURVE when keys are given) and
 // connected in the constructor; sends and receives wire frames without ever blocking; keeps
-// the times of the last frame sent and received, for heartbeats and liveness.
+// the times of the last message sent and frame received, for heartbeats and liveness.
 #pragma once
 
 #include <chrono>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include <zmq.hpp>
 
@@ -22,9 +24,13 @@ class Connection {
   Connection(zmq::context_t& context, const std::string& endpoint,
              const std::optional<transport::ClientKeys>& keys);
 
-  // Queues a message for the master. ZeroMQ queues it while the TCP link is down, so a
-  // hello sent before the master binds arrives once it does.
-  void Send(const wire::Message& message);
+  // Queues a message for the master until the next Flush, which hands the queue to ZeroMQ:
+  // as one batch frame once the master has said it reads them, one frame each before.
+  // ZeroMQ keeps what it is handed while the TCP link is down, so a hello flushed before the
+  // master binds arrives once it does.
+  void Send(wire::Message message);
+  void Flush();
+  void SetMasterReadsBatches(bool reads) { master_reads_batches_ = reads; }
 
   // The next message from the master, if one is waiting: its first frame and how many frames
   // it had (the protocol sends exactly one; the caller drops any other).
@@ -43,7 +49,11 @@ class Connection {
   Clock::time_point last_heard() const { return last_heard_; }
 
  private:
+  void SendFrame(const std::string& frame, std::string_view what);
+
   zmq::socket_t socket_;
+  std::vector<wire::Message> outbox_;
+  bool master_reads_batches_ = false;
   Clock::time_point last_sent_;
   Clock::time_point last_heard_;  // opening counts: silence is measured from then
 };

@@ -55,6 +55,9 @@ int Session::Run() {
   while (!exit_code_) {
     Step();
   }
+  if (connection_) {
+    connection_->Flush();
+  }
   if (link_ == Link::kWelcomed && *exit_code_ == 0) {
     connection_->SetLinger(kExitLinger);  // let bye and the last results out
   }
@@ -80,6 +83,10 @@ void Session::Step() {
     return;
   }
 
+  // What the last step's results, jobs and acks asked for leaves together, before the wait.
+  if (connection_) {
+    connection_->Flush();
+  }
   std::vector<zmq_pollitem_t> items;
   if (pool_) {
     items.push_back({pool_->results().handle(), 0, ZMQ_POLLIN, 0});
@@ -130,7 +137,7 @@ void Session::Connect() {
   credit_ = 0;
   bye_sent_ = false;
   spdlog::info("connecting to {} as {}{}", options_.endpoint, name_, keys_ ? " (CURVE)" : "");
-  Send(wire::Hello{wire::kProtocolVersion, name_, host_, pid_, RunnerKinds()});
+  Send(wire::Hello{wire::kProtocolVersion, name_, host_, pid_, RunnerKinds(), true});
 }
 
 void Session::Disconnect(Clock::time_point now) {
@@ -151,8 +158,8 @@ void Session::Disconnect(Clock::time_point now) {
   backoff_ = std::min(backoff_ * 2, kMaxBackoff);
 }
 
-void Session::Send(const wire::Message& message) {
-  connection_->Send(message);
+void Session::Send(wire::Message message) {
+  connection_->Send(std::move(message));
 }
 
 void Session::OnFrame(const Connection::Received& received) {
@@ -161,13 +168,22 @@ void Session::OnFrame(const Connection::Received& received) {
                  received.parts);
     return;
   }
-  wire::Message message;
+  std::vector<wire::Message> messages;
   try {
-    message = wire::Decode(received.frame);
+    messages = wire::DecodeFrame(received.frame);
   } catch (const wire::WireError& e) {
     spdlog::warn("dropped a malformed message from the master: {}", e.what());
     return;
   }
+  for (const wire::Message& message : messages) {
+    if (exit_code_) {
+      return;  // exiting (refused, or a run it cannot play): the rest no longer matters
+    }
+    OnMessage(message);
+  }
+}
+
+void Session::OnMessage(const wire::Message& message) {
   if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
     OnWelcome(*welcome);
   } else if (const auto* refuse = std::get_if<wire::Refuse>(&message)) {
@@ -237,6 +253,7 @@ void Session::OnWelcome(const wire::Welcome& welcome) {
                      : fmt::format("{} cores / {} per game", cores, factory_->cores_per_game()));
   }
   link_ = Link::kWelcomed;
+  connection_->SetMasterReadsBatches(welcome.batches);
   ++connections_;
   backoff_ = seconds(1);
   spdlog::info("welcome to run '{}' ({} games, heartbeat {} ms, liveness {}){}", run_,

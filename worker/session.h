@@ -52,9 +52,10 @@ class Session {
   void Step();
   void Connect();
   void Disconnect(Clock::time_point now);
-  void Send(const wire::Message& message);
+  void Send(wire::Message message);  // queued until the next step's poll (Connection::Flush)
 
   void OnFrame(const Connection::Received& received);
+  void OnMessage(const wire::Message& message);
   void OnWelcome(const wire::Welcome& welcome);
   void OnJob(const wire::Job& job);
   void OnAck(const wire::Ack& ack);

@@ -20,7 +20,8 @@ struct Broker::Session {
   int slots = 0;     // 0 until ready
   int prefetch = 0;  // jobs it wants queued behind its slots (ready.prefetch)
   bool leaving = false;
-  bool wanting = false;  // in the broker's line of connections with credit (wanting_)
+  bool reads_batches = false;  // hello.batches
+  bool wanting = false;        // in the broker's line of connections with credit (wanting_)
   std::set<int64_t> leased;
   Clock::time_point last_heard;
   Clock::time_point last_sent;
@@ -97,14 +98,30 @@ void Broker::Bind() {
                    : "");
 }
 
-void Broker::Send(const std::string& peer, const wire::Message& message) {
-  const std::string frame = wire::Encode(message);
-  router_.send(zmq::buffer(peer), zmq::send_flags::sndmore);
-  router_.send(zmq::buffer(frame), zmq::send_flags::none);
+void Broker::Send(const std::string& peer, wire::Message message) {
+  outbox_[peer].push_back(std::move(message));
   auto it = sessions_.find(peer);
   if (it != sessions_.end()) {
     it->second.last_sent = Clock::now();
   }
+}
+
+void Broker::Flush() {
+  const auto send_frame = [this](const std::string& peer, const std::string& frame) {
+    router_.send(zmq::buffer(peer), zmq::send_flags::sndmore);
+    router_.send(zmq::buffer(frame), zmq::send_flags::none);
+  };
+  for (const auto& [peer, messages] : outbox_) {
+    auto it = sessions_.find(peer);
+    if (it != sessions_.end() && it->second.reads_batches) {
+      send_frame(peer, wire::EncodeFrame(messages));
+      continue;
+    }
+    for (const wire::Message& message : messages) {
+      send_frame(peer, wire::Encode(message));
+    }
+  }
+  outbox_.clear();
 }
 
 void Broker::Drop(const std::string& peer, const std::string& why) {
@@ -115,6 +132,7 @@ void Broker::Drop(const std::string& peer, const std::string& why) {
 }
 
 void Broker::Poll(std::chrono::milliseconds timeout) {
+  Flush();
   zmq::pollitem_t items[] = {{router_.handle(), 0, ZMQ_POLLIN, 0}};
   try {
     zmq::poll(items, 1, timeout);
@@ -138,7 +156,7 @@ void Broker::Poll(std::chrono::milliseconds timeout) {
       parts.push_back(std::move(part));
     }
     if (parts.size() != 1) {
-      Drop(RoutingIdOf(peer), "expected exactly one frame per message");
+      Drop(RoutingIdOf(peer), "expected exactly one ZeroMQ frame per message");
       continue;
     }
     Handle(RoutingIdOf(peer), parts.front().to_string_view());
@@ -146,13 +164,19 @@ void Broker::Poll(std::chrono::milliseconds timeout) {
 }
 
 void Broker::Handle(const std::string& peer, std::string_view frame) {
-  wire::Message message;
+  std::vector<wire::Message> messages;
   try {
-    message = wire::Decode(frame);
+    messages = wire::DecodeFrame(frame);
   } catch (const wire::WireError& e) {
     Drop(peer, e.what());
     return;
   }
+  for (const wire::Message& message : messages) {
+    Handle(peer, message);
+  }
+}
+
+void Broker::Handle(const std::string& peer, const wire::Message& message) {
   if (const auto* hello = std::get_if<wire::Hello>(&message)) {
     OnHello(peer, *hello);
     return;
@@ -209,11 +233,12 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
   session.name = hello.worker;
   session.host = hello.host;
   session.pid = hello.pid;
+  session.reads_batches = hello.batches;
   session.last_heard = session.last_sent = Clock::now();
   sessions_.emplace(peer, std::move(session));
   stats_.workers = static_cast<int>(sessions_.size());
   Send(peer, wire::Welcome{wire::kProtocolVersion, options_.run_name, options_.runner,
-                           options_.heartbeat_ms, options_.liveness});
+                           options_.heartbeat_ms, options_.liveness, true});
   spdlog::info("worker {} ({}:{}) connected", hello.worker, hello.host, hello.pid);
 }
 
@@ -290,6 +315,7 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
     pending_.ended.push_back(
         {result.job, result.attempt, session.name, failure.kind, failure.detail});
     CommitIfDue(true);
+    Flush();
     throw BrokerError("worker " + session.Describe() + " reports " + failure.kind +
                       ", which would fail every game of this run: " + failure.detail +
                       "\nfix the config and run the same command to resume");
@@ -449,8 +475,8 @@ void Broker::Dispatch() {
   }
   // A lease is durable before its job leaves, so a restarted master recognises the result.
   CommitIfDue(true);
-  for (const auto& [peer, job] : outgoing) {
-    Send(peer, job);
+  for (auto& [peer, job] : outgoing) {
+    Send(peer, std::move(job));
   }
 }
 
@@ -560,8 +586,8 @@ void Broker::CancelCarried(const std::string& why) {
     return;
   }
   CommitIfDue(true);
-  for (const auto& [peer, cancel] : cancels) {
-    Send(peer, cancel);
+  for (auto& [peer, cancel] : cancels) {
+    Send(peer, std::move(cancel));
   }
 }
 
@@ -629,6 +655,7 @@ std::vector<JobRecord> Broker::Play(
   while (open_ > 0) {
     if (stop.load()) {
       CommitIfDue(true);
+      Flush();
       throw Interrupted();
     }
     if (zap_ && !zap_->healthy()) {
@@ -662,6 +689,7 @@ std::vector<JobRecord> Broker::Play(
   speculative_queue_.clear();
   speculative_records_.clear();
   CommitIfDue(true);
+  Flush();
   AccountSlots();
 
   std::string failures;
@@ -716,6 +744,7 @@ void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds gr
     CommitIfDue(false);
   }
   CommitIfDue(true);
+  Flush();
   // The batching as it was, for bench/throughput (its SQLite floor uses the same batch size).
   spdlog::info("broker: {} results in {} commits", stats_.results, stats_.commits);
 }
@@ -727,6 +756,7 @@ void Broker::Idle(std::chrono::milliseconds duration) {
     KeepSessionsAlive();
     CommitIfDue(false);
   }
+  Flush();
 }
 
 }  // namespace dca

@@ -120,8 +120,11 @@ class Broker {
   struct Session;
   struct OpenJob;
 
+  // Sends what is queued (Flush), then waits up to `timeout` for messages and handles all that
+  // arrived.
   void Poll(std::chrono::milliseconds timeout);
   void Handle(const std::string& peer, std::string_view frame);
+  void Handle(const std::string& peer, const wire::Message& message);
   void OnHello(const std::string& peer, const wire::Hello& hello);
   void OnReady(Session& session, const wire::Ready& ready);
   void OnResult(Session& session, const wire::Result& result);
@@ -148,7 +151,12 @@ class Broker {
   void SendHeartbeats();
   void Requeue(OpenJob& job, Session* session, const std::string& why, bool counts);
   void CommitIfDue(bool force);
-  void Send(const std::string& peer, const wire::Message& message);
+  // Queues a message; Flush sends the queue: one frame for all of a connection's messages if
+  // its worker reads batches, one frame each otherwise. Every Poll starts with a Flush, and so
+  // the broker's answers to a burst of results (acks, next jobs) leave together, after the
+  // commit they wait for. Every way out of the broker flushes too.
+  void Send(const std::string& peer, wire::Message message);
+  void Flush();
   void Drop(const std::string& peer, const std::string& why);
   void AccountSlots();
 
@@ -178,7 +186,8 @@ class Broker {
   std::set<int64_t> cancelled_;
   int64_t open_ = 0;   // jobs of the current Play (not speculative) neither done nor failed
   JobWrites pending_;  // not yet committed
-  std::map<std::string, std::vector<int64_t>> pending_acks_;  // by peer
+  std::map<std::string, std::vector<int64_t>> pending_acks_;            // by peer
+  std::unordered_map<std::string, std::vector<wire::Message>> outbox_;  // by peer, until Flush
   Clock::time_point last_commit_ = Clock::now();
   Clock::time_point next_keep_alive_;
   struct SlotSample {

@@ -32,14 +32,16 @@ MatchJob Game(int game_index) {
 
 // A worker (by default with two slots and two jobs of prefetch) that finishes a game only when
 // the test releases it, answers a cancel as dca-worker does and sends a heartbeat every 50 ms.
+// With `batches` it says it reads batch frames and sends the results it has together in one.
 class ScriptedWorker {
  public:
   ScriptedWorker(zmq::context_t& context, const std::string& endpoint, int slots = 2,
-                 int prefetch = 2, std::string name = "scripted")
+                 int prefetch = 2, std::string name = "scripted", bool batches = false)
       : socket_(context, zmq::socket_type::dealer),
         slots_(slots),
         prefetch_(prefetch),
-        name_(std::move(name)) {
+        name_(std::move(name)),
+        batches_(batches) {
     socket_.set(zmq::sockopt::linger, 0);
     socket_.connect(endpoint);
     thread_ = std::thread([this] { Serve(); });
@@ -67,15 +69,40 @@ class ScriptedWorker {
     std::lock_guard lock(mutex_);
     return most_in_flight_;
   }
+  // The most messages one frame from the master held, and the frames that held an ack and a
+  // job together.
+  size_t LargestFrame() {
+    std::lock_guard lock(mutex_);
+    return largest_frame_;
+  }
+  int AcksWithJobs() {
+    std::lock_guard lock(mutex_);
+    return acks_with_jobs_;
+  }
 
  private:
   void Send(const wire::Message& message) {
     const std::string frame = wire::Encode(message);
     socket_.send(zmq::buffer(frame), zmq::send_flags::none);
   }
+  void SendResults(const std::vector<wire::Message>& results) {
+    if (results.empty()) {
+      return;
+    }
+    if (!batches_) {
+      for (const wire::Message& result : results) {
+        Send(result);
+      }
+      return;
+    }
+    const std::string frame = wire::EncodeFrame(results);
+    socket_.send(zmq::buffer(frame), zmq::send_flags::none);
+  }
 
   void Serve() {
-    Send(wire::Hello{wire::kProtocolVersion, name_, "localhost", 1, {"surrogate"}});
+    wire::Hello hello{wire::kProtocolVersion, name_, "localhost", 1, {"surrogate"}};
+    hello.batches = batches_;
+    Send(hello);
     std::map<int64_t, wire::Job> held;  // by job id
     auto last_heartbeat = std::chrono::steady_clock::now();
     while (!done_) {
@@ -88,44 +115,60 @@ class ScriptedWorker {
       }
       zmq::message_t frame;
       if (socket_.recv(frame, zmq::recv_flags::dontwait)) {
-        const wire::Message message = wire::Decode(frame.to_string_view());
+        const std::vector<wire::Message> messages = wire::DecodeFrame(frame.to_string_view());
         std::lock_guard lock(mutex_);
-        if (std::holds_alternative<wire::Welcome>(message)) {
-          Send(wire::Ready{slots_, prefetch_});
-        } else if (const auto* job = std::get_if<wire::Job>(&message)) {
-          received_.push_back(job->match.game_index);
-          held.emplace(job->job, *job);
-          most_in_flight_ = std::max(most_in_flight_, static_cast<int>(held.size()));
-        } else if (const auto* cancel = std::get_if<wire::Cancel>(&message)) {
-          for (int64_t id : cancel->jobs) {
-            if (auto it = held.find(id); it != held.end()) {
-              cancelled_.insert(id);
-              Send(wire::Result{id, it->second.attempt, std::nullopt,
-                                wire::Failure{"cancelled", "cancelled by the master"}});
-              held.erase(it);
-            }
-          }
+        largest_frame_ = std::max(largest_frame_, messages.size());
+        bool ack = false;
+        bool job = false;
+        for (const wire::Message& message : messages) {
+          ack |= std::holds_alternative<wire::Ack>(message);
+          job |= std::holds_alternative<wire::Job>(message);
+          Handle(message, held);
         }
+        acks_with_jobs_ += ack && job;
         continue;
       }
       {
         std::lock_guard lock(mutex_);
+        std::vector<wire::Message> results;
         for (auto it = held.begin(); it != held.end();) {
           if (released_.contains(it->second.match.game_index)) {
-            Send(wire::Result{it->first, it->second.attempt, GameOutcome{1, 0, 0.0}, std::nullopt});
+            results.push_back(
+                wire::Result{it->first, it->second.attempt, GameOutcome{1, 0, 0.0}, std::nullopt});
             it = held.erase(it);
           } else {
             ++it;
           }
         }
+        SendResults(results);
       }
       std::this_thread::sleep_for(1ms);
+    }
+  }
+
+  void Handle(const wire::Message& message, std::map<int64_t, wire::Job>& held) {
+    if (std::holds_alternative<wire::Welcome>(message)) {
+      Send(wire::Ready{slots_, prefetch_});
+    } else if (const auto* job = std::get_if<wire::Job>(&message)) {
+      received_.push_back(job->match.game_index);
+      held.emplace(job->job, *job);
+      most_in_flight_ = std::max(most_in_flight_, static_cast<int>(held.size()));
+    } else if (const auto* cancel = std::get_if<wire::Cancel>(&message)) {
+      for (int64_t id : cancel->jobs) {
+        if (auto it = held.find(id); it != held.end()) {
+          cancelled_.insert(id);
+          Send(wire::Result{id, it->second.attempt, std::nullopt,
+                            wire::Failure{"cancelled", "cancelled by the master"}});
+          held.erase(it);
+        }
+      }
     }
   }
 
   zmq::socket_t socket_;
   const int slots_, prefetch_;
   const std::string name_;
+  const bool batches_;
   std::atomic<bool> done_{false};
   std::atomic<bool> bye_{false};
   std::mutex mutex_;
@@ -133,6 +176,8 @@ class ScriptedWorker {
   std::vector<int> received_;  // game indices, in the order their jobs came
   std::set<int64_t> cancelled_;
   int most_in_flight_ = 0;
+  size_t largest_frame_ = 0;
+  int acks_with_jobs_ = 0;
   std::thread thread_;
 };
 
@@ -211,6 +256,35 @@ TEST(BrokerBookkeeping, ConnectionsSlotsAndLeasesAreCountedAsTheyComeAndGo) {
   EXPECT_EQ(broker.stats().workers, 2);
   EXPECT_EQ(broker.stats().slots, 2);
   EXPECT_EQ(broker.stats().busy, 0);
+}
+
+TEST(BrokerBatches, AWorkerThatReadsBatchesGetsAcksAndJobsTogetherAndOthersOneByOne) {
+  LoopbackBroker loopback(100, 3);
+  zmq::context_t& context = loopback.context;
+  ScriptedWorker batching(context, loopback.broker.endpoint(), 4, 0, "batching", true);
+  ScriptedWorker single(context, loopback.broker.endpoint(), 4, 0, "single", false);
+  std::vector<MatchJob> games;
+  for (int g = 0; g < 40; ++g) {
+    games.push_back(Game(g));
+    batching.Release(g);
+    single.Release(g);
+  }
+  loopback.broker.Idle(300ms);  // hello, welcome, ready
+  const std::atomic<bool> stop{false};
+  const std::vector<JobRecord> done =
+      loopback.broker.Play(loopback.store.EnsureJobs(games), {}, stop, nullptr);
+  EXPECT_TRUE(
+      std::all_of(done.begin(), done.end(), [](const JobRecord& j) { return j.state == "done"; }));
+  EXPECT_EQ(loopback.broker.stats().results, 40) << "every result of a batch counts";
+  EXPECT_EQ(loopback.broker.stats().malformed, 0);
+  EXPECT_GE(batching.Received().size(), 4u);
+  EXPECT_GE(single.Received().size(), 4u);
+  // The first round leases all four slots at once, so they come in one frame; every later
+  // answer to a batch of results is its ack and the next jobs.
+  EXPECT_GE(batching.LargestFrame(), 4u);
+  EXPECT_GE(batching.AcksWithJobs(), 1);
+  EXPECT_EQ(single.LargestFrame(), 1u) << "a worker that did not say it reads batches gets none";
+  EXPECT_LE(batching.MostInFlight(), 4);
 }
 
 TEST(BrokerSpeculation, IdleSlotsOnlyThenAdoptedIfAskedForAndCancelledIfNot) {

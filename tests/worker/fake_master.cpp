@@ -1,5 +1,6 @@
 #include "tests/worker/fake_master.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace dca::testing {
@@ -28,6 +29,11 @@ int FakeMaster::FreePort() {
 std::optional<FromWorker> FakeMaster::Receive(milliseconds timeout) {
   const auto deadline = Clock::now() + timeout;
   while (true) {
+    if (!batched_.empty()) {
+      FromWorker next = std::move(batched_.front());
+      batched_.pop_front();
+      return next;
+    }
     const auto now = Clock::now();
     if (now - last_beat_ >= kBeat) {
       for (const std::string& id : alive_) {
@@ -40,7 +46,12 @@ std::optional<FromWorker> FakeMaster::Receive(milliseconds timeout) {
       zmq::message_t frame;
       (void)router_.recv(frame, zmq::recv_flags::none);
       // Decoding checks that the worker speaks the protocol: a WireError fails the test.
-      return FromWorker{id.to_string(), wire::Decode(frame.to_string_view())};
+      const std::vector<wire::Message> messages = wire::DecodeFrame(frame.to_string_view());
+      largest_frame_ = std::max(largest_frame_, messages.size());
+      for (const wire::Message& message : messages) {
+        batched_.push_back(FromWorker{id.to_string(), message});
+      }
+      continue;
     }
     if (now >= deadline) {
       return std::nullopt;
@@ -73,6 +84,10 @@ FromWorker FakeMaster::Expect(std::string_view type, milliseconds timeout) {
 
 void FakeMaster::Send(const std::string& id, const wire::Message& message) {
   SendFrames(id, {wire::Encode(message)});
+}
+
+void FakeMaster::SendBatch(const std::string& id, const std::vector<wire::Message>& messages) {
+  SendFrames(id, {wire::EncodeFrame(messages)});
 }
 
 void FakeMaster::SendFrames(const std::string& id, const std::vector<std::string>& frames) {

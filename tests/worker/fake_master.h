@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <deque>
 #include <optional>
 #include <set>
 #include <string>
@@ -26,7 +27,8 @@ class FakeMaster {
 
   const std::string& endpoint() const { return endpoint_; }
 
-  // The next message (of any type), or nullopt after `timeout`. While it waits, it sends a
+  // The next message (of any type; a batch frame gives its messages in turn), or nullopt after
+  // `timeout`. While it waits, it sends a
   // heartbeat every 50 ms to the connections KeepAlive named, as a live master would.
   std::optional<FromWorker> Receive(std::chrono::milliseconds timeout);
   // The next message of `type`, skipping heartbeats; throws std::runtime_error on timeout or on
@@ -34,10 +36,14 @@ class FakeMaster {
   FromWorker Expect(std::string_view type, std::chrono::milliseconds timeout);
 
   void Send(const std::string& id, const wire::Message& message);
+  void SendBatch(const std::string& id, const std::vector<wire::Message>& messages);
   void SendFrames(const std::string& id, const std::vector<std::string>& frames);
 
   void KeepAlive(const std::string& id) { alive_.insert(id); }
   void StopKeepingAlive() { alive_.clear(); }
+
+  // The most messages one frame from a worker has held so far.
+  size_t LargestFrame() const { return largest_frame_; }
 
   // A port nobody listens on (bound and released), for a worker that starts first.
   static int FreePort();
@@ -47,6 +53,8 @@ class FakeMaster {
   zmq::socket_t router_;
   std::string endpoint_;
   std::set<std::string> alive_;
+  std::deque<FromWorker> batched_;  // the rest of the last batch frame
+  size_t largest_frame_ = 0;
   std::chrono::steady_clock::time_point last_beat_;
 };
 

@@ -342,6 +342,46 @@ TEST_F(WorkerTest, ReconnectsWhenTheMasterFallsSilentAndResendsWhatIsUnacknowled
   }
 }
 
+TEST_F(WorkerTest, ReadsBatchesAndSendsThemOnlyToAMasterThatReadsThem) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "4"});
+  // A master from before batches: it gets one message per frame, whatever the worker reads.
+  const FromWorker hello = master.Expect("hello", kWait);
+  EXPECT_TRUE(std::get<wire::Hello>(hello.message).batches);
+  master.KeepAlive(hello.id);
+  master.Send(hello.id, Welcome(3));
+  master.Expect("ready", kWait);
+  std::map<int64_t, wire::Job> jobs;
+  std::vector<wire::Message> batch;
+  for (int i = 0; i < 4; ++i) {
+    jobs[10 + i] = Job(10 + i, i);
+    batch.push_back(jobs[10 + i]);
+  }
+  master.SendBatch(hello.id, batch);
+  for (int i = 0; i < 4; ++i) {
+    const wire::Result result = ExpectResult(master);
+    ASSERT_TRUE(jobs.contains(result.job));
+    ExpectPlayed(result, jobs[result.job]);
+  }
+  EXPECT_EQ(master.LargestFrame(), 1u);
+
+  // Unacknowledged, the four results go to the next connection, whose master reads batches:
+  // with the ready in one frame.
+  master.StopKeepingAlive();
+  const FromWorker again = master.Expect("hello", milliseconds(4000));
+  master.KeepAlive(again.id);
+  wire::Welcome welcome = Welcome(3);
+  welcome.batches = true;
+  master.Send(again.id, welcome);
+  master.Expect("ready", kWait);
+  std::set<int64_t> resent;
+  for (int i = 0; i < 4; ++i) {
+    resent.insert(ExpectResult(master).job);
+  }
+  EXPECT_EQ(resent, (std::set<int64_t>{10, 11, 12, 13}));
+  EXPECT_EQ(master.LargestFrame(), 5u);
+}
+
 TEST_F(WorkerTest, GameInProgressSurvivesAReconnectAndItsResultGoesToTheNewConnection) {
   FakeMaster master;
   StartWorker(master.endpoint(), {"--slots", "2"});
