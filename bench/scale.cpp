@@ -105,8 +105,9 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
     c.socket.set(zmq::sockopt::sndhwm, 0);
     c.socket.set(zmq::sockopt::rcvhwm, 0);
     c.socket.connect(endpoint);
-    c.socket.send(zmq::buffer(wire::Encode(
-                      wire::Hello{wire::kProtocolVersion, c.name, host, getpid(), {"surrogate"}})),
+    // Reads batches, as dca-worker does: the master's ack and next job come in one frame.
+    c.socket.send(zmq::buffer(wire::Encode(wire::Hello{
+                      wire::kProtocolVersion, c.name, host, getpid(), {"surrogate"}, true})),
                   zmq::send_flags::none);
     c.last_sent = Clock::now();
     connections.push_back(std::move(c));
@@ -150,42 +151,43 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
     Connection& c = connections[i];
     zmq::message_t frame;
     while (c.socket.recv(frame, zmq::recv_flags::dontwait)) {
-      const wire::Message message = wire::Decode(frame.to_string_view());
-      if (const auto* job = std::get_if<wire::Job>(&message)) {
-        const Clock::time_point got = Clock::now();
-        first_job_of_test.try_emplace(job->match.test, got);
-        if (!c.waiting.empty()) {
-          const auto [sent, test] = c.waiting.front();
-          c.waiting.pop_front();
-          const double ms = std::chrono::duration<double, std::milli>(got - sent).count();
-          if (test == job->match.test) {
-            same_test_ms.push_back(ms);
-            same_test_since_s.push_back(Seconds(got - first_job_of_test.at(test)));
-          } else {
-            next_test_ms.push_back(ms);
+      for (const wire::Message& message : wire::DecodeFrame(frame.to_string_view())) {
+        if (const auto* job = std::get_if<wire::Job>(&message)) {
+          const Clock::time_point got = Clock::now();
+          first_job_of_test.try_emplace(job->match.test, got);
+          if (!c.waiting.empty()) {
+            const auto [sent, test] = c.waiting.front();
+            c.waiting.pop_front();
+            const double ms = std::chrono::duration<double, std::milli>(got - sent).count();
+            if (test == job->match.test) {
+              same_test_ms.push_back(ms);
+              same_test_since_s.push_back(Seconds(got - first_job_of_test.at(test)));
+            } else {
+              next_test_ms.push_back(ms);
+            }
+          }
+          GameOutcome outcome = model->Play(job->match);
+          outcome.duration_s = game_ms / 1000.0;
+          playing.push(Game{
+              got + std::chrono::microseconds(static_cast<int64_t>(length(random) * 1000.0)), i,
+              job->match.test, wire::Result{job->job, job->attempt, outcome, std::nullopt}});
+        } else if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
+          if (!model) {
+            const Config config = ParseConfig(welcome->runner.at("config"), fs::current_path());
+            model.emplace(config.surrogate, config.opponents);
+          }
+          heartbeat_ms = welcome->heartbeat_ms;
+          c.welcomed = true;
+          send(c, wire::Ready{slots});
+        } else if (std::holds_alternative<wire::Stop>(message)) {
+          if (!c.stopped) {
+            c.stopped = true;
+            ++stopped;
+            send(c, wire::Bye{});
           }
         }
-        GameOutcome outcome = model->Play(job->match);
-        outcome.duration_s = game_ms / 1000.0;
-        playing.push(
-            Game{got + std::chrono::microseconds(static_cast<int64_t>(length(random) * 1000.0)), i,
-                 job->match.test, wire::Result{job->job, job->attempt, outcome, std::nullopt}});
-      } else if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
-        if (!model) {
-          const Config config = ParseConfig(welcome->runner.at("config"), fs::current_path());
-          model.emplace(config.surrogate, config.opponents);
-        }
-        heartbeat_ms = welcome->heartbeat_ms;
-        c.welcomed = true;
-        send(c, wire::Ready{slots});
-      } else if (std::holds_alternative<wire::Stop>(message)) {
-        if (!c.stopped) {
-          c.stopped = true;
-          ++stopped;
-          send(c, wire::Bye{});
-        }
+        // ack, heartbeat: nothing to do (a simulated worker never resends).
       }
-      // ack, heartbeat: nothing to do (a simulated worker never resends).
     }
   };
   Clock::time_point next_sweep = Clock::now();
