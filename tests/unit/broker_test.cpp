@@ -279,8 +279,8 @@ TEST(BrokerBatches, AWorkerThatReadsBatchesGetsAcksAndJobsTogetherAndOthersOneBy
   EXPECT_EQ(loopback.broker.stats().malformed, 0);
   EXPECT_GE(batching.Received().size(), 4u);
   EXPECT_GE(single.Received().size(), 4u);
-  // The first round leases all four slots at once, so they come in one frame; every later
-  // answer to a batch of results is its ack and the next jobs.
+  // The first round leases all four slots at once, so they come in one frame; an answer to
+  // results carries their ack and the next jobs together.
   EXPECT_GE(batching.LargestFrame(), 4u);
   EXPECT_GE(batching.AcksWithJobs(), 1);
   EXPECT_EQ(single.LargestFrame(), 1u) << "a worker that did not say it reads batches gets none";

@@ -28,8 +28,8 @@ class FakeMaster {
   const std::string& endpoint() const { return endpoint_; }
 
   // The next message (of any type; a batch frame gives its messages in turn), or nullopt after
-  // `timeout`. While it waits, it sends a
-  // heartbeat every 50 ms to the connections KeepAlive named, as a live master would.
+  // `timeout`. While it waits, it sends a heartbeat every 50 ms to the connections KeepAlive
+  // named, as a live master would.
   std::optional<FromWorker> Receive(std::chrono::milliseconds timeout);
   // The next message of `type`, skipping heartbeats; throws std::runtime_error on timeout or on
   // any other type.
@@ -53,7 +53,7 @@ class FakeMaster {
   zmq::socket_t router_;
   std::string endpoint_;
   std::set<std::string> alive_;
-  std::deque<FromWorker> batched_;  // the rest of the last batch frame
+  std::deque<FromWorker> batched_;  // messages of the last frame not returned yet
   size_t largest_frame_ = 0;
   std::chrono::steady_clock::time_point last_beat_;
 };
