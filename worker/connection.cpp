@@ -32,28 +32,16 @@ void Connection::Send(wire::Message message) {
 }
 
 void Connection::Flush() {
-  if (outbox_.empty()) {
-    return;
-  }
-  if (master_reads_batches_) {
-    SendFrame(wire::EncodeFrame(outbox_),
-              outbox_.size() == 1 ? wire::TypeName(outbox_.front()) : "a batch of messages");
-  } else {
-    for (const wire::Message& message : outbox_) {
-      SendFrame(wire::Encode(message), wire::TypeName(message));
+  for (const std::string& frame : wire::EncodeFrames(outbox_, master_reads_batches_)) {
+    const zmq::send_result_t sent =
+        RetryOnSignal([&] { return socket_.send(zmq::buffer(frame), zmq::send_flags::dontwait); });
+    if (!sent) {
+      // Only possible if the queue were bounded; the frame is lost to this connection, and an
+      // unacknowledged result is resent on the next one.
+      spdlog::warn("could not queue a frame of {} bytes for the master", frame.size());
     }
   }
   outbox_.clear();
-}
-
-void Connection::SendFrame(const std::string& frame, std::string_view what) {
-  const zmq::send_result_t sent =
-      RetryOnSignal([&] { return socket_.send(zmq::buffer(frame), zmq::send_flags::dontwait); });
-  if (!sent) {
-    // Only possible if the queue were bounded; the message is lost to this connection, and
-    // an unacknowledged result is resent on the next one.
-    spdlog::warn("could not queue {} for the master", what);
-  }
 }
 
 std::optional<Connection::Received> Connection::TryReceive() {

@@ -6,7 +6,6 @@
 #include <chrono>
 #include <optional>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include <zmq.hpp>
@@ -49,8 +48,6 @@ class Connection {
   Clock::time_point last_heard() const { return last_heard_; }
 
  private:
-  void SendFrame(const std::string& frame, std::string_view what);
-
   zmq::socket_t socket_;
   std::vector<wire::Message> outbox_;
   bool master_reads_batches_ = false;

@@ -829,6 +829,22 @@ std::string EncodeFrame(const std::vector<Message>& messages) {
   return out;
 }
 
+std::vector<std::string> EncodeFrames(const std::vector<Message>& messages,
+                                      bool peer_reads_batches) {
+  if (messages.empty()) {
+    return {};
+  }
+  if (peer_reads_batches) {
+    return {EncodeFrame(messages)};
+  }
+  std::vector<std::string> frames;
+  frames.reserve(messages.size());
+  for (const Message& message : messages) {
+    frames.push_back(Encode(message));
+  }
+  return frames;
+}
+
 std::vector<Message> DecodeFrame(std::string_view frame) {
   try {
     std::vector<Message> messages;

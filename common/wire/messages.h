@@ -127,6 +127,10 @@ Message DecodeAsJson(std::string_view frame);
 // welcome.batches), so peers from before batches see one message per frame. EncodeFrame writes
 // a single message as its own frame and needs at least one.
 std::string EncodeFrame(const std::vector<Message>& messages);
+// The frames that carry `messages` to a peer: one batch frame if it reads them, one frame per
+// message if not. The rule both sides send by.
+std::vector<std::string> EncodeFrames(const std::vector<Message>& messages,
+                                      bool peer_reads_batches);
 // A frame of either kind, as its messages in order. Throws WireError as Decode does, naming the
 // message of a batch that fails ("batch[2]: job.seed: ..."); a batch decodes whole or not at all.
 std::vector<Message> DecodeFrame(std::string_view frame);

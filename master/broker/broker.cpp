@@ -107,21 +107,20 @@ void Broker::Send(const std::string& peer, wire::Message message) {
 }
 
 void Broker::Flush() {
-  const auto send_frame = [this](const std::string& peer, const std::string& frame) {
-    router_.send(zmq::buffer(peer), zmq::send_flags::sndmore);
-    router_.send(zmq::buffer(frame), zmq::send_flags::none);
-  };
   for (const auto& [peer, messages] : outbox_) {
     auto it = sessions_.find(peer);
-    if (it != sessions_.end() && it->second.reads_batches) {
-      send_frame(peer, wire::EncodeFrame(messages));
-      continue;
-    }
-    for (const wire::Message& message : messages) {
-      send_frame(peer, wire::Encode(message));
+    const bool reads_batches = it != sessions_.end() && it->second.reads_batches;
+    for (const std::string& frame : wire::EncodeFrames(messages, reads_batches)) {
+      router_.send(zmq::buffer(peer), zmq::send_flags::sndmore);
+      router_.send(zmq::buffer(frame), zmq::send_flags::none);
     }
   }
   outbox_.clear();
+}
+
+void Broker::CommitAndFlush() {
+  CommitIfDue(true);
+  Flush();
 }
 
 void Broker::Drop(const std::string& peer, const std::string& why) {
@@ -314,8 +313,7 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
   if (options_.fatal_failures.contains(failure.kind)) {
     pending_.ended.push_back(
         {result.job, result.attempt, session.name, failure.kind, failure.detail});
-    CommitIfDue(true);
-    Flush();
+    CommitAndFlush();
     throw BrokerError("worker " + session.Describe() + " reports " + failure.kind +
                       ", which would fail every game of this run: " + failure.detail +
                       "\nfix the config and run the same command to resume");
@@ -654,8 +652,7 @@ std::vector<JobRecord> Broker::Play(
   AccountSlots();  // closes the pause since the last test at the sample it left: idle
   while (open_ > 0) {
     if (stop.load()) {
-      CommitIfDue(true);
-      Flush();
+      CommitAndFlush();
       throw Interrupted();
     }
     if (zap_ && !zap_->healthy()) {
@@ -688,8 +685,7 @@ std::vector<JobRecord> Broker::Play(
   jobs_.clear();
   speculative_queue_.clear();
   speculative_records_.clear();
-  CommitIfDue(true);
-  Flush();
+  CommitAndFlush();
   AccountSlots();
 
   std::string failures;
@@ -743,8 +739,7 @@ void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds gr
     Poll(std::chrono::milliseconds(20));
     CommitIfDue(false);
   }
-  CommitIfDue(true);
-  Flush();
+  CommitAndFlush();
   // The batching as it was, for bench/throughput (its SQLite floor uses the same batch size).
   spdlog::info("broker: {} results in {} commits", stats_.results, stats_.commits);
 }

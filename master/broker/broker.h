@@ -157,6 +157,8 @@ class Broker {
   // commit they wait for. Every way out of the broker flushes too.
   void Send(const std::string& peer, wire::Message message);
   void Flush();
+  // Commits what is pending and sends everything queued, acks included: how the broker leaves.
+  void CommitAndFlush();
   void Drop(const std::string& peer, const std::string& why);
   void AccountSlots();
 

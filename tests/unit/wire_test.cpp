@@ -440,6 +440,14 @@ TEST(Wire, ABatchFrameCarriesItsMessagesInOrder) {
   EXPECT_EQ(EncodeFrame({messages[1]}), Encode(messages[1]));
   ASSERT_EQ(DecodeFrame(Encode(messages[1])).size(), 1u);
   EXPECT_THROW(EncodeFrame({}), std::invalid_argument);
+  // What each side sends: one batch to a peer that reads them, one frame per message otherwise.
+  EXPECT_EQ(EncodeFrames(messages, true), std::vector<std::string>{frame});
+  const std::vector<std::string> singles = EncodeFrames(messages, false);
+  ASSERT_EQ(singles.size(), messages.size());
+  for (size_t i = 0; i < messages.size(); ++i) {
+    EXPECT_EQ(singles[i], Encode(messages[i])) << i;
+  }
+  EXPECT_TRUE(EncodeFrames({}, true).empty());
 }
 
 TEST(Wire, RejectsMalformedBatchesNamingTheMessage) {
