@@ -1,16 +1,18 @@
 # syntax=docker/dockerfile:1
 # dca container images (docs/docker.md): one build stage, two slim runtime stages. Build from the
-# repository's root:
+# repository's root, with podman or docker:
 #
-#   docker build -f docker/Dockerfile --target master -t dca-master .
-#   docker build -f docker/Dockerfile --target worker -t dca-worker .
-#   docker build -f docker/Dockerfile --target worker \
+#   podman build -f docker/Dockerfile --target master -t dca-master .
+#   podman build -f docker/Dockerfile --target worker -t dca-worker .
+#   podman build -f docker/Dockerfile --target worker \
 #       --build-arg WORKER_BASE=registry.example.org/my-team/rcss:bookworm -t dca-worker-rcss .
 #
-# Everything comes from Debian 12 (bookworm) packages, as on a bare machine. tests/slurm's
-# Docker.FilesMatchBuild test keeps this file in step with the build: the build stage's
-# packages are those of scripts/install-deps.sh, the runtime lists are exactly the packages that
-# hold the libraries the binaries link, and the binaries and config paths exist.
+# Everything comes from Debian 12 (bookworm) packages, as on a bare machine; where no registry
+# is reachable, docker/base-image.sh makes debian:bookworm-slim from Debian's mirror.
+# tests/docker builds and runs these images (ctest -L container), and its Container.FilesMatchBuild
+# keeps this file in step with the build: the build stage's packages are those of
+# scripts/install-deps.sh, the runtime lists are exactly the packages that hold the libraries
+# the binaries link, and the binaries and config paths exist.
 
 # The base of the build and master stages.
 ARG DEBIAN_IMAGE=debian:bookworm-slim
@@ -34,9 +36,15 @@ RUN apt-get update \
       libgtest-dev sqlite3 zlib1g-dev libglpk-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
-COPY . .
+# Only what the binaries are built from, so that a change to the docs, tests or configs keeps
+# the cached compile.
+COPY CMakeLists.txt ./
+COPY common/ common/
+COPY master/ master/
+COPY worker/ worker/
 # The binaries only: the test suite runs on the build machines (scripts/test.sh), not here.
 RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDCA_WERROR=ON -DDCA_BUILD_TESTS=OFF \
+      -DDCA_BUILD_BENCH=OFF \
  && cmake --build /build -j"$(nproc)" --target dca-master dca-worker \
  && mkdir -p /out \
  && strip -o /out/dca-master /build/master/dca-master \
@@ -65,20 +73,27 @@ ENTRYPOINT ["dca-master"]
 CMD ["--help"]
 
 # ---------------------------------------------------------------------------------------------
-# dca-worker: plays games for a master; needs only --connect (and --keys across a network).
+# dca-worker: plays games for a master; needs only --connect (and --keys across a network). It
+# holds dca-master and the configs too, so that this one image runs a whole Slurm job
+# (DCA_CONTAINER in slurm/dca.sbatch, docs/slurm.md) on nodes that have nothing installed.
 FROM ${WORKER_BASE} AS worker
+ARG MASTER_PACKAGES
 ARG WORKER_PACKAGES
 # A base image may end as another user; installing needs root.
 USER root
 RUN apt-get update \
- && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${WORKER_PACKAGES} \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${WORKER_PACKAGES} ${MASTER_PACKAGES} \
  && rm -rf /var/lib/apt/lists/* \
  && (id dca >/dev/null 2>&1 || useradd --system --create-home --home-dir /var/lib/dca --shell /usr/sbin/nologin dca)
 COPY --from=build /out/dca-worker /usr/local/bin/dca-worker
+COPY --from=build /out/dca-master /usr/local/bin/dca-master
+COPY configs/ /usr/share/dca/configs/
 # Real games: rcssserver and the teams are in WORKER_BASE or mounted (e.g. -v ./teams:/opt/teams:ro),
 # at the paths the config's rcss command templates name; game directories go to $TMPDIR or /tmp.
 USER dca
 WORKDIR /var/lib/dca
+# SIGTERM (docker stop): games in progress are finished and reported, then the worker exits
+# (--on-term abandon ends them at once instead).
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["dca-worker"]
 CMD ["--help"]
