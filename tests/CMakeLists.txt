@@ -21,9 +21,15 @@ target_compile_definitions(dca_unit_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(dca_unit_tests DISCOVERY_TIMEOUT 60)
 
+# The tag of the container images this build tree's tests make (tests/docker) and use
+# (tests/slurm): a tree of its own, so that two trees on one machine never test each other's.
+string(SHA1 DCA_TREE_HASH "${PROJECT_BINARY_DIR}")
+string(SUBSTRING "${DCA_TREE_HASH}" 0 10 DCA_TREE_HASH)
+set(DCA_IMAGE_TAG "test-${DCA_TREE_HASH}")
+
 add_subdirectory(cli)
 add_subdirectory(integration)
-foreach(dir security worker fuzz query report fakes rcss slurm batch)
+foreach(dir security worker fuzz query report fakes rcss slurm docker batch)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

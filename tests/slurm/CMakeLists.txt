@@ -1,6 +1,6 @@
-# slurm/dca.sbatch on a real Slurm cluster, its refusals without one, and docker/ against the
-# build. Shell scripts run by ctest; the cluster test skips (exit 77, reason printed) where no
-# Slurm cluster can be had: run scripts/slurm-test-cluster.sh as root first.
+# slurm/dca.sbatch on a real Slurm cluster and its refusals without one. Shell scripts run by
+# ctest; the cluster test skips (exit 77, reason printed) where no Slurm cluster can be had: run
+# scripts/slurm-test-cluster.sh as root first.
 find_program(DCA_BASH bash REQUIRED)
 
 add_test(NAME Slurm.ClusterRun
@@ -15,8 +15,3 @@ add_test(NAME Slurm.ScriptRefusals
   COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/sbatch_checks_test.sh
           $<TARGET_FILE:dca-master> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(Slurm.ScriptRefusals PROPERTIES TIMEOUT 60 LABELS slurm)
-
-add_test(NAME Docker.FilesMatchBuild
-  COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/docker_files_test.sh
-          $<TARGET_FILE:dca-master> $<TARGET_FILE:dca-worker> ${PROJECT_SOURCE_DIR})
-set_tests_properties(Docker.FilesMatchBuild PROPERTIES TIMEOUT 60 LABELS docker)

@@ -1,18 +1,19 @@
 #!/usr/bin/env bash
-# docker/ agrees with the build, without a Docker engine (none runs on the development and CI
-# machines, so the images are not built here):
+# docker/ agrees with the build, without a container engine (container_test.sh builds and runs
+# the images where podman can be had; this test runs everywhere, in seconds):
 #
 #  - the build stage installs exactly the packages=(...) of scripts/install-deps.sh;
-#  - each runtime stage installs exactly the Debian packages that hold the shared libraries its
+#  - each runtime list installs exactly the Debian packages that hold the shared libraries its
 #    binary links (readelf NEEDED, resolved with ldd, owned per dpkg -S), apart from libc6,
-#    libgcc-s1 and libstdc++6, which every Debian base image has;
-#  - the binaries the stages copy are the build's (master/dca-master, worker/dca-worker) and
-#    are the stages' entry points;
+#    libgcc-s1 and libstdc++6, which every Debian base image has; the master stage installs
+#    the master's list, the worker stage both (it holds dca-master too);
+#  - the binaries the stages copy are the build's (master/dca-master, worker/dca-worker), the
+#    master stage's entry point is dca-master, the worker stage's dca-worker;
 #  - every /usr/share/dca/configs/ file that compose.yaml or docs/docker.md names is in
 #    configs/, which the Dockerfile copies there;
 #  - every option compose.yaml gives dca-master run or dca-worker is one they accept.
 #
-# Usage: docker_files_test.sh DCA_MASTER DCA_WORKER SOURCE_DIR
+# Usage: files_test.sh DCA_MASTER DCA_WORKER SOURCE_DIR
 set -euo pipefail
 
 master=$1
@@ -78,43 +79,56 @@ if command -v dpkg >/dev/null && command -v readelf >/dev/null; then
   for pair in "master:$master:MASTER_PACKAGES" "worker:$worker:WORKER_PACKAGES"; do
     IFS=: read -r name binary var <<<"$pair"
     want=$(needed_packages "$binary" | grep -vxF -f <(echo "$base_packages" | words) || true)
-    compare "$name stage runtime packages ($var) = packages of $(basename "$binary")'s libraries" \
+    compare "$name runtime packages ($var) = packages of $(basename "$binary")'s libraries" \
       "$want" "$(arg_value "$var")"
-    if stage "$name" | installed_by | grep -qxF "\${$var}"; then
-      ok "$name stage installs \${$var}"
-    else
-      bad "$name stage does not apt-get install \${$var}"
-    fi
   done
 else
   echo "note no dpkg/readelf: runtime packages not checked"
 fi
+# stage:list of packages it installs
+for pair in master:MASTER_PACKAGES worker:WORKER_PACKAGES worker:MASTER_PACKAGES; do
+  IFS=: read -r name var <<<"$pair"
+  if stage "$name" | installed_by | grep -qxF "\${$var}"; then
+    ok "$name stage installs \${$var}"
+  else
+    bad "$name stage does not apt-get install \${$var}"
+  fi
+done
 
 # --- binaries: built where the Dockerfile takes them from, copied in and run
 for pair in "master:$master" "worker:$worker"; do
   IFS=: read -r name binary <<<"$pair"
   exe=dca-$name
   rel="$(basename "$(dirname "$binary")")/$(basename "$binary")"
-  if [ "$rel" = "$name/$exe" ] && stage build | grep -qF "/build/$name/$exe"; then
+  if [ "$rel" = "$name/$exe" ] && stage build | grep -qF "/build/$name/$exe" && stage build | grep -qF "/out/$exe"; then
     ok "build stage takes /build/$rel, where CMake puts $exe"
   else
-    bad "CMake builds $exe as $rel; the build stage must take it from /build/$rel"
+    bad "CMake builds $exe as $rel; the build stage must take it from /build/$rel to /out/$exe"
   fi
-  if stage "$name" | grep -qF "COPY --from=build /out/$exe /usr/local/bin/$exe" &&
-    stage build | grep -qF "/out/$exe" &&
-    stage "$name" | grep -qF "ENTRYPOINT [\"$exe\"]"; then
-    ok "$name stage copies /usr/local/bin/$exe and runs it"
+  if stage "$name" | grep -qF "ENTRYPOINT [\"$exe\"]"; then
+    ok "$name stage runs $exe"
   else
-    bad "$name stage: COPY --from=build /out/$exe /usr/local/bin/$exe and ENTRYPOINT [\"$exe\"] expected"
+    bad "$name stage: ENTRYPOINT [\"$exe\"] expected"
+  fi
+done
+# stage:binary it holds
+for pair in master:dca-master worker:dca-worker worker:dca-master; do
+  IFS=: read -r name exe <<<"$pair"
+  if stage "$name" | grep -qF "COPY --from=build /out/$exe /usr/local/bin/$exe"; then
+    ok "$name stage copies /usr/local/bin/$exe"
+  else
+    bad "$name stage: COPY --from=build /out/$exe /usr/local/bin/$exe expected"
   fi
 done
 
 # --- config paths
-if stage master | grep -qF "COPY configs/ /usr/share/dca/configs/"; then
-  ok "master stage copies configs/ to /usr/share/dca/configs/"
-else
-  bad "master stage does not COPY configs/ /usr/share/dca/configs/"
-fi
+for name in master worker; do
+  if stage "$name" | grep -qF "COPY configs/ /usr/share/dca/configs/"; then
+    ok "$name stage copies configs/ to /usr/share/dca/configs/"
+  else
+    bad "$name stage does not COPY configs/ /usr/share/dca/configs/"
+  fi
+done
 for file in "$compose" "$src/docs/docker.md"; do
   [ -e "$file" ] || { bad "$file missing"; continue; }
   while read -r path; do
