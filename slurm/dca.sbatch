@@ -49,6 +49,10 @@ set -euo pipefail
 # workers started outside this job (dca-worker --connect tcp://NODE:PORT --keys DCA_KEYS).
 : "${DCA_LINK:=auto}"
 : "${DCA_BIN:=}"                       # dca-master and dca-worker: a directory holding both, or a build tree; empty: PATH, then ./build
+# Run dca-master and dca-worker inside a container image instead (then DCA_BIN is not used): a
+# command that runs a program in the image, ending in the image, e.g. "podman run IMAGE" or
+# "apptainer exec dca-worker.sif". The directories the job uses are bound in (below).
+: "${DCA_CONTAINER:=}"
 : "${DCA_MAX_JOBS:=100}"               # a chain stops after this many jobs (a guard against a loop)
 : "${DCA_WORKER_GRACE:=30}"            # seconds the workers get to end after the master stopped
 # ---------------------------------------------------------------------------------------------
@@ -72,6 +76,16 @@ case "$DCA_INSECURE" in
   yes | no) ;;
   *) die "DCA_INSECURE must be yes or no, not '$DCA_INSECURE'" ;;
 esac
+container=()
+if [ -n "$DCA_CONTAINER" ]; then
+  read -ra container <<<"$DCA_CONTAINER"
+  case "$(basename -- "${container[0]}")" in
+    podman | docker | apptainer | singularity) ;;
+    *) die "DCA_CONTAINER must start with podman, docker, apptainer or singularity, not '${container[0]}'" ;;
+  esac
+  [ ${#container[@]} -ge 3 ] ||
+    die "DCA_CONTAINER must end in the image, e.g. \"podman run IMAGE\" or \"apptainer exec dca.sif\", not '$DCA_CONTAINER'"
+fi
 
 workdir=$PWD
 # Which job of the chain this is: DCA_JOB_INDEX counts resubmissions, SLURM_RESTART_COUNT requeues.
@@ -128,8 +142,48 @@ find_binary() {
     die "cannot find $name: set DCA_BIN, put it on PATH or build dca into build/"
   fi
 }
-master_bin=$(find_binary dca-master master)
-worker_bin=$(find_binary dca-worker worker)
+if [ ${#container[@]} -eq 0 ]; then
+  master_bin=$(find_binary dca-master master)
+  worker_bin=$(find_binary dca-worker worker)
+fi
+
+# Sets the array `cmd` to the command that runs $1 (dca-master or dca-worker): the binary found
+# above, or the one in the DCA_CONTAINER image. There the submit directory (the working
+# directory) and the directories $2... are bound at their own paths, so that every path means
+# what it means outside. podman and docker also get the host's network (the workers reach the
+# master as without a container), the job's user (files in the bound directories stay yours)
+# and no entry point (the image's would run before the command).
+dca_cmd() {
+  local name=$1 engine options=() seen=" " dir
+  shift
+  if [ ${#container[@]} -eq 0 ]; then
+    if [ "$name" = dca-master ]; then cmd=("$master_bin"); else cmd=("$worker_bin"); fi
+    return 0
+  fi
+  engine=$(basename -- "${container[0]}")
+  case "$engine" in
+    podman | docker)
+      options=(--rm --entrypoint= --workdir "$workdir")
+      # Unless DCA_CONTAINER names a network itself (podman refuses two).
+      if [[ " ${container[*]} " != *" --net"* ]]; then options+=(--network=host); fi
+      if [ "$engine" = podman ] && [ "$(id -u)" -ne 0 ]; then
+        options+=(--userns=keep-id) # rootless podman: your uid inside is your uid outside
+      else
+        options+=(--user "$(id -u):$(id -g)")
+      fi
+      ;;
+    *) options=(--pwd "$workdir") ;;
+  esac
+  for dir in "$workdir" "$@"; do
+    if [[ "$seen" == *" $dir "* ]]; then continue; fi
+    seen+="$dir "
+    case "$engine" in
+      podman | docker) options+=(--volume "$dir:$dir") ;;
+      *) options+=(--bind "$dir") ;;
+    esac
+  done
+  cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" "$name")
+}
 
 [ -f "$DCA_CONFIG" ] || die "config $DCA_CONFIG not found (relative to $workdir)"
 config=$(realpath "$DCA_CONFIG")
@@ -213,7 +267,8 @@ else
   else
     if [ ! -d "$DCA_KEYS" ]; then
       mkdir -p -- "$(dirname -- "$DCA_KEYS")"
-      "$master_bin" keygen --out "$DCA_KEYS" >/dev/null
+      dca_cmd dca-master "$(dirname -- "$DCA_KEYS")"
+      "${cmd[@]}" keygen --out "$DCA_KEYS" >/dev/null
       log "made CURVE keys in $DCA_KEYS"
     fi
     [ "$(stat -c %a "$DCA_KEYS")" = 700 ] ||
@@ -247,17 +302,21 @@ trap 'on_signal INT' INT
 make_scratch
 master_out="$scratch/master.out"
 : >"$master_out"
-log "master: $master_bin run --config $config --db $run_db --bind $bind ${key_args[*]}"
-"$master_bin" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" >"$master_out" &
+# The directories the master uses (and a worker, of those: the keys), for a container.
+key_dirs=()
+if [ "${key_args[0]:-}" = --keys ]; then key_dirs=("$DCA_KEYS"); fi
+dca_cmd dca-master "$(dirname -- "$config")" "$(dirname -- "$db")" "$scratch" "${key_dirs[@]}"
+log "master: ${cmd[*]} run --config $config --db $run_db --bind $bind ${key_args[*]}"
+"${cmd[@]}" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" >"$master_out" &
 master_pid=$!
 master_started=yes
 if [ "$time_limit" = yes ] || [ "$terminated" = yes ]; then kill -TERM "$master_pid"; fi
 tail -n +1 -s 0.5 -f --pid="$master_pid" "$master_out" &
 tail_pid=$!
 if [ "$DCA_DB_STAGE" = yes ]; then
-  log "watch: srun --jobid=$SLURM_JOB_ID --overlap -N1 -w $master_node $master_bin status --db $run_db"
+  log "watch: srun --jobid=$SLURM_JOB_ID --overlap -N1 -w $master_node ${cmd[*]} status --db $run_db"
 else
-  log "watch: $master_bin status --db $db"
+  log "watch: ${cmd[*]} status --db $db"
 fi
 
 # --- one worker per node, all nodes. Workers wait and reconnect until the master is up; they
@@ -265,9 +324,10 @@ fi
 # master is gone (or the job is ending), and then a game not yet started has no one to go to.
 worker_key_args=()
 if [ "${key_args[0]:-}" = --keys ]; then worker_key_args=("${key_args[@]}"); fi
-log "workers: srun on $nodes node(s): $worker_bin --connect $connect ${slot_args[*]} ${worker_key_args[*]}"
+dca_cmd dca-worker "${key_dirs[@]}"
+log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}"
 srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 \
-  "$worker_bin" --connect "$connect" --on-term abandon "${slot_args[@]}" "${worker_key_args[@]}" &
+  "${cmd[@]}" --connect "$connect" --on-term abandon "${slot_args[@]}" "${worker_key_args[@]}" &
 worker_pid=$!
 
 # Wait for the master. A `wait` returns early when a trapped signal arrives (the trap has run

@@ -15,3 +15,12 @@ add_test(NAME Slurm.ScriptRefusals
   COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/sbatch_checks_test.sh
           $<TARGET_FILE:dca-master> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(Slurm.ScriptRefusals PROPERTIES TIMEOUT 60 LABELS slurm)
+
+# The same chained runs with master and workers in this build tree's worker image (made by
+# Container.Images, tests/docker).
+add_test(NAME Slurm.ContainerRun
+  COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/slurm_cluster_test.sh
+          $<TARGET_FILE:dca-master> $<TARGET_FILE:dca-worker> ${PROJECT_SOURCE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR} localhost/dca-worker:${DCA_IMAGE_TAG})
+set_tests_properties(Slurm.ContainerRun PROPERTIES
+  FIXTURES_REQUIRED dca_images SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "slurm;container")

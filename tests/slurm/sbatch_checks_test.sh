@@ -68,11 +68,15 @@ expect_refusal bad-stage "DCA_DB_STAGE must be yes or no" DCA_DB_STAGE=maybe
 expect_refusal bad-link "DCA_LINK must be auto or network" DCA_LINK=udp
 expect_refusal missing-config "config $work/nope.json not found" DCA_CONFIG="$work/nope.json"
 expect_refusal missing-binaries "holds no executable dca-master" DCA_BIN="$work/bin"
+expect_refusal bad-container-engine "DCA_CONTAINER must start with podman, docker, apptainer or singularity" \
+  DCA_CONTAINER="enroot start dca"
+expect_refusal container-without-image "DCA_CONTAINER must end in the image" DCA_CONTAINER="podman run"
 
 # Lint the shell scripts when shellcheck is there (scripts/install-deps.sh installs it).
 if command -v shellcheck >/dev/null; then
   checks=$((checks + 1))
-  if shellcheck "$script" "$src/scripts/slurm-test-cluster.sh" "$src/tests/slurm/"*.sh; then
+  if shellcheck "$script" "$src/scripts/"*.sh "$src/docker/base-image.sh" "$src/tests/slurm/"*.sh \
+    "$src/tests/docker/"*.sh; then
     echo "ok   shellcheck: clean"
   else
     echo "FAIL shellcheck"

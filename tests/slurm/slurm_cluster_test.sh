@@ -13,14 +13,19 @@
 # and that both runs give exactly the per-test table (`dca-master tests --format csv`) of an
 # uninterrupted --in-process run of the same config.
 #
-# Usage: slurm_cluster_test.sh DCA_MASTER DCA_WORKER SOURCE_DIR WORK_DIR
-# Exit codes: 0 passed, 1 failed, 77 skipped (no usable Slurm here; the reason is printed).
+# With IMAGE, the container variant: 1 and 2 with master and workers in that image
+# (DCA_CONTAINER="podman run IMAGE"; podman configured by tests/docker/containers-conf.sh), and
+# no container left afterwards.
+#
+# Usage: slurm_cluster_test.sh DCA_MASTER DCA_WORKER SOURCE_DIR WORK_DIR [IMAGE]
+# Exit codes: 0 passed, 1 failed, 77 skipped (no usable Slurm or podman here; the reason is printed).
 set -euo pipefail
 
 master=$(realpath "$1")
 worker=$(realpath "$2")
 src=$(realpath "$3")
-work=$(realpath "$4")/slurm-cluster-test
+image=${5:-}
+work=$(realpath "$4")/slurm-cluster-test${image:+-container}
 config=$src/tests/slurm/slurm-demo.json
 script=$src/slurm/dca.sbatch
 name="dca-test-$$"
@@ -46,6 +51,16 @@ if ! node_up; then
 fi
 node_up || skip "no Slurm node up (sinfo: $(sinfo -h -o '%P %t' 2>&1 | tr '\n' ' ')); run scripts/slurm-test-cluster.sh as root"
 if [ ! -x "$master" ] || [ ! -x "$worker" ]; then skip "dca binaries not built: $master $worker"; fi
+container=()
+if [ -n "$image" ]; then
+  command -v podman >/dev/null || skip "no podman: scripts/install-deps.sh --test installs it (as root)"
+  mkdir -p "$work.conf"
+  "$src/tests/docker/containers-conf.sh" >"$work.conf/containers.conf"
+  # The jobs get it with the rest of the environment (sbatch passes it on).
+  export CONTAINERS_CONF=$work.conf/containers.conf
+  podman image exists "$image" || skip "no image $image: Container.Images makes it (it was skipped or not run)"
+  container=(DCA_CONTAINER="podman run $image")
+fi
 
 # One run of this test at a time on a machine (two build trees, say): the jobs ask for a whole
 # node, so a second run would only queue behind the first and its waits would run out.
@@ -104,7 +119,7 @@ done
 # Submits the script as a user would, with the variables in the environment (sbatch passes them
 # on). Prints the job id.
 submit() {
-  (cd "$work" && env DCA_CONFIG="$config" DCA_BIN="$build_dir" DCA_SLOTS=32 DCA_PORT="$port" "$@" \
+  (cd "$work" && env DCA_CONFIG="$config" DCA_BIN="$build_dir" DCA_SLOTS=32 DCA_PORT="$port" "${container[@]}" "$@" \
     sbatch --parsable --job-name="$name" --time=10 --output="$work/slurm-%j.out" "$script")
 }
 
@@ -222,6 +237,18 @@ expect_in_output "$job2" "--connect tcp://127.0.0.1:$port --slots 32 --keys $key
 [ ! -e "$local_dir/dca-$job2" ] || fail "the node-local copy $local_dir/dca-$job2 was left behind"
 same_as_reference "$db2" requeue
 say "requeue mode: finished after one requeue, per-test table identical to the reference"
+
+if [ -n "$image" ]; then
+  for job in "$job1" "$successor" "$job2"; do
+    expect_in_output "$job" "$image dca-master run --config $config"
+    expect_in_output "$job" "$image dca-worker --connect"
+  done
+  left=$(podman ps -a --filter "ancestor=$image" --format '{{.Names}}')
+  [ -z "$left" ] || fail "containers of $image left after the jobs: $left"
+  say "container variant: master and workers ran in $image; no container left"
+  say "passed"
+  exit 0
+fi
 
 # --- 3. a finished run, submitted again.
 job3=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit)
