@@ -129,8 +129,10 @@ state() { podman inspect --format "{{.State.$2}}" "$1"; }
 
 compose() {
   need_images "$master_image" "$worker_image"
-  local pod=dca-compose-$$ master_args worker_args replicas db
+  # Globals: the EXIT trap uses them.
+  pod=dca-compose-$$
   volume=dca-compose-$$-runs
+  local master_args worker_args replicas db
   readarray -t master_args < <(compose_command master)
   readarray -t worker_args < <(compose_command worker)
   replicas=$(awk '/^  worker:/ { on = 1 } on && /replicas:/ { print $2; exit }' "$src/docker/compose.yaml")
@@ -155,10 +157,14 @@ compose() {
   trap cleanup EXIT
 
   # The compose project's network is a pod's: one network namespace for the services, with
-  # nothing but loopback, where "master" is the master. The volume is compose's `runs`.
+  # nothing but loopback, and a hosts file in which "master" is the master, as compose's DNS
+  # has it (podman 4.3 writes no --add-host entries without a network). Only the network is
+  # shared, so each container keeps a host name, and each worker a name, of its own. The volume
+  # is compose's `runs`.
   podman volume create "$volume" >/dev/null
-  podman pod create --name "$pod" --network none --add-host master:127.0.0.1 >/dev/null ||
+  podman pod create --name "$pod" --share net --network none >/dev/null ||
     fail "podman pod create failed (is catatonit installed? podman builds its pause image from it)"
+  printf '127.0.0.1 localhost master\n' >"$work/hosts"
 
   local config
   config=$(printf '%s\n' "${master_args[@]}" | sed -n '/^--config$/{n;p}')
@@ -171,11 +177,11 @@ compose() {
   say "reference: $total tests"
 
   # compose up: the master, then the workers (depends_on), each with compose's command.
-  podman run -d --pod "$pod" --name "$pod-master" -v "$volume:/runs" \
+  podman run -d --pod "$pod" --name "$pod-master" -v "$work/hosts:/etc/hosts:ro" -v "$volume:/runs" \
     --stop-timeout 30 "$master_image" "${master_args[@]}" >/dev/null
   local i
   for i in $(seq "$replicas"); do
-    podman run -d --pod "$pod" --name "$pod-worker-$i" --stop-timeout 30 \
+    podman run -d --pod "$pod" --name "$pod-worker-$i" -v "$work/hosts:/etc/hosts:ro" --stop-timeout 30 \
       "$worker_image" "${worker_args[@]}" >/dev/null
   done
   say "up: master and $replicas workers: dca-master ${master_args[*]}; dca-worker ${worker_args[*]}"
@@ -240,7 +246,9 @@ rcss() {
     fi
   done
   [ -n "$port" ] || fail "no free port found"
-  local names=("$test_tag-worker-1" "$test_tag-worker-2") master_pid=""
+  # Globals: the EXIT trap uses them.
+  names=("$test_tag-worker-1" "$test_tag-worker-2")
+  master_pid=""
 
   # Processes of the games carry DCA_TEST_TAG (rcss env below); every one is visible from here.
   tagged() { grep -lsF "DCA_TEST_TAG=$test_tag" /proc/[0-9]*/environ 2>/dev/null | cut -d/ -f3 || true; }
@@ -319,18 +327,26 @@ EOF
   "$master" matches --db "$work/rcss.db" --format csv >"$work/matches.csv"
   local summary
   summary=$(awk -F, -v w1="${names[0]}" -v w2="${names[1]}" '
-    NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+    NR == 1 {
+      for (i = 1; i <= NF; ++i) col[$i] = i
+      split("seed side status attempts failure goals_for goals_against worker", need, " ")
+      for (i in need) if (!(need[i] in col)) { print "no column " need[i] > "/dev/stderr"; exit 1 }
+      next
+    }
     {
       games++
       seed = $col["seed"]; left = seed % 4; right = int(seed / 4) % 3
       want_for = ($col["side"] == "left") ? left : right
       want_against = ($col["side"] == "left") ? right : left
-      if ($col["status"] != "done" || $col["attempts"] != 1 || $col["last_failure"] != "" ||
-          $col["for"] != want_for || $col["against"] != want_against ||
-          ($col["worker"] != w1 && $col["worker"] != w2)) { bad++; print "bad game: " $0 > "/dev/stderr" }
+      if ($col["status"] != "done" || $col["attempts"] != 1 || $col["failure"] != "" ||
+          $col["goals_for"] != want_for || $col["goals_against"] != want_against ||
+          ($col["worker"] != w1 && $col["worker"] != w2)) {
+        if (++bad <= 5) print "bad game: " $0 > "/dev/stderr"
+      }
       by[$col["worker"]]++
     }
-    END { printf "%d %d %d %d\n", games, bad, by[w1], by[w2] }' "$work/matches.csv")
+    END { printf "%d %d %d %d\n", games, bad, by[w1], by[w2] }' "$work/matches.csv") ||
+    fail "cannot check $work/matches.csv"
   read -r games bad first second <<<"$summary"
   if [ "$games" -le 10 ] || [ "$bad" != 0 ]; then
     fail "$bad of $games games are not valid, played once and scored by their seed (matches: $work/matches.csv)"
