@@ -21,7 +21,8 @@ ARG DEBIAN_IMAGE=debian:bookworm-slim
 # neither, which is enough for surrogate games. Teams can also be mounted (docs/docker.md).
 ARG WORKER_BASE=debian:bookworm-slim
 # Runtime libraries, one list per binary (the packages of the sonames `readelf -d` lists;
-# libc6, libgcc-s1 and libstdc++6 are in every Debian base image).
+# libc6, libgcc-s1 and libstdc++6 are in every Debian base image). The stages clean apt's
+# caches themselves: not every base image does it on its own, as Docker Hub's do.
 ARG MASTER_PACKAGES="libzmq5 libsqlite3-0 libspdlog1.10 libfmt9 libglpk40"
 ARG WORKER_PACKAGES="libzmq5 libspdlog1.10 libfmt9 zlib1g"
 
@@ -56,7 +57,7 @@ FROM ${DEBIAN_IMAGE} AS master
 ARG MASTER_PACKAGES
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${MASTER_PACKAGES} \
- && rm -rf /var/lib/apt/lists/* \
+ && apt-get clean && rm -rf /var/lib/apt/lists/* \
  && useradd --system --create-home --home-dir /var/lib/dca --shell /usr/sbin/nologin dca \
  && mkdir -p /runs && chown dca:dca /runs
 COPY --from=build /out/dca-master /usr/local/bin/dca-master
@@ -83,7 +84,7 @@ ARG WORKER_PACKAGES
 USER root
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${WORKER_PACKAGES} ${MASTER_PACKAGES} \
- && rm -rf /var/lib/apt/lists/* \
+ && apt-get clean && rm -rf /var/lib/apt/lists/* \
  && (id dca >/dev/null 2>&1 || useradd --system --create-home --home-dir /var/lib/dca --shell /usr/sbin/nologin dca)
 COPY --from=build /out/dca-worker /usr/local/bin/dca-worker
 COPY --from=build /out/dca-master /usr/local/bin/dca-master

@@ -106,9 +106,9 @@ images() {
   out=$(podman run --rm --network=none --entrypoint id "$worker_image" -un)
   [ "$out" = dca ] || fail "$worker_image runs as '$out', not dca"
 
-  say "image sizes:"
+  say "image sizes (MB = 10^6 bytes, as podman counts):"
   for image in localhost/debian:bookworm-slim "$master_image" "$worker_image" "$rcss_base_image" "$rcss_worker_image"; do
-    podman image ls --format '{{.Repository}}:{{.Tag}} {{.Size}}' "$image" | sed 's/^/  /'
+    printf '  %-48s %6.1f MB\n' "$image" "$(podman image inspect --format '{{.Size}}' "$image" | awk '{ print $1 / 1e6 }')"
   done
 }
 
