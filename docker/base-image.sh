@@ -11,12 +11,11 @@
 #   docker/base-image.sh            make localhost/debian:bookworm-slim unless it exists
 #   docker/base-image.sh --force    make it again (a newer point release, say)
 #
-# PODMAN overrides the podman command (e.g. PODMAN="sudo podman"). Takes about two minutes.
+# Takes about two minutes.
 # Exit codes: 0 the image exists; 1 it could not be made (the message says why).
 set -euo pipefail
 
 image=localhost/debian:bookworm-slim
-read -ra podman <<<"${PODMAN:-podman}"
 
 die() {
   echo "base-image: $*" >&2
@@ -29,21 +28,21 @@ case "${1:-}" in
   *) die "unknown argument '$1' (expected nothing or --force)" ;;
 esac
 
-command -v "${podman[0]}" >/dev/null || die "no ${podman[0]}: apt-get install podman"
-if [ "${force:-no}" = no ] && "${podman[@]}" image exists "$image"; then
+command -v podman >/dev/null || die "no podman: apt-get install podman"
+if [ "${force:-no}" = no ] && podman image exists "$image"; then
   exit 0
 fi
 command -v mmdebstrap >/dev/null || die "no mmdebstrap: apt-get install mmdebstrap"
 
 # The path filters of the official slim images (debuerreotype's "slimify"). mmdebstrap also
 # writes them to the image's /etc/dpkg/dpkg.cfg.d/, so packages the Dockerfile installs obey them.
-slim=()
-for filter in path-exclude=/usr/share/doc/* path-include=/usr/share/doc/*/copyright \
-  path-exclude=/usr/share/man/* path-exclude=/usr/share/info/* path-exclude=/usr/share/groff/* \
-  path-exclude=/usr/share/lintian/* path-exclude=/usr/share/linda/* \
-  path-exclude=/usr/share/locale/* path-include=/usr/share/locale/locale.alias; do
-  slim+=("--dpkgopt=$filter")
-done
+slim=(
+  '--dpkgopt=path-exclude=/usr/share/doc/*' '--dpkgopt=path-include=/usr/share/doc/*/copyright'
+  '--dpkgopt=path-exclude=/usr/share/man/*' '--dpkgopt=path-exclude=/usr/share/info/*'
+  '--dpkgopt=path-exclude=/usr/share/groff/*' '--dpkgopt=path-exclude=/usr/share/lintian/*'
+  '--dpkgopt=path-exclude=/usr/share/linda/*' '--dpkgopt=path-exclude=/usr/share/locale/*'
+  '--dpkgopt=path-include=/usr/share/locale/locale.alias'
+)
 
 echo "base-image: making $image with mmdebstrap (Debian 12 bookworm, minbase, slim)"
 tarball=$(mktemp "${TMPDIR:-/tmp}/bookworm-slim.XXXXXX.tar")
@@ -54,6 +53,6 @@ if ! mmdebstrap --variant=minbase --hook-dir=/usr/share/mmdebstrap/hooks/merged-
   tail -n 20 "$log" >&2
   die "mmdebstrap failed (is Debian's mirror reachable?)"
 fi
-"${podman[@]}" import --quiet --change 'CMD ["bash"]' "$tarball" "$image" >/dev/null ||
+podman import --quiet --change 'CMD ["bash"]' "$tarball" "$image" >/dev/null ||
   die "podman import of $tarball failed"
 echo "base-image: made $image (Debian $(tar -xOf "$tarball" ./etc/debian_version))"

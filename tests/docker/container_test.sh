@@ -103,8 +103,10 @@ images() {
     out=$(podman run --rm --network=none --entrypoint "${image##*:}" \
       "${image%:*}" --help 2>&1) || fail "${image##*:} --help in ${image%:*} failed: $out"
   done
-  out=$(podman run --rm --network=none --entrypoint id "$worker_image" -un)
-  [ "$out" = dca ] || fail "$worker_image runs as '$out', not dca"
+  for image in "$master_image" "$worker_image" "$rcss_worker_image"; do
+    out=$(podman run --rm --network=none --entrypoint id "$image" -un)
+    [ "$out" = dca ] || fail "$image runs as '$out', not dca"
+  done
 
   say "image sizes (MB = 10^6 bytes, as podman counts):"
   for image in localhost/debian:bookworm-slim "$master_image" "$worker_image" "$rcss_base_image" "$rcss_worker_image"; do
@@ -312,6 +314,11 @@ EOF
   say "stopped ${names[0]} (SIGTERM) after $(done_games) games (its processes then:$in_container); no game process left"
 
   worker "${names[1]}"
+  for _ in $(seq 600); do
+    kill -0 "$master_pid" 2>/dev/null || break
+    sleep 0.5
+  done
+  kill -0 "$master_pid" 2>/dev/null && fail "the master still runs 300 s after ${names[1]} started: $(tail -n 20 "$work/master.err")"
   local rc=0
   wait "$master_pid" || rc=$?
   master_pid=""
