@@ -239,15 +239,7 @@ compose() {
 rcss() {
   need_images "$rcss_worker_image"
   [ -x "$build/master/dca-master" ] || fail "rcss: BUILD_DIR with master/dca-master is required"
-  local master=$build/master/dca-master test_tag=dca-container-$$-$RANDOM port="" candidate
-  for _ in $(seq 50); do
-    candidate=$((15000 + RANDOM % 5000))
-    if ! (: </dev/tcp/127.0.0.1/"$candidate") 2>/dev/null; then
-      port=$candidate
-      break
-    fi
-  done
-  [ -n "$port" ] || fail "no free port found"
+  local master=$build/master/dca-master test_tag=dca-container-$$-$RANDOM endpoint=""
   # Globals: the EXIT trap uses them.
   names=("$test_tag-worker-1" "$test_tag-worker-2")
   master_pid=""
@@ -288,16 +280,24 @@ rcss() {
   "search": {"phase1": {"initial_games": 8, "games": 4}, "phase2": {"enabled": false}}
 }
 EOF
-  "$master" run --config "$work/rcss.json" --db "$work/rcss.db" --bind "tcp://127.0.0.1:$port" \
+  # A port the system picks (no race with other tests), read from the master's log.
+  "$master" run --config "$work/rcss.json" --db "$work/rcss.db" --bind 'tcp://127.0.0.1:*' \
     >"$work/master.out" 2>"$work/master.err" &
   master_pid=$!
+  for _ in $(seq 100); do
+    endpoint=$(sed -n 's/.*listening for workers on \(tcp:[^ ]*\).*/\1/p' "$work/master.err")
+    [ -n "$endpoint" ] && break
+    kill -0 "$master_pid" 2>/dev/null || fail "the master ended at once: $(tail -n 20 "$work/master.err")"
+    sleep 0.1
+  done
+  [ -n "$endpoint" ] || fail "the master did not say where it listens: $(tail -n 20 "$work/master.err")"
   worker() {
     podman run -d --network=host --name "$1" "$rcss_worker_image" \
-      --connect "tcp://127.0.0.1:$port" --slots 2 --name "$1" >/dev/null
+      --connect "$endpoint" --slots 2 --name "$1" >/dev/null
   }
   done_games() { "$master" matches --db "$work/rcss.db" --status "done" --format csv 2>/dev/null | tail -n +2 | wc -l; }
   worker "${names[0]}"
-  say "master outside (tcp://127.0.0.1:$port), worker ${names[0]} in $rcss_worker_image"
+  say "master outside ($endpoint), worker ${names[0]} in $rcss_worker_image"
   for _ in $(seq 240); do
     [ -e "$work/rcss.db" ] && [ "$(done_games)" -ge 10 ] && break
     kill -0 "$master_pid" 2>/dev/null || fail "the master ended early: $(tail -n 20 "$work/master.err")"
