@@ -10,8 +10,9 @@ add_test(NAME Container.FilesMatchBuild
 set_tests_properties(Container.FilesMatchBuild PROPERTIES TIMEOUT 60 LABELS container)
 
 # The images of this build tree (tag DCA_IMAGE_TAG), which the tests after it and
-# Slurm.ContainerRun use. On 2 idle cores about N minutes the first time (the base image from
-# Debian's mirror, apt-get in the build stage, one compile of dca); seconds when nothing changed.
+# Slurm.ContainerRun use. The first time about 11 CPU-minutes and 21 minutes on a loaded 2-core
+# machine (the base image from Debian's mirror, apt-get in the build stage, one compile of dca);
+# 15 s when nothing changed.
 add_test(NAME Container.Images
   COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/container_test.sh images ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR} ${DCA_IMAGE_TAG} ${PROJECT_BINARY_DIR})
