@@ -199,8 +199,10 @@ compose() {
   stored=$(tests_in "$db")
   code=$(state "$pod-master" ExitCode)
   [ "$code" = 0 ] || fail "the master stopped with exit code $code: $(podman logs "$pod-master" 2>&1 | tail -n 20)"
-  podman logs "$pod-master" 2>&1 | grep -q "^stopped after $stored tests" ||
-    fail "the stopped master did not say 'stopped after $stored tests': $(podman logs "$pod-master" 2>&1 | tail -n 5)"
+  # Into a file first: grep -q would end the pipe early, and pipefail call that a failure.
+  podman logs "$pod-master" >"$work/stopped.log" 2>&1
+  grep -q "^stopped after $stored tests" "$work/stopped.log" ||
+    fail "the stopped master did not say 'stopped after $stored tests': $(tail -n 5 "$work/stopped.log")"
   if [ "$stored" -lt 5 ] || [ "$stored" -ge "$total" ]; then fail "stopped with $stored of $total tests stored"; fi
   # The master tells the workers it is shutting down; they leave.
   workers_leave() {
