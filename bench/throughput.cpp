@@ -85,6 +85,7 @@ void ReadRun(const std::string& db_path, DcaRun& run) {
         wire::Job job;
         job.job = sqlite3_column_int64(s, 0);
         job.attempt = 1;
+        job.lease = std::string(32, 'f');  // as long as the master's
         job.match.test = sqlite3_column_int64(s, 1);
         job.match.opponent = sqlite3_column_int(s, 2);
         job.match.game_index = sqlite3_column_int(s, 3);
@@ -101,7 +102,7 @@ void ReadRun(const std::string& db_path, DcaRun& run) {
         const GameOutcome outcome{sqlite3_column_int(s, 8), sqlite3_column_int(s, 9),
                                   sqlite3_column_double(s, 10)};
         run.job_bytes = wire::Encode(job).size();
-        run.result_bytes = wire::Encode(wire::Result{job.job, 1, outcome, std::nullopt}).size();
+        run.result_bytes = wire::Encode(wire::Result{job.job, 1, std::string(32, '0'), outcome, std::nullopt}).size();
       });
   sqlite3_close(db);
 }

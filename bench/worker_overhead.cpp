@@ -113,6 +113,7 @@ int Main(int argc, char** argv) {
     wire::Job job;
     job.job = next + 1;
     job.attempt = 1;
+    job.lease = std::string(32, 'f');  // as long as the master's
     job.match.test = 1;
     job.match.opponent = 0;
     job.match.game_index = next;

@@ -662,12 +662,14 @@ std::string OneOf(const Section& section, std::string_view key, const std::strin
 
 TransportConfig ParseTransport(const json& value) {
   const Section transport(value, "transport",
-                          {"heartbeat_ms", "liveness", "max_attempts", "allow_failed_games"});
+                          {"heartbeat_ms", "liveness", "max_attempts", "allow_failed_games",
+                           "quarantine_after"});
   TransportConfig out;
   out.heartbeat_ms = transport.IntOr("heartbeat_ms", 1000, 10);
   out.liveness = transport.IntOr("liveness", 5, 2);
   out.max_attempts = transport.IntOr("max_attempts", 3, 1);
   out.allow_failed_games = transport.BoolOr("allow_failed_games", false);
+  out.quarantine_after = transport.IntOr("quarantine_after", 3, 0);
   return out;
 }
 
@@ -1200,7 +1202,8 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
                {{"heartbeat_ms", config.transport.heartbeat_ms},
                 {"liveness", config.transport.liveness},
                 {"max_attempts", config.transport.max_attempts},
-                {"allow_failed_games", config.transport.allow_failed_games}}},
+                {"allow_failed_games", config.transport.allow_failed_games},
+                {"quarantine_after", config.transport.quarantine_after}}},
               {"store", {{"synchronous", config.store.synchronous}}},
               {"logging", {{"level", config.log_level}}}};
   // Only real-game runs have the section, so the effective config (and the hash) of every

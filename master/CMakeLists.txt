@@ -5,6 +5,7 @@ add_library(dca_master_lib
   batch/table.cpp
   workers.cpp
   broker/broker.cpp
+  broker/outliers.cpp
   cli/batch_commands.cpp
   cli/commands.cpp
   cli/query_commands.cpp
@@ -30,6 +31,7 @@ add_library(dca_master_lib
   search/phase1.cpp
   search/phase2.cpp
   search/propose.cpp
+  store/run_lock.cpp
   store/run_store.cpp
   tournament/format.cpp
   tournament/nash.cpp

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -24,6 +25,12 @@ struct RunOptions {
   // Idle slots play the games a sequential search will probably ask for next (Broker::Play's
   // speculative games); they never change its results.
   bool speculate = true;
+  // On SIGTERM/SIGINT, lease nothing more and let the games in progress end for this long.
+  std::chrono::milliseconds drain{0};
+  // How long to wait for another master's lock on the database (RunLock).
+  std::chrono::milliseconds lock_wait{0};
+  // SIGHUPs so far, for reloading authorized_workers (BrokerOptions::reload_requests).
+  const std::atomic<int>* reload_requests = nullptr;
 };
 
 struct RunSummary {

@@ -22,6 +22,15 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
   broker_options.liveness = config.transport.liveness;
   broker_options.max_attempts = config.transport.max_attempts;
   broker_options.allow_failed_games = config.transport.allow_failed_games;
+  broker_options.quarantine_after = config.transport.quarantine_after;
+  broker_options.drain = options.drain;
+  broker_options.reload_requests = options.reload_requests;
+
+  // Leases a killed master left open are ended before any new one goes out; their results
+  // still count should their workers send them (the tokens are kept).
+  if (const int64_t ended = store.EndOpenLeases("lost", "the master stopped"); ended > 0) {
+    spdlog::info("ended {} leases the last master left open (lost: the master stopped)", ended);
+  }
 
   zmq::context_t context;
   Broker broker(context, broker_options, store);
@@ -40,20 +49,35 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
   // (SIGTERM, kill_grace_s, SIGKILL, the sweep) before a local worker is killed.
   const auto grace = std::chrono::milliseconds(
       5000 + static_cast<int64_t>(std::ceil(config.rcss.kill_grace_s * 1000.0)));
+  // However it ends, no lease stays open: a game whose result did not come in the grace is
+  // ended as the master stopping (a result that still comes to a later master counts).
+  // On a failure (a full disk, say) what went wrong comes first: these writes are best effort.
+  auto stop = [&](const std::string& why, bool failed) {
+    try {
+      broker.StopWorkers(why, grace);
+      workers.StopAndWait(grace);
+      if (const int64_t open = store.EndOpenLeases("lost", "the master stopped"); open > 0) {
+        spdlog::info("{} games in progress were abandoned", open);
+      }
+      store.PutInfo("broker", StatusJson(broker.stats()));  // what `status` shows afterwards
+    } catch (const std::exception& e) {
+      if (!failed) {
+        throw;
+      }
+      workers.StopAndWait(grace);
+      spdlog::warn("while stopping: {}", e.what());
+    }
+  };
   try {
     play(broker);
   } catch (const Interrupted&) {
-    broker.StopWorkers("the master was asked to stop", grace);
-    workers.StopAndWait(grace);
+    stop("the master was asked to stop", false);
     throw;
   } catch (const std::exception& e) {
-    broker.StopWorkers("the master failed: " + std::string(e.what()), grace);
-    workers.StopAndWait(grace);
+    stop("the master failed: " + std::string(e.what()), true);
     throw;
   }
-  broker.StopWorkers(finished, grace);
-  workers.StopAndWait(grace);
-  store.PutInfo("broker", StatusJson(broker.stats()));  // what `status` shows of a finished run
+  stop(finished, false);
 }
 
 }  // namespace dca

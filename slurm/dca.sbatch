@@ -51,6 +51,12 @@ set -euo pipefail
 : "${DCA_BIN:=}"                       # dca-master and dca-worker: a directory holding both, or a build tree; empty: PATH, then ./build
 : "${DCA_MAX_JOBS:=100}"               # a chain stops after this many jobs (a guard against a loop)
 : "${DCA_WORKER_GRACE:=30}"            # seconds the workers get to end after the master stopped
+# Seconds the master lets games in progress end after the time-limit signal, leasing nothing
+# more, before it stops (0: abandon them at once). Empty: half of the --signal margin above.
+: "${DCA_DRAIN_S:=}"
+# Seconds a master waits for the lock of a predecessor on the same database that is still
+# stopping (a requeued or resubmitted job that starts early); past it the job fails.
+: "${DCA_LOCK_WAIT_S:=120}"
 # ---------------------------------------------------------------------------------------------
 
 log() { echo "[dca.sbatch $(date +%H:%M:%S)] $*"; }
@@ -71,6 +77,12 @@ esac
 case "$DCA_INSECURE" in
   yes | no) ;;
   *) die "DCA_INSECURE must be yes or no, not '$DCA_INSECURE'" ;;
+esac
+case "$DCA_DRAIN_S" in
+  *[!0-9]*) die "DCA_DRAIN_S must be whole seconds, not '$DCA_DRAIN_S'" ;;
+esac
+case "$DCA_LOCK_WAIT_S" in
+  "" | *[!0-9]*) die "DCA_LOCK_WAIT_S must be whole seconds, not '$DCA_LOCK_WAIT_S'" ;;
 esac
 
 workdir=$PWD
@@ -224,6 +236,15 @@ fi
 slot_args=()
 if [ -n "$DCA_SLOTS" ]; then slot_args=(--slots "$DCA_SLOTS"); fi
 
+# --- stopping. The margin of the time-limit signal is read from this script's own #SBATCH
+# line (Slurm runs a copy of it as $0); the drain takes half of it by default, the rest is for
+# stopping the workers and copying the database back.
+if [ -z "$DCA_DRAIN_S" ]; then
+  margin=$(sed -nE 's/^#SBATCH[[:space:]]+--signal=[^@]*@([0-9]+).*/\1/p' "$0" | head -n 1)
+  DCA_DRAIN_S=$((${margin:-300} / 2))
+fi
+stop_args=(--drain-s "$DCA_DRAIN_S" --lock-wait-s "$DCA_LOCK_WAIT_S")
+
 # --- signals. Bash runs a trap only when its foreground command returns, so the master and
 # the workers run in the background and this shell waits for them; `wait` returns at once when
 # a trapped signal arrives.
@@ -247,8 +268,8 @@ trap 'on_signal INT' INT
 make_scratch
 master_out="$scratch/master.out"
 : >"$master_out"
-log "master: $master_bin run --config $config --db $run_db --bind $bind ${key_args[*]}"
-"$master_bin" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" >"$master_out" &
+log "master: $master_bin run --config $config --db $run_db --bind $bind ${key_args[*]} ${stop_args[*]}"
+"$master_bin" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" "${stop_args[@]}" >"$master_out" &
 master_pid=$!
 master_started=yes
 if [ "$time_limit" = yes ] || [ "$terminated" = yes ]; then kill -TERM "$master_pid"; fi

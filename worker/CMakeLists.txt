@@ -8,6 +8,7 @@ add_library(dca_worker_lib
   session.cpp
   signals.cpp
   slot_pool.cpp
+  runners/game_dir.cpp
   runners/game_logs.cpp
   runners/game_namespace.cpp
   runners/log_name.cpp

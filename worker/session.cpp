@@ -25,8 +25,9 @@ constexpr seconds kAckWait{10};  // how long a finishing worker waits for its la
 constexpr milliseconds kExitLinger{1000};
 
 wire::Result Abandoned(const wire::Job& job) {
-  return wire::Result{job.job, job.attempt, std::nullopt,
-                      wire::Failure{"abandoned", "worker stopping"}};
+  wire::Result result = wire::ResultFor(job);
+  result.failure = wire::Failure{"abandoned", "worker stopping"};
+  return result;
 }
 
 milliseconds Millis(Clock::duration d) {

@@ -19,9 +19,7 @@ std::string UniqueEndpoint() {
 
 // Plays one job; never throws.
 wire::Result Play(MatchRunner& runner, const wire::Job& job) {
-  wire::Result result;
-  result.job = job.job;
-  result.attempt = job.attempt;
+  wire::Result result = wire::ResultFor(job);
   try {
     result.outcome = runner.Play(job.match);
   } catch (const GameFailure& e) {
@@ -35,8 +33,9 @@ wire::Result Play(MatchRunner& runner, const wire::Job& job) {
 }
 
 wire::Result CancelledResult(const wire::Job& job) {
-  return wire::Result{job.job, job.attempt, std::nullopt,
-                      wire::Failure{failure::kCancelled, "cancelled by the master"}};
+  wire::Result result = wire::ResultFor(job);
+  result.failure = wire::Failure{failure::kCancelled, "cancelled by the master"};
+  return result;
 }
 
 }  // namespace
@@ -172,8 +171,8 @@ void SlotPool::Serve(int index) {
     } catch (const std::exception& e) {
       runner.reset();
       factory.reset();
-      result = wire::Result{task.job.job, task.job.attempt, std::nullopt,
-                            wire::Failure{"runner_error", e.what()}};
+      result = wire::ResultFor(task.job);
+      result.failure = wire::Failure{"runner_error", e.what()};
     }
     {
       std::lock_guard lock(mutex_);

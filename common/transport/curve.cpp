@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -197,11 +198,35 @@ KeyPair ReadKeyPair(const fs::path& dir, const char* public_name, const char* se
   return pair;
 }
 
-// One key per line, optionally followed by a comment ("KEY  # lab-pc-3"); a line starting
-// with '#' is a comment. '#' is a Z85 digit, so comments are not cut at any '#': it is the last
-// digit (84), and 84 * 85^4 > 2^32, so it never starts a 5-digit group and no key starts with
-// it, but it does occur inside keys.
-std::set<std::string> ReadAuthorizedWorkers(const fs::path& path) {
+constexpr size_t kMaxWorkerName = 64;
+
+bool IsWorkerName(std::string_view name) {
+  return !name.empty() && name.size() <= kMaxWorkerName &&
+         std::all_of(name.begin(), name.end(), [](char c) {
+           return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                  c == '.' || c == '_' || c == '-';
+         });
+}
+
+// The next whitespace-separated token of `text` from `at`, moving `at` past it.
+std::string_view NextToken(std::string_view text, size_t& at) {
+  const size_t begin = text.find_first_not_of(" \t", at);
+  if (begin == std::string_view::npos) {
+    at = text.size();
+    return {};
+  }
+  const size_t end = std::min(text.find_first_of(" \t", begin), text.size());
+  at = end;
+  return text.substr(begin, end - begin);
+}
+
+}  // namespace
+
+// One key per line, "KEY" or "NAME KEY", optionally followed by a comment ("KEY  # lab-pc-3");
+// a line starting with '#' is a comment. '#' is a Z85 digit, so comments are not cut at any
+// '#': it is the last digit (84), and 84 * 85^4 > 2^32, so it never starts a 5-digit group and
+// no key starts with it, but it does occur inside keys.
+AuthorizedWorkers LoadAuthorizedWorkers(const fs::path& path) {
   std::error_code error;
   const fs::file_status status = fs::status(path, error);
   // Whoever can write the allow-list can admit their own key.
@@ -211,7 +236,7 @@ std::set<std::string> ReadAuthorizedWorkers(const fs::path& path) {
                              OctalMode(status.permissions()) + "); run chmod 600 " + path.string());
   }
   std::istringstream in(ReadSmallFile(path, /*secret=*/false));
-  std::set<std::string> keys;
+  AuthorizedWorkers workers;
   std::string line;
   for (int number = 1; std::getline(in, line); ++number) {
     const std::string_view text = Trim(line);
@@ -219,25 +244,42 @@ std::set<std::string> ReadAuthorizedWorkers(const fs::path& path) {
       continue;
     }
     const std::string where = path.string() + ":" + std::to_string(number);
-    const size_t token_end = text.find_first_of(" \t");
-    const std::string_view token = text.substr(0, token_end);
-    if (!IsZ85Key(token)) {
+    size_t at = 0;
+    std::string_view name;
+    std::string_view key = NextToken(text, at);
+    size_t after_key = at;
+    std::string_view next = NextToken(text, after_key);
+    if (!IsZ85Key(key) && !next.empty() && next.front() != '#') {
+      // "NAME KEY": a key of one worker.
+      if (!IsWorkerName(key)) {
+        throw std::runtime_error(where + ": expected a worker name (1 to 64 of A-Z a-z 0-9 . _ -) "
+                                         "before the key, got '" +
+                                 std::string(key.substr(0, 60)) + "'");
+      }
+      name = key;
+      key = next;
+      at = after_key;
+    }
+    if (!IsZ85Key(key)) {
       throw std::runtime_error(where +
                                ": expected a Z85-encoded CURVE public key (40 characters), got '" +
-                               std::string(token.substr(0, 60)) + "'");
+                               std::string(key.substr(0, 60)) + "'");
     }
-    const std::string_view rest =
-        token_end == std::string_view::npos ? std::string_view() : Trim(text.substr(token_end));
+    const std::string_view rest = Trim(text.substr(at));
     if (!rest.empty() && rest.front() != '#') {
       throw std::runtime_error(where + ": unexpected text after the key (comments start with '#')");
     }
-    keys.insert(std::string(token));
+    if (!workers.emplace(std::string(key), std::string(name)).second) {
+      throw std::runtime_error(where + ": the key is listed twice; a key names one worker");
+    }
   }
-  if (keys.empty()) {
+  if (workers.empty()) {
     throw std::runtime_error(path.string() + ": lists no worker keys, so no worker could connect");
   }
-  return keys;
+  return workers;
 }
+
+namespace {
 
 // What the handler answers to one ZAP request.
 struct ZapDecision {
@@ -320,10 +362,71 @@ void GenerateKeyDirectory(const fs::path& dir) {
       "# Worker public keys the master admits, one per line.\n" + worker.public_key + "\n");
 }
 
+fs::path AddWorkerKey(const fs::path& dir, const std::string& name) {
+  if (!IsWorkerName(name)) {
+    throw std::runtime_error("--worker '" + name +
+                             "': expected a name of 1 to 64 of A-Z a-z 0-9 . _ -");
+  }
+  std::error_code error;
+  const bool has_master = fs::exists(dir / kMasterSecret, error);
+  const fs::path worker_dir = dir / name;
+  if (fs::exists(fs::symlink_status(worker_dir, error))) {
+    throw std::runtime_error(worker_dir.string() +
+                             ": exists; refusing to overwrite keys (choose another name)");
+  }
+  if (has_master) {
+    for (const auto& [key, listed] : LoadAuthorizedWorkers(dir / kAuthorizedWorkers)) {
+      if (listed == name) {
+        throw std::runtime_error(
+            (dir / kAuthorizedWorkers).string() + ": lists a worker '" + name +
+            "' already; remove its line first to give it a new key, or choose another name");
+      }
+    }
+  } else {
+    for (const char* file : {kMasterPublic, kAuthorizedWorkers}) {
+      if (fs::exists(fs::symlink_status(dir / file, error))) {
+        throw std::runtime_error((dir / file).string() + ": exists without " +
+                                 (dir / kMasterSecret).string() + "; not a key directory");
+      }
+    }
+    CreatePrivateDirectory(dir);
+    const KeyPair master = GenerateKeyPair();
+    WriteNewPrivateFile(dir / kMasterSecret, master.secret_key + "\n");
+    WriteNewPrivateFile(dir / kMasterPublic, master.public_key + "\n");
+    WriteNewPrivateFile(dir / kAuthorizedWorkers,
+                        "# Worker public keys the master admits, one per line: KEY (a key of\n"
+                        "# several workers) or NAME KEY (one worker's own).\n");
+  }
+  const std::string master_public = ReadKeyFile(dir / kMasterPublic, /*secret=*/false);
+  CreatePrivateDirectory(worker_dir);
+  const KeyPair worker = GenerateKeyPair();
+  WriteNewPrivateFile(worker_dir / kWorkerSecret, worker.secret_key + "\n");
+  WriteNewPrivateFile(worker_dir / kWorkerPublic, worker.public_key + "\n");
+  WriteNewPrivateFile(worker_dir / kMasterPublic, master_public + "\n");
+  // Appended last: the worker's files are whole before the master admits the key.
+  std::ofstream out(dir / kAuthorizedWorkers, std::ios::app);
+  out << name << " " << worker.public_key << "\n";
+  out.flush();
+  if (!out) {
+    throw std::runtime_error((dir / kAuthorizedWorkers).string() + ": cannot append: " +
+                             ErrnoText());
+  }
+  return worker_dir;
+}
+
 ServerKeys LoadServerKeys(const fs::path& dir) {
   ServerKeys keys;
   keys.master = ReadKeyPair(dir, kMasterPublic, kMasterSecret);
-  keys.authorized_workers = ReadAuthorizedWorkers(dir / kAuthorizedWorkers);
+  keys.authorized_workers_file = dir / kAuthorizedWorkers;
+  keys.authorized_workers = LoadAuthorizedWorkers(keys.authorized_workers_file);
+  return keys;
+}
+
+std::set<std::string> KeysOf(const AuthorizedWorkers& workers) {
+  std::set<std::string> keys;
+  for (const auto& [key, name] : workers) {
+    keys.insert(key);
+  }
   return keys;
 }
 
@@ -354,6 +457,11 @@ ZapHandler::ZapHandler(zmq::context_t& context, std::set<std::string> authorized
       throw std::invalid_argument("ZAP handler: '" + key + "' is not a Z85 CURVE public key");
     }
   }
+}
+
+void ZapHandler::SetAuthorized(std::set<std::string> authorized_z85_keys) {
+  std::lock_guard lock(mutex_);
+  authorized_ = std::move(authorized_z85_keys);
 }
 
 ZapHandler::~ZapHandler() {
@@ -399,7 +507,11 @@ void ZapHandler::Serve(zmq::socket_t socket) {
       if (!zmq::recv_multipart(socket, std::back_inserter(request), zmq::recv_flags::dontwait)) {
         continue;
       }
-      const ZapDecision decision = Decide(request, authorized_);
+      ZapDecision decision;
+      {
+        std::lock_guard lock(mutex_);
+        decision = Decide(request, authorized_);
+      }
       const std::string address = request.size() > 3 ? request[3].to_string() : std::string("?");
       if (decision.admitted) {
         spdlog::debug("ZAP: admitted worker {} from {}", decision.log_key, address);

@@ -6,6 +6,8 @@
 
 #include <atomic>
 #include <filesystem>
+#include <map>
+#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
@@ -23,17 +25,38 @@ struct KeyPair {
 KeyPair GenerateKeyPair();
 
 // Writes DIR/master.public, DIR/master.secret, DIR/worker.public, DIR/worker.secret (0600) and
-// DIR/authorized_workers (the worker public key, one key per line; '#' starts a comment).
+// DIR/authorized_workers listing the worker public key: one key shared by every worker.
 // DIR is created with mode 0700 if missing. Refuses (std::runtime_error) to overwrite keys.
 void GenerateKeyDirectory(const std::filesystem::path& dir);
+
+// A key pair of its own for the worker (or node) `name`: DIR/NAME/ holds worker.public,
+// worker.secret and a copy of master.public (the directory to give that worker's --keys), and
+// the line "NAME KEY" is appended to DIR/authorized_workers. Makes the master's keys first if
+// DIR has none. Refuses a name that is not 1 to 64 of [A-Za-z0-9._-], or is listed already,
+// and never overwrites a file. Returns DIR/NAME.
+std::filesystem::path AddWorkerKey(const std::filesystem::path& dir, const std::string& name);
+
+// The allow-list: every admitted worker public key (Z85) and its name, empty for a key listed
+// without one (a key shared by several workers, which then go by the names they give).
+using AuthorizedWorkers = std::map<std::string, std::string>;
+
+// DIR/authorized_workers: one key per line, "KEY" or "NAME KEY", each optionally followed by a
+// comment ("# lab-pc-3"); a line starting with '#' is a comment. Throws std::runtime_error
+// naming the file and line on anything else, a key listed twice, an empty list, or a file
+// others may write.
+AuthorizedWorkers LoadAuthorizedWorkers(const std::filesystem::path& file);
 
 // The master's side: its key pair and the allow-list. Throws std::runtime_error naming the
 // file on a missing, unreadable, malformed or too-permissive (group/other readable) secret.
 struct ServerKeys {
   KeyPair master;
-  std::set<std::string> authorized_workers;
+  std::filesystem::path authorized_workers_file;
+  AuthorizedWorkers authorized_workers;
 };
 ServerKeys LoadServerKeys(const std::filesystem::path& dir);
+
+// The keys of an allow-list, what the ZAP handler admits.
+std::set<std::string> KeysOf(const AuthorizedWorkers& workers);
 
 // The worker's side: its key pair and the master's public key.
 struct ClientKeys {
@@ -57,6 +80,8 @@ class ZapHandler {
   ZapHandler& operator=(const ZapHandler&) = delete;
 
   void Start();
+  // Admits exactly these keys from now on (a reloaded allow-list); safe from any thread.
+  void SetAuthorized(std::set<std::string> authorized_z85_keys);
   // False once the handler thread has died; the master must then stop.
   bool healthy() const { return healthy_.load(); }
   // Requests answered so far, and how many were refused.
@@ -67,6 +92,7 @@ class ZapHandler {
   void Serve(zmq::socket_t socket);
 
   zmq::context_t& context_;
+  std::mutex mutex_;  // guards authorized_
   std::set<std::string> authorized_;
   std::thread thread_;
   std::atomic<bool> stopping_{false};

@@ -126,6 +126,7 @@ struct EncodeVisitor {
     return {{"type", "job"},
             {"job", m.job},
             {"attempt", m.attempt},
+            {"lease", m.lease},
             {"test", m.match.test},
             {"opponent", m.match.opponent},
             {"game", m.match.game_index},
@@ -134,7 +135,7 @@ struct EncodeVisitor {
             {"design", m.match.design.order()}};
   }
   json operator()(const Result& m) const {
-    json j = {{"type", "result"}, {"job", m.job}, {"attempt", m.attempt}};
+    json j = {{"type", "result"}, {"job", m.job}, {"attempt", m.attempt}, {"lease", m.lease}};
     if (m.outcome) {
       j["outcome"] = OutcomeJson(*m.outcome);
     }
@@ -152,6 +153,20 @@ struct EncodeVisitor {
 
 constexpr int64_t kMaxId = std::numeric_limits<int64_t>::max();
 constexpr int kMaxDepth = 64;
+
+// A lease token as the messages carry it: a string of 1 to kMaxLeaseLength bytes.
+bool IsLeaseToken(std::string_view text) {
+  return !text.empty() && text.size() <= kMaxLeaseLength;
+}
+
+std::string LeaseToken(const Reader& r, const std::string& type) {
+  std::string lease = r.String("lease");
+  if (!IsLeaseToken(lease)) {
+    throw WireError(type + ".lease: expected a token of 1 to " + std::to_string(kMaxLeaseLength) +
+                    " characters");
+  }
+  return lease;
+}
 
 // The "jobs" array of an ack or a cancel; `field` names it in errors.
 std::vector<int64_t> JobIds(const Reader& r, const char* field) {
@@ -211,6 +226,7 @@ Message DecodeObject(const json& j) {
     Job m;
     m.job = r.Int("job", 0, kMaxId);
     m.attempt = r.SmallInt("attempt", 1);
+    m.lease = LeaseToken(r, "job");
     m.match.test = r.Int("test", 0, kMaxId);
     m.match.opponent = r.SmallInt("opponent", 0);
     m.match.game_index = r.SmallInt("game", 0);
@@ -238,6 +254,7 @@ Message DecodeObject(const json& j) {
     Result m;
     m.job = r.Int("job", 0, kMaxId);
     m.attempt = r.SmallInt("attempt", 1);
+    m.lease = LeaseToken(r, "result");
     if (r.Has("outcome") == r.Has("failure")) {
       throw WireError("result: expected exactly one of \"outcome\" and \"failure\"");
     }
@@ -281,7 +298,23 @@ std::string_view SideName(Side side) {
   return side == Side::kLeft ? "left" : "right";
 }
 
+Result ResultFor(const Job& job) {
+  Result result;
+  result.job = job.job;
+  result.attempt = job.attempt;
+  result.lease = job.lease;
+  return result;
+}
+
 namespace {
+
+// A token the direct writers copy as it is: letters and digits only, which JSON never escapes
+// (the master's tokens are hex). Anything else goes through the tree, which escapes it.
+bool IsPlainToken(std::string_view text) {
+  return std::all_of(text.begin(), text.end(), [](char c) {
+    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+  });
+}
 
 template <typename Int>
 void AppendInt(std::string& out, Int value) {
@@ -311,7 +344,9 @@ std::string EncodeJob(const Job& m) {
   AppendInt(out, m.match.game_index);
   out += ",\"job\":";
   AppendInt(out, m.job);
-  out += ",\"opponent\":";
+  out += ",\"lease\":\"";
+  out += m.lease;
+  out += "\",\"opponent\":";
   AppendInt(out, m.match.opponent);
   out += ",\"seed\":";
   AppendInt(out, m.match.seed);
@@ -333,7 +368,9 @@ std::string EncodeOutcomeResult(const Result& m) {
   AppendInt(out, m.attempt);
   out += ",\"job\":";
   AppendInt(out, m.job);
-  out += ",\"outcome\":{\"duration_s\":";
+  out += ",\"lease\":\"";
+  out += m.lease;
+  out += "\",\"outcome\":{\"duration_s\":";
   char number[64];
   out.append(number,
              nlohmann::detail::to_chars(number, number + sizeof number, m.outcome->duration_s));
@@ -365,12 +402,12 @@ std::string EncodeJobIds(const std::vector<int64_t>& jobs, std::string_view type
 }  // namespace
 
 std::string Encode(const Message& message) {
-  if (const auto* job = std::get_if<Job>(&message)) {
+  if (const auto* job = std::get_if<Job>(&message); job != nullptr && IsPlainToken(job->lease)) {
     return EncodeJob(*job);
   }
   if (const auto* result = std::get_if<Result>(&message);
       result != nullptr && result->outcome && !result->failure &&
-      std::isfinite(result->outcome->duration_s)) {
+      std::isfinite(result->outcome->duration_s) && IsPlainToken(result->lease)) {
     return EncodeOutcomeResult(*result);
   }
   if (const auto* ack = std::get_if<Ack>(&message)) {
@@ -562,11 +599,12 @@ enum Member : unsigned {
   kDesign = 1u << 8,
   kOutcome = 1u << 9,
   kJobs = 1u << 10,
+  kLease = 1u << 11,
 };
 
 struct DirectFields {
   unsigned seen = 0;
-  std::string_view type, side;
+  std::string_view type, side, lease;
   int64_t job = 0, attempt = 0, test = 0, opponent = 0, game = 0;
   uint64_t seed = 0;
   std::vector<int64_t> integers;  // design or jobs
@@ -655,6 +693,9 @@ bool ReadMember(DirectReader& in, std::string_view key, DirectFields& f) {
   } else if (key == "side") {
     bit = kSide;
     ok = in.String(f.side);
+  } else if (key == "lease") {
+    bit = kLease;
+    ok = in.String(f.lease);
   } else if (key == "design" || key == "jobs") {
     bit = key == "design" ? kDesign : kJobs;
     ok = (f.seen & (kDesign | kJobs)) == 0 && ReadIntegers(in, f.integers);
@@ -683,21 +724,27 @@ bool ReadDirect(DirectReader& in, Message& message) {
   if (!in.Take('}')) {
     return false;
   }
+  // A token with other bytes than letters and digits is the tree's to check (UTF-8 and all).
+  if ((f.seen & kLease) != 0 && !IsPlainToken(f.lease)) {
+    return false;
+  }
   if (f.type == "result") {
-    if (f.seen != (kType | kJob | kAttempt | kOutcome) || !InRange(f.job, 0, kMaxId) ||
+    if (f.seen != (kType | kJob | kAttempt | kLease | kOutcome) || !IsLeaseToken(f.lease) ||
+        !InRange(f.job, 0, kMaxId) ||
         !InRange(f.attempt, 1, kMaxInt) || !InRange(f.goals_for, 0, 1000) ||
         !InRange(f.goals_against, 0, 1000) || !(f.duration_s >= 0.0)) {
       return false;
     }
     message = Result{
-        f.job, static_cast<int>(f.attempt),
+        f.job, static_cast<int>(f.attempt), std::string(f.lease),
         GameOutcome{static_cast<int>(f.goals_for), static_cast<int>(f.goals_against), f.duration_s},
         std::nullopt};
     return true;
   }
   if (f.type == "job") {
-    if (f.seen != (kType | kJob | kAttempt | kTest | kOpponent | kGame | kSeed | kSide | kDesign) ||
-        !InRange(f.job, 0, kMaxId) || !InRange(f.attempt, 1, kMaxInt) ||
+    if (f.seen != (kType | kJob | kAttempt | kLease | kTest | kOpponent | kGame | kSeed | kSide |
+                   kDesign) ||
+        !IsLeaseToken(f.lease) || !InRange(f.job, 0, kMaxId) || !InRange(f.attempt, 1, kMaxInt) ||
         !InRange(f.test, 0, kMaxId) || !InRange(f.opponent, 0, kMaxInt) ||
         !InRange(f.game, 0, kMaxInt) || (f.side != "left" && f.side != "right")) {
       return false;
@@ -713,6 +760,7 @@ bool ReadDirect(DirectReader& in, Message& message) {
     Job m;
     m.job = f.job;
     m.attempt = static_cast<int>(f.attempt);
+    m.lease = std::string(f.lease);
     m.match.test = f.test;
     m.match.opponent = static_cast<int>(f.opponent);
     m.match.game_index = static_cast<int>(f.game);

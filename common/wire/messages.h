@@ -17,7 +17,11 @@
 
 namespace dca::wire {
 
-inline constexpr int kProtocolVersion = 1;
+// 2 added the lease token of job and result.
+inline constexpr int kProtocolVersion = 2;
+
+// The longest lease token a message may carry; the master's are 32 hex digits.
+inline constexpr size_t kMaxLeaseLength = 64;
 
 class WireError : public std::runtime_error {
  public:
@@ -59,10 +63,13 @@ struct Ready {
   int prefetch = 0;
 };
 
-// Master -> worker: play this game. `attempt` counts leases of the job, from 1.
+// Master -> worker: play this game. `attempt` counts leases of the job, from 1; `lease` is the
+// lease's token, random and unguessable, which the result must carry back: the master stores
+// results only from whoever holds a lease.
 struct Job {
   int64_t job = 0;
   int attempt = 0;
+  std::string lease;
   MatchJob match;
 };
 
@@ -76,6 +83,7 @@ struct Failure {
 struct Result {
   int64_t job = 0;
   int attempt = 0;
+  std::string lease;  // the job's lease token
   std::optional<GameOutcome> outcome;
   std::optional<Failure> failure;
 };
@@ -105,6 +113,9 @@ struct Bye {};
 struct Cancel {
   std::vector<int64_t> jobs;
 };
+
+// The result of `job` before it has an outcome or a failure: its id, attempt and lease.
+Result ResultFor(const Job& job);
 
 using Message =
     std::variant<Hello, Welcome, Refuse, Ready, Job, Result, Ack, Heartbeat, Stop, Bye, Cancel>;

@@ -1,7 +1,11 @@
 #include "master/broker/broker.h"
 
+#include <sys/random.h>
+
 #include <algorithm>
+#include <array>
 #include <cerrno>
+#include <cstring>
 #include <tuple>
 
 #if defined(__GLIBC__)
@@ -10,39 +14,134 @@
 
 #include <spdlog/spdlog.h>
 
+#include "master/broker/outliers.h"
+
 namespace dca {
 
+// Lease tokens: 128 random bits from the kernel's CSPRNG, as 32 hex digits. Read a few
+// kilobytes at a time, since the broker leases thousands of jobs a second.
+class LeaseTokens {
+ public:
+  std::string Next() {
+    constexpr size_t kBytes = 16;
+    if (used_ + kBytes > pool_.size()) {
+      Refill();
+    }
+    static constexpr char kHex[] = "0123456789abcdef";
+    std::string token(2 * kBytes, '0');
+    for (size_t i = 0; i < kBytes; ++i) {
+      const unsigned char byte = pool_[used_ + i];
+      token[2 * i] = kHex[byte >> 4];
+      token[2 * i + 1] = kHex[byte & 15];
+    }
+    std::fill_n(pool_.begin() + static_cast<std::ptrdiff_t>(used_), kBytes, 0);  // used once
+    used_ += kBytes;
+    return token;
+  }
+
+ private:
+  void Refill() {
+    size_t filled = 0;
+    while (filled < pool_.size()) {
+      const ssize_t n = getrandom(pool_.data() + filled, pool_.size() - filled, 0);
+      if (n < 0 && errno == EINTR) {
+        continue;
+      }
+      if (n < 0) {
+        throw std::runtime_error(std::string("cannot draw lease tokens: getrandom: ") +
+                                 std::strerror(errno));
+      }
+      filled += static_cast<size_t>(n);
+    }
+    used_ = 0;
+  }
+
+  std::array<unsigned char, 4096> pool_{};
+  size_t used_ = pool_.size();
+};
+
+namespace {
+
+// Compares tokens in time that does not depend on where they differ, so a forger learns nothing
+// from how fast a wrong token is refused.
+bool SameToken(const std::string& a, const std::string& b) {
+  if (a.size() != b.size()) {
+    return false;
+  }
+  unsigned char difference = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    difference |= static_cast<unsigned char>(a[i] ^ b[i]);
+  }
+  return difference == 0;
+}
+
+// The end of a lease, as the store records it.
+AttemptRecord Ended(int64_t job, int attempt, std::string worker, std::string result,
+                    std::string detail, bool counts) {
+  AttemptRecord a;
+  a.job = job;
+  a.attempt = attempt;
+  a.worker = std::move(worker);
+  a.result = std::move(result);
+  a.detail = std::move(detail);
+  a.counts = counts;
+  return a;
+}
+
+// How many of the other workers' latest results the quarantine rule looks at.
+constexpr size_t kRecentResults = 20;
+constexpr auto kReleaseCheckEvery = std::chrono::seconds(2);
+constexpr auto kKeyFileCheckEvery = std::chrono::seconds(2);
+constexpr auto kOutlierCheckEvery = std::chrono::seconds(60);
+// How long a job that failed on a worker waits before it goes back to that worker, when no
+// other worker could take it: time for other workers to connect (all of a Slurm job's start
+// within a second or two), so a node that fails at once cannot use up a job's attempts alone.
+constexpr auto kBackToTheSameWorkerAfter = std::chrono::seconds(2);
+
+}  // namespace
+
 struct Broker::Session {
-  std::string peer;  // ZeroMQ routing id
-  std::string name;  // hello.worker
+  std::string peer;      // ZeroMQ routing id
+  std::string identity;  // who it is for the books: its key's name, else hello.worker
+  std::string key;       // the CURVE key it authenticated with; empty without keys
+  std::string name;      // hello.worker
   std::string host;
   int64_t pid = 0;
   int slots = 0;     // 0 until ready
   int prefetch = 0;  // jobs it wants queued behind its slots (ready.prefetch)
   bool leaving = false;
+  bool quarantined = false;  // its worker is: it gets no leases
   bool reads_batches = false;  // hello.batches
   bool wanting = false;        // in the broker's line of connections with credit (wanting_)
   std::set<int64_t> leased;
   Clock::time_point last_heard;
   Clock::time_point last_sent;
 
-  // What stats_.slots counts of it: a leaving worker's slots are not the run's any more.
-  int counted_slots() const { return leaving ? 0 : slots; }
+  // What stats_.slots counts of it: the slots of a leaving or quarantined worker are not the
+  // run's.
+  bool takes_jobs() const { return !leaving && !quarantined; }
+  int counted_slots() const { return takes_jobs() ? slots : 0; }
   int credit() const {
-    return leaving ? 0 : std::max(0, slots + prefetch - static_cast<int>(leased.size()));
+    return takes_jobs() ? std::max(0, slots + prefetch - static_cast<int>(leased.size())) : 0;
   }
   // Slots with no game: what speculative games may use. Prefetch credit stays for the games
   // the search does ask for, which would otherwise queue behind speculative ones.
   int idle_slots() const {
-    return leaving ? 0 : std::max(0, slots - static_cast<int>(leased.size()));
+    return takes_jobs() ? std::max(0, slots - static_cast<int>(leased.size())) : 0;
   }
-  std::string Describe() const { return name + " (" + host + ":" + std::to_string(pid) + ")"; }
+  std::string Describe() const {
+    const std::string where = host + ":" + std::to_string(pid);
+    return identity == name ? identity + " (" + where + ")"
+                            : identity + " (" + name + " on " + where + ")";
+  }
 };
 
 struct Broker::OpenJob {
   JobRecord& record;        // in records_ or speculative_records_, stable during a Play
   std::string leased_peer;  // the connection holding the current lease, if any
   bool speculative = false;
+  std::vector<std::string> failed_on;  // workers whose game of it failed, in this master's life
+  std::chrono::steady_clock::time_point failed_at;  // the latest of those failures
 };
 
 namespace {
@@ -68,10 +167,21 @@ Broker::Broker(zmq::context_t& context, BrokerOptions options, RunStore& store)
     : context_(context),
       options_(std::move(options)),
       store_(store),
-      router_(context, zmq::socket_type::router) {
+      router_(context, zmq::socket_type::router),
+      tokens_(std::make_unique<LeaseTokens>()) {
   router_.set(zmq::sockopt::linger, 0);
   router_.set(zmq::sockopt::sndhwm, 0);
   router_.set(zmq::sockopt::rcvhwm, 0);
+  // Quarantine holds for the run, across masters, until a user releases the worker.
+  for (const WorkerRecord& worker : store_.LoadWorkers()) {
+    if (worker.quarantined()) {
+      books_[worker.worker].quarantined = true;
+      ++stats_.quarantined;
+    }
+  }
+  if (options_.reload_requests != nullptr) {
+    reloads_seen_ = options_.reload_requests->load();
+  }
 }
 
 Broker::~Broker() = default;
@@ -80,8 +190,13 @@ void Broker::Bind() {
   if (options_.keys) {
     // The handler must answer before the first client arrives: ZeroMQ admits every CURVE
     // client when no ZAP handler is bound.
-    zap_ = std::make_unique<transport::ZapHandler>(context_, options_.keys->authorized_workers);
+    zap_ = std::make_unique<transport::ZapHandler>(
+        context_, transport::KeysOf(options_.keys->authorized_workers));
     zap_->Start();
+    std::error_code error;
+    const auto& file = options_.keys->authorized_workers_file;
+    keys_stamp_ = KeyFileStamp{std::filesystem::last_write_time(file, error),
+                               std::filesystem::file_size(file, error)};
     transport::MakeCurveServer(router_, options_.keys->master);
   } else if (!transport::IsLocalEndpoint(options_.endpoint) && !options_.insecure) {
     throw std::runtime_error("--bind " + options_.endpoint +
@@ -158,11 +273,20 @@ void Broker::Poll(std::chrono::milliseconds timeout) {
       Drop(RoutingIdOf(peer), "expected exactly one ZeroMQ frame per message");
       continue;
     }
-    Handle(RoutingIdOf(peer), parts.front().to_string_view());
+    // The key the connection authenticated with, as the ZAP handler named it ("User-Id").
+    std::string key;
+    if (options_.keys) {
+      try {
+        key = parts.front().gets("User-Id");
+      } catch (const zmq::error_t&) {
+        key.clear();
+      }
+    }
+    Handle(RoutingIdOf(peer), parts.front().to_string_view(), key);
   }
 }
 
-void Broker::Handle(const std::string& peer, std::string_view frame) {
+void Broker::Handle(const std::string& peer, std::string_view frame, const std::string& key) {
   std::vector<wire::Message> messages;
   try {
     messages = wire::DecodeFrame(frame);
@@ -171,13 +295,14 @@ void Broker::Handle(const std::string& peer, std::string_view frame) {
     return;
   }
   for (const wire::Message& message : messages) {
-    Handle(peer, message);
+    Handle(peer, message, key);
   }
 }
 
-void Broker::Handle(const std::string& peer, const wire::Message& message) {
+void Broker::Handle(const std::string& peer, const wire::Message& message,
+                    const std::string& key) {
   if (const auto* hello = std::get_if<wire::Hello>(&message)) {
-    OnHello(peer, *hello);
+    OnHello(peer, *hello, key);
     return;
   }
   auto it = sessions_.find(peer);
@@ -203,7 +328,7 @@ void Broker::Handle(const std::string& peer, const wire::Message& message) {
   }
 }
 
-void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
+void Broker::OnHello(const std::string& peer, const wire::Hello& hello, const std::string& key) {
   if (hello.protocol != wire::kProtocolVersion) {
     spdlog::warn("refused worker {} ({}:{}): it speaks protocol {}, this master speaks {}",
                  hello.worker, hello.host, hello.pid, hello.protocol, wire::kProtocolVersion);
@@ -218,6 +343,24 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
                             " runner, which the worker does not have"});
     return;
   }
+  // Who it is: the name its key has in authorized_workers; what it says only without keys or
+  // with a key listed without a name (shared by several workers).
+  std::string identity = hello.worker;
+  bool authenticated = false;
+  if (options_.keys) {
+    const auto listed = options_.keys->authorized_workers.find(key);
+    if (listed == options_.keys->authorized_workers.end()) {
+      // A connection made before its key was removed: ZeroMQ asks the ZAP handler only once.
+      spdlog::warn("refused worker {} ({}:{}): its key is no longer in {}", hello.worker,
+                   hello.host, hello.pid, options_.keys->authorized_workers_file.string());
+      Send(peer, wire::Refuse{"this worker's key is no longer in the master's authorized_workers"});
+      return;
+    }
+    if (!listed->second.empty()) {
+      identity = listed->second;
+      authenticated = true;
+    }
+  }
   if (auto old = sessions_.find(peer); old != sessions_.end()) {
     // A second hello on one connection starts it afresh; its old leases are not its fault.
     for (int64_t id : std::set<int64_t>(old->second.leased)) {
@@ -229,16 +372,25 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
   }
   Session session;
   session.peer = peer;
+  session.identity = identity;
+  session.key = key;
   session.name = hello.worker;
   session.host = hello.host;
   session.pid = hello.pid;
   session.reads_batches = hello.batches;
+  session.quarantined = books_[identity].quarantined;
   session.last_heard = session.last_sent = Clock::now();
+  pending_.seen.push_back({identity, authenticated, hello.host});
+  const std::string described = session.Describe();
   sessions_.emplace(peer, std::move(session));
   stats_.workers = static_cast<int>(sessions_.size());
   Send(peer, wire::Welcome{wire::kProtocolVersion, options_.run_name, options_.runner,
                            options_.heartbeat_ms, options_.liveness, true});
-  spdlog::info("worker {} ({}:{}) connected", hello.worker, hello.host, hello.pid);
+  spdlog::info("worker {} connected{}", described,
+               books_[identity].quarantined
+                   ? "; it is in quarantine and gets no games (dca-master release --worker " +
+                         identity + " lets it play again)"
+                   : "");
 }
 
 void Broker::OnReady(Session& session, const wire::Ready& ready) {
@@ -272,10 +424,15 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
     }
     record = &*stored;
   }
-  auto leased = record->leased_to.find(result.attempt);
-  if (leased == record->leased_to.end() || leased->second != session.name) {
-    Drop(session.peer, "result for job " + std::to_string(result.job) + " attempt " +
-                           std::to_string(result.attempt) + ", never leased to this worker");
+  // Only whoever holds a lease knows its token: a result without the right one is forged (or
+  // garbage), whatever its worker says it is.
+  auto token = record->lease_tokens.find(result.attempt);
+  if (token == record->lease_tokens.end() || !SameToken(token->second, result.lease)) {
+    ++stats_.forged;
+    spdlog::warn(
+        "dropped a result of job {} attempt {} from {}: its lease token matches no lease of the "
+        "job ({} such results so far)",
+        result.job, result.attempt, session.Describe(), stats_.forged);
     return;
   }
   pending_acks_[session.peer].push_back(result.job);
@@ -289,10 +446,11 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
   if (result.outcome) {
     record->state = "done";
     record->outcome = result.outcome;
-    record->worker = session.name;
-    pending_.ended.push_back({result.job, result.attempt, session.name, "ok", ""});
-    pending_.done.push_back({result.job, result.attempt, session.name, *result.outcome});
+    record->worker = session.identity;
+    pending_.ended.push_back(Ended(result.job, result.attempt, session.identity, "ok", "", false));
+    pending_.done.push_back({result.job, result.attempt, session.identity, *result.outcome});
     ++stats_.results;
+    NoteResult(session, true, nullptr);
     if (it != jobs_.end()) {
       it->second.leased_peer.clear();
       open_ -= !it->second.speculative;
@@ -310,9 +468,30 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
   ++stats_.failures;
   spdlog::warn("job {} attempt {} failed on {}: {}: {}", result.job, result.attempt,
                session.Describe(), failure.kind, failure.detail);
+  const bool no_fault = failure.kind == "abandoned" || failure.kind == "cancelled";
+  if (!no_fault) {
+    NoteResult(session, false, &failure);
+  }
+  // A quarantined worker's failures count against a job once: the first tells that the game
+  // failed there, the rest only that the worker is broken.
+  bool counts = !no_fault;
+  if (it != jobs_.end()) {
+    std::vector<std::string>& failed_on = it->second.failed_on;
+    const bool failed_here_before =
+        std::find(failed_on.begin(), failed_on.end(), session.identity) != failed_on.end();
+    if (counts && failed_here_before && books_[session.identity].quarantined) {
+      counts = false;
+    }
+    if (!no_fault && !failed_here_before) {
+      failed_on.push_back(session.identity);
+    }
+    if (!no_fault) {
+      it->second.failed_at = Clock::now();
+    }
+  }
   if (options_.fatal_failures.contains(failure.kind)) {
     pending_.ended.push_back(
-        {result.job, result.attempt, session.name, failure.kind, failure.detail});
+        Ended(result.job, result.attempt, session.identity, failure.kind, failure.detail, true));
     CommitAndFlush();
     throw BrokerError("worker " + session.Describe() + " reports " + failure.kind +
                       ", which would fail every game of this run: " + failure.detail +
@@ -322,17 +501,18 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
     // Not part of this test (a stale failure after a restart, or a game the master cancelled);
     // the job is played again when its test comes.
     pending_.ended.push_back(
-        {result.job, result.attempt, session.name, failure.kind, failure.detail});
+        Ended(result.job, result.attempt, session.identity, failure.kind, failure.detail, counts));
     return;
   }
   if (it->second.leased_peer == session.peer && record->attempts == result.attempt) {
     it->second.leased_peer.clear();
     // Neither a worker stopping nor the master's own cancel is the job's fault.
-    Requeue(it->second, nullptr, failure.kind + ": " + failure.detail,
-            failure.kind != "abandoned" && failure.kind != "cancelled");
+    Requeue(it->second, nullptr,
+            failure.kind + ": " + failure.detail + (counts || no_fault ? "" : " (not counted)"),
+            counts);
   } else {
     pending_.ended.push_back(
-        {result.job, result.attempt, session.name, failure.kind, failure.detail});
+        Ended(result.job, result.attempt, session.identity, failure.kind, failure.detail, counts));
   }
 }
 
@@ -340,9 +520,7 @@ void Broker::Requeue(OpenJob& job, Session* session, const std::string& why, boo
   JobRecord& record = job.record;
   const std::string kind = why.substr(0, why.find(':'));
   pending_.ended.push_back(
-      {record.id, record.attempts,
-       record.leased_to.count(record.attempts) ? record.leased_to[record.attempts] : "", kind,
-       why});
+      Ended(record.id, record.attempts, record.leased_to[record.attempts], kind, why, counts));
   if (session != nullptr) {
     stats_.busy -= static_cast<int>(session->leased.erase(record.id));
     NoteCredit(*session);
@@ -382,7 +560,7 @@ void Broker::ExpireSilentSessions() {
       if (job != jobs_.end() && job->second.leased_peer == session.peer &&
           job->second.record.state == "queued") {
         ++stats_.lost_leases;
-        Requeue(job->second, &session, "lost: worker " + session.name + " went silent", true);
+        Requeue(job->second, &session, "lost: worker " + session.identity + " went silent", true);
       }
     }
     for (const int64_t id : session.leased) {
@@ -394,8 +572,8 @@ void Broker::ExpireSilentSessions() {
         continue;
       }
       const JobRecord& record = carried->second.record;
-      pending_.ended.push_back({record.id, record.attempts, session.name, "lost",
-                                "lost: worker " + session.name + " went silent"});
+      pending_.ended.push_back(Ended(record.id, record.attempts, session.identity, "lost",
+                                     "lost: worker " + session.identity + " went silent", true));
       carried = carried_.erase(carried);
     }
     it = EraseSession(it);
@@ -414,6 +592,11 @@ void Broker::KeepSessionsAlive() {
   next_keep_alive_ = now + Tick();
   ExpireSilentSessions();
   SendHeartbeats();
+  ReloadKeysIfDue();
+  if (stats_.quarantined > 0 && now >= next_release_check_) {
+    next_release_check_ = now + kReleaseCheckEvery;
+    CheckReleases();
+  }
 }
 
 void Broker::SendHeartbeats() {
@@ -450,6 +633,7 @@ void Broker::Dispatch() {
   // Round robin, one job per connection per round, so every worker gets work: a connection
   // that still has credit after its job goes to the back of the line.
   std::vector<std::pair<std::string, wire::Job>> outgoing;
+  std::vector<Session*> passed_over;
   while (!queue_.empty() && !wanting_.empty()) {
     Session& session = *wanting_.front();
     wanting_.pop_front();
@@ -457,13 +641,28 @@ void Broker::Dispatch() {
     if (session.credit() == 0) {
       continue;  // it left, or its credit went to speculative games
     }
-    const int64_t id = queue_.front();
-    queue_.pop_front();
+    // The first job it may take: not one that failed on its worker while another can take it.
+    // Only retries are passed over, and they are few, so the look ahead is short.
+    constexpr size_t kLookAhead = 64;
+    auto pick = queue_.begin();
+    while (pick != queue_.end() && pick - queue_.begin() < static_cast<ptrdiff_t>(kLookAhead) &&
+           !MayTake(session, jobs_.at(*pick))) {
+      ++pick;
+    }
+    if (pick == queue_.end() || pick - queue_.begin() >= static_cast<ptrdiff_t>(kLookAhead)) {
+      passed_over.push_back(&session);  // back in line once this round is over
+      continue;
+    }
+    const int64_t id = *pick;
+    queue_.erase(pick);
     OpenJob& job = jobs_.at(id);
     if (job.record.state == "queued") {
       Lease(session, job, outgoing);
     }
     NoteCredit(session);
+  }
+  for (Session* session : passed_over) {
+    NoteCredit(*session);
   }
   if (queue_.empty()) {
     DispatchSpeculative(outgoing);
@@ -482,11 +681,228 @@ void Broker::Lease(Session& session, OpenJob& job,
                    std::vector<std::pair<std::string, wire::Job>>& outgoing) {
   const int64_t id = job.record.id;
   const int attempt = ++job.record.attempts;
-  job.record.leased_to[attempt] = session.name;
+  std::string token = tokens_->Next();
+  job.record.leased_to[attempt] = session.identity;
+  job.record.lease_tokens[attempt] = token;
   job.leased_peer = session.peer;
   stats_.busy += static_cast<int>(session.leased.insert(id).second);
-  pending_.leased.push_back({id, attempt, session.name, "", ""});
-  outgoing.push_back({session.peer, wire::Job{id, attempt, job.record.match}});
+  AttemptRecord lease;
+  lease.job = id;
+  lease.attempt = attempt;
+  lease.worker = session.identity;
+  lease.lease = token;
+  pending_.leased.push_back(std::move(lease));
+  outgoing.push_back({session.peer, wire::Job{id, attempt, std::move(token), job.record.match}});
+}
+
+bool Broker::MayTake(const Session& session, const OpenJob& job) const {
+  const auto failed_there = [&job](const std::string& identity) {
+    return std::find(job.failed_on.begin(), job.failed_on.end(), identity) != job.failed_on.end();
+  };
+  if (!failed_there(session.identity)) {
+    return true;
+  }
+  // Walks the connections, but only for a retry at the head of the queue.
+  for (const auto& [peer, other] : sessions_) {
+    if (other.takes_jobs() && !failed_there(other.identity)) {
+      return false;  // one that has not failed it yet will take it
+    }
+  }
+  return Clock::now() - job.failed_at >= kBackToTheSameWorkerAfter;
+}
+
+void Broker::NoteResult(const Session& session, bool ok, const wire::Failure* failure) {
+  if (options_.quarantine_after <= 0) {
+    return;
+  }
+  WorkerBook& book = books_[session.identity];
+  if (ok) {
+    book.failures_in_a_row = 0;
+  } else {
+    ++book.failures_in_a_row;
+    book.last_failure = failure->kind + ": " + failure->detail;
+  }
+  recent_.push_back({session.identity, ok});
+  // Enough for the last kRecentResults of every worker but one that fails fast.
+  while (recent_.size() > 8 * kRecentResults) {
+    recent_.pop_front();
+  }
+  if (!ok) {
+    CheckQuarantine(session.identity);
+    return;
+  }
+  // A success may be what shows that a failing worker is alone in failing.
+  for (auto& [identity, other] : books_) {
+    if (!other.quarantined && other.failures_in_a_row >= options_.quarantine_after) {
+      CheckQuarantine(identity);
+    }
+  }
+}
+
+void Broker::CheckQuarantine(const std::string& identity) {
+  WorkerBook& book = books_[identity];
+  if (book.quarantined || book.failures_in_a_row < options_.quarantine_after) {
+    return;
+  }
+  // The other workers' latest results: a failure that every worker sees is the run's (a
+  // config, an opponent, a bad design), not this worker's.
+  size_t others = 0, succeeded = 0;
+  for (auto it = recent_.rbegin(); it != recent_.rend() && others < kRecentResults; ++it) {
+    if (it->identity != identity) {
+      ++others;
+      succeeded += it->ok;
+    }
+  }
+  if (succeeded < 2 || 2 * succeeded < others) {
+    return;
+  }
+  Quarantine(identity, fmt::format("its last {} games failed (the latest: {}) while {} of the "
+                                   "other workers' last {} succeeded",
+                                   book.failures_in_a_row, book.last_failure, succeeded, others));
+}
+
+void Broker::Quarantine(const std::string& identity, const std::string& reason) {
+  SetQuarantined(identity, true);
+  pending_.quarantined.push_back({identity, reason});
+  spdlog::error(
+      "worker {} is quarantined: {}. It gets no more games in this run; when it is fixed, "
+      "release it with dca-master release --db {} --worker {}",
+      identity, reason, store_.path().string(), identity);
+  store_.LogEvent("error", "worker " + identity + " quarantined: " + reason);
+}
+
+void Broker::SetQuarantined(const std::string& identity, bool quarantined) {
+  WorkerBook& book = books_[identity];
+  if (book.quarantined == quarantined) {
+    return;
+  }
+  book.quarantined = quarantined;
+  book.failures_in_a_row = 0;
+  stats_.quarantined += quarantined ? 1 : -1;
+  for (auto& [peer, session] : sessions_) {
+    if (session.identity == identity) {
+      stats_.slots -= session.counted_slots();
+      session.quarantined = quarantined;
+      stats_.slots += session.counted_slots();
+      NoteCredit(session);
+    }
+  }
+}
+
+void Broker::CheckReleases() {
+  std::set<std::string> still;
+  for (const WorkerRecord& worker : store_.LoadWorkers()) {
+    if (worker.quarantined()) {
+      still.insert(worker.worker);
+    }
+  }
+  std::vector<std::string> released;
+  for (const auto& [identity, book] : books_) {
+    // One quarantined in this master's last commit is not in the table yet.
+    const bool pending = std::any_of(pending_.quarantined.begin(), pending_.quarantined.end(),
+                                     [&](const auto& q) { return q.worker == identity; });
+    if (book.quarantined && !still.contains(identity) && !pending) {
+      released.push_back(identity);
+    }
+  }
+  for (const std::string& identity : released) {
+    SetQuarantined(identity, false);
+    spdlog::info("worker {} was released from quarantine: it gets games again", identity);
+  }
+}
+
+void Broker::CheckOutliers() {
+  const Clock::time_point now = Clock::now();
+  if (now < next_outlier_check_) {
+    return;
+  }
+  next_outlier_check_ = now + kOutlierCheckEvery;
+  for (const WorkerOutlier& worker : FindOutliers(store_.SumGamesByWorker())) {
+    if (!worker.flagged() || !outliers_warned_.insert(worker.worker).second) {
+      continue;
+    }
+    const std::string message = fmt::format(
+        "worker {}: its games are out of line with the other workers' games of the same tests: "
+        "mean paired goal difference {:+.3f} over {} games, z = {:+.1f} (the warning is past "
+        "|z| {}); check that node (another rcssserver or team build, a loaded machine)",
+        worker.worker, worker.mean_residual, worker.games, *worker.z, kOutlierZ);
+    spdlog::warn("{}", message);
+    store_.LogEvent("warn", message);
+  }
+}
+
+void Broker::ReloadKeysIfDue() {
+  if (!options_.keys) {
+    return;
+  }
+  const Clock::time_point now = Clock::now();
+  const bool asked = options_.reload_requests != nullptr &&
+                     options_.reload_requests->load() != reloads_seen_;
+  if (!asked && now < next_key_check_) {
+    return;
+  }
+  next_key_check_ = now + kKeyFileCheckEvery;
+  const std::filesystem::path& file = options_.keys->authorized_workers_file;
+  std::error_code error;
+  const KeyFileStamp stamp{std::filesystem::last_write_time(file, error),
+                           std::filesystem::file_size(file, error)};
+  if (!asked && keys_stamp_ == stamp) {
+    return;
+  }
+  if (options_.reload_requests != nullptr) {
+    reloads_seen_ = options_.reload_requests->load();
+  }
+  keys_stamp_ = stamp;
+  transport::AuthorizedWorkers reloaded;
+  try {
+    reloaded = transport::LoadAuthorizedWorkers(file);
+  } catch (const std::exception& e) {
+    spdlog::error("cannot reload the authorized workers, keeping the {} keys of before: {}",
+                  options_.keys->authorized_workers.size(), e.what());
+    return;
+  }
+  options_.keys->authorized_workers = std::move(reloaded);
+  zap_->SetAuthorized(transport::KeysOf(options_.keys->authorized_workers));
+  spdlog::info("reloaded {}: {} authorized worker keys", file.string(),
+               options_.keys->authorized_workers.size());
+  std::vector<std::string> revoked;
+  for (const auto& [peer, session] : sessions_) {
+    if (!options_.keys->authorized_workers.contains(session.key)) {
+      revoked.push_back(peer);
+    }
+  }
+  for (const std::string& peer : revoked) {
+    Revoke(sessions_.at(peer));
+  }
+}
+
+void Broker::Revoke(Session& session) {
+  ++stats_.revoked;
+  spdlog::warn("worker {}: its key was removed from authorized_workers; its {} games go back to "
+               "the queue and it is refused",
+               session.Describe(), session.leased.size());
+  for (int64_t id : std::set<int64_t>(session.leased)) {
+    auto job = jobs_.find(id);
+    if (job != jobs_.end() && job->second.leased_peer == session.peer &&
+        job->second.record.state == "queued") {
+      Requeue(job->second, &session, "revoked: the key of worker " + session.identity +
+                                         " was removed from authorized_workers",
+              false);
+    }
+  }
+  for (auto carried = carried_.begin(); carried != carried_.end();) {
+    if (carried->second.peer != session.peer) {
+      ++carried;
+      continue;
+    }
+    const JobRecord& record = carried->second.record;
+    pending_.ended.push_back(Ended(record.id, record.attempts, session.identity, "revoked",
+                                   "revoked: the key was removed from authorized_workers", false));
+    carried = carried_.erase(carried);
+  }
+  const std::string peer = session.peer;
+  Send(peer, wire::Refuse{"this worker's key was removed from the master's authorized_workers"});
+  EraseSession(sessions_.find(peer));
 }
 
 void Broker::DispatchSpeculative(std::vector<std::pair<std::string, wire::Job>>& outgoing) {
@@ -513,7 +929,7 @@ void Broker::DispatchSpeculative(std::vector<std::pair<std::string, wire::Job>>&
       const int64_t id = record.id;
       speculative_records_.push_back(std::move(record));
       fresh.push_back(
-          &jobs_.emplace(id, OpenJob{speculative_records_.back(), "", true}).first->second);
+          &jobs_.emplace(id, OpenJob{speculative_records_.back(), "", true, {}, {}}).first->second);
     }
     // Round robin, as for the jobs asked for.
     size_t next = 0;
@@ -558,7 +974,7 @@ void Broker::AdoptOrCancelCarried() {
       continue;
     }
     speculative_records_.push_back(std::move(carried->second.record));
-    jobs_.emplace(carried->first, OpenJob{speculative_records_.back(), carried->second.peer, true});
+    jobs_.emplace(carried->first, OpenJob{speculative_records_.back(), carried->second.peer, true, {}, {}});
     carried_.erase(carried);
   }
   speculative_queue_ = std::move(still_queued);
@@ -571,10 +987,10 @@ void Broker::CancelCarried(const std::string& why) {
     const JobRecord& record = carried.record;
     // The lease ends now: whatever the worker does with it, nothing waits for it. A result that
     // still comes is stored like any other.
-    pending_.ended.push_back(
-        {id, record.attempts,
-         record.leased_to.count(record.attempts) ? record.leased_to.at(record.attempts) : "",
-         "cancelled", why});
+    const auto holder = record.leased_to.find(record.attempts);
+    pending_.ended.push_back(Ended(id, record.attempts,
+                                   holder != record.leased_to.end() ? holder->second : "",
+                                   "cancelled", why, false));
     cancels[carried.peer].jobs.push_back(id);
     cancelled_.insert(id);
     ++stats_.cancelled;
@@ -632,7 +1048,7 @@ std::vector<JobRecord> Broker::Play(
   jobs_.reserve(records_.size());
   for (JobRecord& record : records_) {
     open_ += record.state == "queued";
-    jobs_.emplace(record.id, OpenJob{record, ""});
+    jobs_.emplace(record.id, OpenJob{record, "", false, {}, {}});
   }
   speculative_queue_.assign(std::make_move_iterator(speculative.begin()),
                             std::make_move_iterator(speculative.end()));
@@ -648,10 +1064,12 @@ std::vector<JobRecord> Broker::Play(
   const auto tick = Tick();
   // Lease at once: idle slots would otherwise wait for the first poll's timeout, a cost that
   // every stage of a sequential search pays.
-  Dispatch();
+  if (!stop.load()) {
+    Dispatch();
+  }
   AccountSlots();  // closes the pause since the last test at the sample it left: idle
   while (open_ > 0) {
-    if (stop.load()) {
+    if (stop.load() && !Draining()) {
       CommitAndFlush();
       throw Interrupted();
     }
@@ -662,7 +1080,9 @@ std::vector<JobRecord> Broker::Play(
     }
     Poll(tick);
     KeepSessionsAlive();
-    Dispatch();
+    if (!drain_until_) {
+      Dispatch();
+    }
     CommitIfDue(false);
     AccountSlots();
 
@@ -687,6 +1107,7 @@ std::vector<JobRecord> Broker::Play(
   speculative_records_.clear();
   CommitAndFlush();
   AccountSlots();
+  CheckOutliers();
 
   std::string failures;
   for (const JobRecord& record : records_) {
@@ -715,10 +1136,37 @@ nlohmann::json StatusJson(const BrokerStats& stats) {
           {"malformed", stats.malformed},
           {"lost_leases", stats.lost_leases},
           {"failures", stats.failures},
+          {"forged", stats.forged},
+          {"revoked", stats.revoked},
+          {"quarantined", stats.quarantined},
           {"speculative", stats.speculative},
           {"cancelled", stats.cancelled},
           {"slot_seconds", stats.slot_seconds},
           {"busy_slot_seconds", stats.busy_slot_seconds}};
+}
+
+bool Broker::Draining() {
+  if (options_.drain.count() <= 0) {
+    return false;
+  }
+  const Clock::time_point now = Clock::now();
+  if (!drain_until_) {
+    drain_until_ = now + options_.drain;
+    spdlog::info(
+        "stopping: no more games are leased; waiting up to {} s for the {} in progress to end "
+        "(--drain-s)",
+        std::chrono::duration_cast<std::chrono::seconds>(options_.drain).count(), stats_.busy);
+  }
+  if (stats_.busy == 0) {
+    spdlog::info("drained: every game in progress has ended and is stored");
+    return false;
+  }
+  if (now >= *drain_until_) {
+    spdlog::info("the drain time is over with {} games still in progress; they are abandoned",
+                 stats_.busy);
+    return false;
+  }
+  return true;
 }
 
 void Broker::StopWorkers(const std::string& reason, std::chrono::milliseconds grace) {

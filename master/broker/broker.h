@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <deque>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
@@ -42,6 +43,15 @@ struct BrokerOptions {
   std::set<std::string> fatal_failures = {"bad_server_parameter"};
   std::chrono::milliseconds commit_interval{50};
   size_t commit_batch = 2000;
+  // SIGHUPs so far (the master's handler counts them): each one reloads authorized_workers,
+  // which is also reloaded when it changes. Null: only when it changes.
+  const std::atomic<int>* reload_requests = nullptr;
+  // On a stop, lease nothing more and wait this long for the games in progress to end before
+  // the workers are told to stop (0: stop at once, abandoning them).
+  std::chrono::milliseconds drain{0};
+  // A worker whose last this many results failed, while other workers' games succeed, is
+  // quarantined (docs/protocol.md, bad workers); 0 turns quarantine off.
+  int quarantine_after = 3;
 };
 
 // The run cannot go on: a job failed max_attempts times and failed games are not allowed, or
@@ -63,6 +73,9 @@ struct BrokerStats {
   int64_t malformed = 0;    // frames dropped as malformed or unexpected
   int64_t lost_leases = 0;  // leases re-queued because their worker went silent
   int64_t failures = 0;     // failure results
+  int64_t forged = 0;       // results dropped because their lease token matched no lease
+  int64_t revoked = 0;      // connections ended because their key left authorized_workers
+  int quarantined = 0;      // worker identities in quarantine
   int64_t commits = 0;      // store transactions of game writes (the batches)
   int64_t speculative = 0;  // leases of speculative jobs (Play's `speculative`)
   int64_t cancelled = 0;    // ... of those, cancelled because the search did not ask for them
@@ -75,6 +88,8 @@ struct BrokerStats {
   double slot_seconds = 0.0;
   double busy_slot_seconds = 0.0;
 };
+
+class LeaseTokens;  // broker.cpp: the random lease tokens
 
 // The counters as `dca-master status` reads them from the store's "broker" info.
 nlohmann::json StatusJson(const BrokerStats& stats);
@@ -123,9 +138,10 @@ class Broker {
   // Sends what is queued (Flush), then waits up to `timeout` for messages and handles all that
   // arrived.
   void Poll(std::chrono::milliseconds timeout);
-  void Handle(const std::string& peer, std::string_view frame);
-  void Handle(const std::string& peer, const wire::Message& message);
-  void OnHello(const std::string& peer, const wire::Hello& hello);
+  void Handle(const std::string& peer, std::string_view frame, const std::string& key);
+  void Handle(const std::string& peer, const wire::Message& message, const std::string& key);
+  // `key` is the CURVE public key the connection authenticated with (empty without keys).
+  void OnHello(const std::string& peer, const wire::Hello& hello, const std::string& key);
   void OnReady(Session& session, const wire::Ready& ready);
   void OnResult(Session& session, const wire::Result& result);
   void Dispatch();
@@ -150,7 +166,32 @@ class Broker {
   void ExpireSilentSessions();
   void SendHeartbeats();
   void Requeue(OpenJob& job, Session* session, const std::string& why, bool counts);
+  // Whether `session` may take `job` now: not a job that failed on its worker while a worker
+  // it has not failed on is connected, nor within kBackToTheSameWorkerAfter of that failure.
+  bool MayTake(const Session& session, const OpenJob& job) const;
+
+  // Bad workers (docs/protocol.md): every counted result goes into the books of its worker and
+  // the recent results of the run; a worker whose results keep failing while the others' do not
+  // is quarantined.
+  struct WorkerBook {
+    int failures_in_a_row = 0;
+    std::string last_failure;  // "kind: detail" of the latest
+    bool quarantined = false;
+  };
+  void NoteResult(const Session& session, bool ok, const wire::Failure* failure);
+  void CheckQuarantine(const std::string& identity);
+  void Quarantine(const std::string& identity, const std::string& reason);
+  void SetQuarantined(const std::string& identity, bool quarantined);
+  void CheckReleases();  // quarantined workers the user released (dca-master release)
+  void CheckOutliers();  // warns once of each worker whose games are out of line
+  // Authorized workers: reloaded on SIGHUP or when the file changes; connections whose key
+  // went are ended and their leases re-queued.
+  void ReloadKeysIfDue();
+  void Revoke(Session& session);
   void CommitIfDue(bool force);
+  // After a stop: true while the games in progress may still end (BrokerOptions::drain), with
+  // nothing leased meanwhile; false once they all have or the time is over (log says which).
+  bool Draining();
   // Queues a message; Flush sends the queue: one frame for all of a connection's messages if
   // its worker reads batches, one frame each otherwise. Every Poll starts with a Flush, and so
   // the broker's answers to a burst of results (acks, next jobs) leave together, after the
@@ -164,6 +205,14 @@ class Broker {
 
   zmq::context_t& context_;
   BrokerOptions options_;
+  struct KeyFileStamp {
+    std::filesystem::file_time_type modified;
+    uintmax_t size = 0;
+    bool operator==(const KeyFileStamp&) const = default;
+  };
+  std::optional<KeyFileStamp> keys_stamp_;
+  int reloads_seen_ = 0;
+  Clock::time_point next_key_check_;
   RunStore& store_;
   std::unique_ptr<transport::ZapHandler> zap_;
   zmq::socket_t router_;
@@ -199,6 +248,17 @@ class Broker {
   };
   std::optional<SlotSample> last_account_;
   Clock::time_point last_trim_;  // of freed heap pages (ReleaseFreedMemory)
+  std::unordered_map<std::string, WorkerBook> books_;  // by worker identity
+  struct RecentResult {
+    std::string identity;
+    bool ok = false;
+  };
+  std::deque<RecentResult> recent_;  // the run's latest counted results, newest last
+  Clock::time_point next_release_check_;
+  Clock::time_point next_outlier_check_;
+  std::set<std::string> outliers_warned_;
+  std::optional<Clock::time_point> drain_until_;  // set once a stop began to drain
+  std::unique_ptr<LeaseTokens> tokens_;
   BrokerStats stats_;
 };
 

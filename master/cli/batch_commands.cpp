@@ -38,6 +38,8 @@ struct Options {
   bool force = false;
   std::string keys;
   bool bind_given = false;
+  double drain_s = 0;
+  double lock_wait_s = 0;
   RunOptions run;
 };
 
@@ -56,8 +58,11 @@ Config PlanOrThrow(const std::string& file, F plan) {
   }
 }
 
-RunOptions Resolved(const Options& o) {
+RunOptions Resolved(const Options& o, const BatchContext& context) {
   RunOptions run = o.run;
+  run.drain = Milliseconds(o.drain_s);
+  run.lock_wait = Milliseconds(o.lock_wait_s);
+  run.reload_requests = context.reloads;
   if (!o.keys.empty()) {
     if (!std::filesystem::is_directory(o.keys)) {
       throw UsageError("--keys " + o.keys +
@@ -86,7 +91,29 @@ void AddRunOptions(CLI::App* command, Options& o) {
       ->each([&o](const std::string&) { o.bind_given = true; });
   command->add_option("--keys", o.keys, "CURVE key directory from dca-master keygen");
   command->add_flag("--insecure", o.run.insecure, "allow binding beyond loopback without keys");
+  AddStopOptions(command, o.drain_s, o.lock_wait_s);
 }
+
+}  // namespace
+
+void AddStopOptions(CLI::App* command, double& drain_s, double& lock_wait_s) {
+  command
+      ->add_option("--drain-s", drain_s,
+                   "on SIGTERM/SIGINT, lease no more games and let those in progress end for up "
+                   "to this many seconds before stopping (default 0: abandon them)")
+      ->check(CLI::Range(0.0, 86400.0));
+  command
+      ->add_option("--lock-wait-s", lock_wait_s,
+                   "wait up to this many seconds for another master that holds the database "
+                   "(default 0: refuse at once)")
+      ->check(CLI::Range(0.0, 86400.0));
+}
+
+std::chrono::milliseconds Milliseconds(double seconds) {
+  return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0 + 0.5));
+}
+
+namespace {
 
 // A temporary database for `evaluate` without --db, removed with its folder at the end.
 class ScratchDatabase {
@@ -114,7 +141,7 @@ int Evaluate(const Options& o, const BatchContext& context) {
   const Config plan = PlanOrThrow(o.config, [&] {
     return EvaluatePlan(config, {o.design, o.games});
   });
-  const RunOptions run = Resolved(o);
+  const RunOptions run = Resolved(o, context);
   SetUpLogging(o.log_level.empty() ? config.log_level : o.log_level);
 
   std::optional<ScratchDatabase> scratch;
@@ -124,7 +151,7 @@ int Evaluate(const Options& o, const BatchContext& context) {
     db = scratch->file().string();
     spdlog::info("no --db: the games go to a temporary database, removed at the end");
   }
-  RunStore store = RunStore::Open(db, RunStore::Mode::kReadWrite);
+  RunStore store = RunStore::Open(db, RunStore::Mode::kReadWrite, {}, run.lock_wait);
   context.install_stop_handlers();
   const BatchSummary summary = RunEvaluate(plan, store, run, *context.stop);
   if (summary.interrupted) {
@@ -169,13 +196,13 @@ int Tournament(const Options& o, const BatchContext& context) {
   }
   const Config config = LoadConfigOrThrow(o.config);
   const Config plan = PlanOrThrow(o.config, [&] { return TournamentPlan(config, o.games); });
-  const RunOptions run = Resolved(o);
+  const RunOptions run = Resolved(o, context);
   if (!o.write_weights.empty() && !o.force && std::filesystem::exists(o.write_weights)) {
     throw UsageError("--write-weights: " + o.write_weights + " exists; give --force to replace it");
   }
   SetUpLogging(o.log_level.empty() ? config.log_level : o.log_level);
 
-  RunStore store = RunStore::Open(o.db, RunStore::Mode::kReadWrite);
+  RunStore store = RunStore::Open(o.db, RunStore::Mode::kReadWrite, {}, run.lock_wait);
   context.install_stop_handlers();
   const BatchSummary summary = RunTournament(plan, store, run, *context.stop);
   if (summary.interrupted) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <iostream>
 #include <ostream>
@@ -15,6 +16,7 @@ namespace dca {
 
 struct BatchContext {
   const std::atomic<bool>* stop = nullptr;      // set by SIGINT/SIGTERM once handlers are in
+  const std::atomic<int>* reloads = nullptr;    // counts SIGHUPs once handlers are in
   std::function<void()> install_stop_handlers;  // called before the first game
   std::string command_line;                     // for the "resume with" hint
   std::ostream* out = &std::cout;
@@ -26,5 +28,12 @@ struct BatchContext {
 // 2 bad usage or configuration (naming the option or JSON path), reported before anything is
 // written.
 void AddBatchCommands(CLI::App& app, std::function<int()>& action, BatchContext context);
+
+// --drain-s and --lock-wait-s, which every command that plays games on workers takes, into
+// `drain_s` and `lock_wait_s` (seconds).
+void AddStopOptions(CLI::App* command, double& drain_s, double& lock_wait_s);
+
+// Seconds as the milliseconds RunOptions keeps.
+std::chrono::milliseconds Milliseconds(double seconds);
 
 }  // namespace dca

@@ -2,6 +2,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -27,12 +28,18 @@ namespace dca {
 
 namespace {
 
-// Set by SIGINT/SIGTERM: the only global of the master, because a signal handler can reach
-// nothing else. The search loop polls it and stops cleanly.
+// Set by SIGINT/SIGTERM, and counted by SIGHUP: the only globals of the master, because a
+// signal handler can reach nothing else. The search loop polls the first and stops cleanly; the
+// broker reloads authorized_workers when the second changes.
 std::atomic<bool> g_stop_requested{false};
+std::atomic<int> g_reload_requests{0};
 
 void RequestStop(int) {
   g_stop_requested.store(true);
+}
+
+void RequestReload(int) {
+  g_reload_requests.fetch_add(1);
 }
 
 void InstallStopHandlers() {
@@ -41,6 +48,8 @@ void InstallStopHandlers() {
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  action.sa_handler = RequestReload;
+  sigaction(SIGHUP, &action, nullptr);
 }
 
 // The command line as typed, for the "resume with" hint: the same command resumes.
@@ -64,7 +73,7 @@ int Run(const std::string& config_file, const std::string& db_file, const std::s
     throw UsageError("--keys " + options.keys->string() +
                      ": not a directory (make one with dca-master keygen --out DIR)");
   }
-  RunStore store = RunStore::Open(db_file, RunStore::Mode::kReadWrite);
+  RunStore store = RunStore::Open(db_file, RunStore::Mode::kReadWrite, {}, options.lock_wait);
   store.SetSynchronous(config.store.synchronous);
   spdlog::debug("database {}: WAL, synchronous={}", db_file, store.Synchronous());
   InstallStopHandlers();
@@ -83,11 +92,39 @@ int Run(const std::string& config_file, const std::string& db_file, const std::s
   return 0;
 }
 
-int Keygen(const std::string& dir) {
+int Keygen(const std::string& dir, const std::string& worker) {
+  if (!worker.empty()) {
+    const std::filesystem::path worker_dir = transport::AddWorkerKey(dir, worker);
+    std::cout << "wrote a key pair for worker " << worker << " to " << worker_dir.string()
+              << " and listed it in " << (std::filesystem::path(dir) / "authorized_workers").string()
+              << ": copy " << worker_dir.string() << " to that worker, which takes --keys "
+              << worker_dir.string() << "; a running master admits it within seconds (or at "
+              << "once on SIGHUP). Remove its line to revoke it\n";
+    return 0;
+  }
   transport::GenerateKeyDirectory(dir);
   std::cout << "wrote CURVE keys to " << dir << ": give the master --keys " << dir
             << " and copy the directory (without "
             << "master.secret) to the workers, who take --keys too\n";
+  return 0;
+}
+
+int Release(const std::string& db_file, const std::string& worker) {
+  RunStore store = RunStore::Open(db_file, RunStore::Mode::kSideWrite);
+  const std::vector<WorkerRecord> workers = store.LoadWorkers();
+  const auto it = std::find_if(workers.begin(), workers.end(),
+                               [&](const WorkerRecord& w) { return w.worker == worker; });
+  if (it == workers.end()) {
+    throw UsageError("--worker " + worker + ": no such worker in " + db_file +
+                     " (dca-master status --db " + db_file + " names the quarantined ones)");
+  }
+  if (!store.ReleaseWorker(worker)) {
+    std::cout << "worker " << worker << " is not in quarantine; nothing to do\n";
+    return 0;
+  }
+  std::cout << "released worker " << worker << " from quarantine (it was: "
+            << it->quarantine_reason << "); a running master gives it games again within "
+            << "seconds, a later one from its start\n";
   return 0;
 }
 
@@ -147,7 +184,8 @@ int Constraints(const std::string& db_file, const std::string& format_text) {
 int MasterMain(int argc, char** argv) {
   CLI::App app{"dca-master: Dynamic Constraint Annealing for RoboCup Soccer 2D design points"};
   app.require_subcommand(1);
-  std::string config_file, db_file, format = "table", log_level, design, keys_dir;
+  std::string config_file, db_file, format = "table", log_level, design, keys_dir, worker_name;
+  double drain_s = 0, lock_wait_s = 0;
   bool optimum = false;
   RunOptions run_options;
   bool bind_given = false;
@@ -176,10 +214,14 @@ int MasterMain(int argc, char** argv) {
   run->add_flag("--insecure", run_options.insecure,
                 "allow binding beyond loopback without keys (anyone who can reach the port "
                 "can send results)");
+  AddStopOptions(run, drain_s, lock_wait_s);
   run->callback([&] {
     if (!keys_dir.empty()) {
       run_options.keys = keys_dir;
     }
+    run_options.drain = Milliseconds(drain_s);
+    run_options.lock_wait = Milliseconds(lock_wait_s);
+    run_options.reload_requests = &g_reload_requests;
     if (bind_given && run->count("--local-workers") == 0) {
       run_options.local_workers = 0;  // --bind alone: external workers
     }
@@ -189,8 +231,18 @@ int MasterMain(int argc, char** argv) {
   });
 
   CLI::App* keygen = app.add_subcommand("keygen", "make CURVE key pairs for master and workers");
-  keygen->add_option("--out", keys_dir, "directory to create (mode 0700)")->required();
-  keygen->callback([&] { action = [&] { return Keygen(keys_dir); }; });
+  keygen->add_option("--out", keys_dir, "the key directory (made with mode 0700 if missing)")
+      ->required();
+  keygen->add_option("--worker", worker_name,
+                     "add a key pair of its own for this worker (or node) to the directory, "
+                     "and list it as NAME KEY in its authorized_workers");
+  keygen->callback([&] { action = [&] { return Keygen(keys_dir, worker_name); }; });
+
+  CLI::App* release = app.add_subcommand(
+      "release", "let a quarantined worker play again (also while the master runs)");
+  release->add_option("--db", db_file, "run database")->required();
+  release->add_option("--worker", worker_name, "the worker, as status names it")->required();
+  release->callback([&] { action = [&] { return Release(db_file, worker_name); }; });
 
   CLI::App* tests = app.add_subcommand("tests", "print the per-test table of a run");
   tests->add_option("--db", db_file, "run database")->required();
@@ -216,7 +268,8 @@ int MasterMain(int argc, char** argv) {
   AddReportCommand(app, action);
   AddBatchCommands(
       app, action,
-      {&g_stop_requested, InstallStopHandlers, CommandLine(argc, argv), &std::cout, &std::cerr});
+      {&g_stop_requested, &g_reload_requests, InstallStopHandlers, CommandLine(argc, argv),
+       &std::cout, &std::cerr});
 
   try {
     app.parse(argc, argv);

@@ -319,6 +319,19 @@ std::string StatusTable(const RunStatus& s) {
   }
   line("workers", std::to_string(s.workers.size()) + " active in the last " +
                       std::to_string(kActiveWorkerWindowMin) + " min");
+  for (const WorkerRecord& w : s.quarantined) {
+    line("quarantined", OneLine(w.worker) + " since " + w.quarantined_at + ": " +
+                            OneLine(w.quarantine_reason) + " (dca-master release --worker " +
+                            OneLine(w.worker) + ")");
+  }
+  for (const WorkerOutlier& o : s.outliers) {
+    if (o.flagged()) {
+      line("out of line", OneLine(o.worker) + ": z " + SignedFixed(*o.z, 1) + ", mean paired " +
+                              "goal difference " + SignedFixed(o.mean_residual, 3) + " over " +
+                              std::to_string(o.games) + " games (flagged past |z| " +
+                              Fixed(kOutlierZ, 0) + ")");
+    }
+  }
 
   size_t width = 0;
   for (const auto& [label, text] : lines) {
@@ -333,11 +346,15 @@ std::string StatusTable(const RunStatus& s) {
                           {"leases", true},
                           {"games", true},
                           {"games_total", true},
+                          {"z", true},
                           {"last_lease", false}});
     std::vector<std::vector<std::string>> rows;
     for (const WorkerActivity& w : s.workers) {
+      const auto o = std::find_if(s.outliers.begin(), s.outliers.end(),
+                                  [&](const WorkerOutlier& x) { return x.worker == w.worker; });
+      const std::string z = o != s.outliers.end() && o->z ? SignedFixed(*o->z, 1) : "-";
       rows.push_back({"  " + OneLine(w.worker), std::to_string(w.leases), std::to_string(w.games),
-                      std::to_string(w.games_total), w.last_leased_at});
+                      std::to_string(w.games_total), z, w.last_leased_at});
       table.Measure(rows.back());
     }
     out += table.Header();
@@ -389,6 +406,19 @@ std::string StatusJson(const RunStatus& s) {
                             {"games", w.games},
                             {"games_total", w.games_total},
                             {"last_leased_at", w.last_leased_at}});
+  }
+  o["quarantined"] = Json::array();
+  for (const WorkerRecord& w : s.quarantined) {
+    o["quarantined"].push_back(
+        {{"worker", w.worker}, {"since", w.quarantined_at}, {"reason", w.quarantine_reason}});
+  }
+  o["outliers"] = Json::array();
+  for (const WorkerOutlier& w : s.outliers) {
+    o["outliers"].push_back({{"worker", w.worker},
+                             {"games", w.games},
+                             {"mean_residual", w.mean_residual},
+                             {"z", OptionalNumber(w.z)},
+                             {"flagged", w.flagged()}});
   }
   o["games_per_s"] = Json::object();
   o["games_in_window"] = Json::object();
@@ -504,6 +534,12 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
     s.failures = store.CountFailedAttempts();
     s.workers = store.WorkersActiveSince(
         FormatTimestamp(now - std::chrono::minutes(kActiveWorkerWindowMin)));
+    for (WorkerRecord& w : store.LoadWorkers()) {
+      if (w.quarantined()) {
+        s.quarantined.push_back(std::move(w));
+      }
+    }
+    s.outliers = FindOutliers(store.SumGamesByWorker());
     std::vector<std::string> since;
     for (int minutes : kRateWindowsMin) {
       since.push_back(FormatTimestamp(now - std::chrono::minutes(minutes)));

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "master/broker/outliers.h"
 #include "master/query/formats.h"
 #include "master/search/records.h"
 #include "master/store/run_store.h"
@@ -62,6 +63,8 @@ struct RunStatus {
   JobCounts games;
   std::map<std::string, int64_t> failures;   // failed attempts by result
   std::vector<WorkerActivity> workers;       // active in the last kActiveWorkerWindowMin
+  std::vector<WorkerRecord> quarantined;     // in quarantine now (docs/protocol.md)
+  std::vector<WorkerOutlier> outliers;       // every worker's z against the others' games
   std::array<int64_t, 3> games_in_window{};  // games finished in each kRateWindowsMin
   // Each window's length in seconds: shorter while the run is younger than the window, so a
   // run that started a minute ago is not timed as if it had idled for the other four.

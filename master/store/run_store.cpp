@@ -14,6 +14,8 @@
 #include <unordered_map>
 #include <utility>
 
+#include "master/store/run_lock.h"
+
 namespace dca {
 namespace sqlite {
 
@@ -400,7 +402,19 @@ CREATE TABLE attempts (
   ended_at TEXT,
   result TEXT,
   detail TEXT,
+  lease TEXT,
+  counts INTEGER,
   PRIMARY KEY (job, attempt)
+);
+CREATE TABLE workers (
+  worker TEXT PRIMARY KEY,
+  authenticated INTEGER NOT NULL,
+  host TEXT NOT NULL,
+  first_seen TEXT NOT NULL,
+  last_seen TEXT NOT NULL,
+  quarantined_at TEXT,
+  quarantine_reason TEXT,
+  released_at TEXT
 );
 CREATE TABLE events (
   id INTEGER PRIMARY KEY,
@@ -489,14 +503,41 @@ void CreateSchemaIfMissing(Connection& db) {
   transaction.Commit();
 }
 
+// Version 3: the lease token of every attempt and whether it counts against its job (derived
+// for the attempts before, by the rule of version 2), and the workers table.
+void UpgradeToVersion3(Connection& db) {
+  db.Exec("ALTER TABLE attempts ADD COLUMN lease TEXT");
+  db.Exec("ALTER TABLE attempts ADD COLUMN counts INTEGER");
+  db.Exec(
+      "UPDATE attempts SET counts = (result NOT IN ('ok', 'abandoned', 'cancelled')) "
+      "WHERE result IS NOT NULL");
+  db.Exec(R"sql(CREATE TABLE workers (
+  worker TEXT PRIMARY KEY,
+  authenticated INTEGER NOT NULL,
+  host TEXT NOT NULL,
+  first_seen TEXT NOT NULL,
+  last_seen TEXT NOT NULL,
+  quarantined_at TEXT,
+  quarantine_reason TEXT,
+  released_at TEXT
+))sql");
+}
+
 // Brings a file of an older schema up to this one, in one transaction.
 void UpgradeSchema(Connection& db) {
   Transaction transaction(db);
-  if (sqlite::PragmaInt(db, "PRAGMA user_version") == 1) {
-    db.Exec("ALTER TABLE tests ADD COLUMN stopped TEXT NOT NULL DEFAULT ''");
-    db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
-    transaction.Commit();
+  const int64_t version = sqlite::PragmaInt(db, "PRAGMA user_version");
+  if (version >= RunStore::kSchemaVersion) {
+    return;
   }
+  if (version < 2) {
+    db.Exec("ALTER TABLE tests ADD COLUMN stopped TEXT NOT NULL DEFAULT ''");
+  }
+  if (version < 3) {
+    UpgradeToVersion3(db);
+  }
+  db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
+  transaction.Commit();
 }
 
 std::optional<std::string> GetMeta(Connection& db, const char* key) {
@@ -617,11 +658,24 @@ JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
   return job;
 }
 
-// Adds one attempt row (job, attempt, worker, result, detail) to its job: the attempt count,
-// the failures that count against it, who held each lease and the latest failure.
+// The attempt columns AddAttempt reads, of the attempts table as `a`: job, attempt, worker,
+// result, detail, lease, counts. A file before version 3 has no tokens, and its counts follow
+// the rule it was written by.
+std::string AttemptColumns(int schema_version) {
+  return schema_version >= 3
+             ? "a.job, a.attempt, a.worker, a.result, a.detail, a.lease, a.counts"
+             : "a.job, a.attempt, a.worker, a.result, a.detail, NULL, "
+               "(a.result NOT IN ('ok', 'abandoned', 'cancelled'))";
+}
+
+// Adds one attempt row (AttemptColumns) to its job: the attempt count, the failures that count
+// against it, who held each lease with which token, and the latest failure.
 void AddAttempt(const Statement& row, JobRecord& job) {
   const int attempt = static_cast<int>(row.Int(1));
   job.leased_to[attempt] = row.Text(2);
+  if (!row.IsNull(5)) {
+    job.lease_tokens[attempt] = row.Text(5);
+  }
   job.attempts = std::max(job.attempts, attempt);
   if (row.IsNull(3)) {
     return;  // still leased
@@ -630,14 +684,18 @@ void AddAttempt(const Statement& row, JobRecord& job) {
   if (result == "ok" || result == "cancelled") {
     return;  // a cancelled speculative game was the master's choice, not the job's failure
   }
-  job.failures += result != "abandoned";
+  const bool counts = !row.IsNull(6) && row.Int(6) != 0;
+  job.failures += counts;
   if (!job.last_failure || job.last_failure->attempt < attempt) {
-    job.last_failure = AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4)};
+    job.last_failure =
+        AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4), "", counts};
   }
 }
 
-constexpr const char* kSelectAttemptsOfJob =
-    "SELECT job, attempt, worker, result, detail FROM attempts WHERE job = ?1 ORDER BY attempt";
+std::string SelectAttemptsOfJob(int schema_version) {
+  return "SELECT " + AttemptColumns(schema_version) +
+         " FROM attempts a WHERE a.job = ?1 ORDER BY a.attempt";
+}
 
 // Fills the attempt fields of `job` with `select`, a prepared kSelectAttemptsOfJob.
 void ReadAttempts(Statement& select, JobRecord& job) {
@@ -782,28 +840,45 @@ std::string Fnv1a64Hex(std::string_view text) {
   return hex;
 }
 
-RunStore::RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db,
-                   int schema_version)
-    : path_(std::move(path)), mode_(mode), db_(std::move(db)), schema_version_(schema_version) {}
+RunStore::RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<RunLock> lock,
+                   std::unique_ptr<sqlite::Connection> db, int schema_version)
+    : path_(std::move(path)),
+      mode_(mode),
+      lock_(std::move(lock)),
+      db_(std::move(db)),
+      schema_version_(schema_version) {}
 
 RunStore::RunStore(RunStore&&) noexcept = default;
 RunStore& RunStore::operator=(RunStore&&) noexcept = default;
 RunStore::~RunStore() = default;
 
 const std::vector<std::string>& RunStore::TableNames() {
-  static const std::vector<std::string> kNames = {"meta", "tests",    "constraints",
-                                                  "jobs", "attempts", "events"};
+  static const std::vector<std::string> kNames = {"meta",     "tests",  "constraints", "jobs",
+                                                  "attempts", "events", "workers"};
   return kNames;
 }
 
-RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock) {
+RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock,
+                        std::chrono::milliseconds lock_wait) {
   const bool read_only = mode == Mode::kReadOnly;
+  const bool existing_only = mode != Mode::kReadWrite;
   const FileHeader header = InspectFile(path);
-  if (read_only && !header.exists) {
+  if (existing_only && !header.exists) {
     sqlite::Throw(path, "no such file (a query needs the database of an existing run)");
   }
-  if (read_only && header.empty) {
+  if (existing_only && header.empty) {
     sqlite::Throw(path, "not a dca database (the file is empty)");
+  }
+  // Before anything is written, and after the file was found to be a dca database (or none),
+  // so a refused file gets no lock file beside it.
+  std::unique_ptr<RunLock> lock;
+  if (mode == Mode::kReadWrite) {
+    lock = std::make_unique<RunLock>(RunLock::Acquire(path, lock_wait, [&](const std::string& who) {
+      std::fprintf(stderr, "%s is in use by another master (%s); waiting up to %lld s for it\n",
+                   path.c_str(), who.c_str(),
+                   static_cast<long long>(
+                       std::chrono::duration_cast<std::chrono::seconds>(lock_wait).count()));
+    }));
   }
   // A WAL-mode file without its -wal and -shm files has no writer and nothing outside the
   // main file; a read-only connection would still create both, so open it immutable instead.
@@ -831,7 +906,15 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
     if (version < 1) {
       sqlite::Throw(path, "not a dca database (no schema)");
     }
-    return RunStore(path, mode, std::move(db), static_cast<int>(version));
+    return RunStore(path, mode, nullptr, std::move(db), static_cast<int>(version));
+  }
+  if (mode == Mode::kSideWrite) {
+    if (version != kSchemaVersion) {
+      sqlite::Throw(path, "has schema version " + std::to_string(version) + ", not " +
+                              std::to_string(kSchemaVersion) +
+                              "; open it with this dca's dca-master run first (which upgrades it)");
+    }
+    return RunStore(path, mode, nullptr, std::move(db), kSchemaVersion);
   }
 
   CreateSchemaIfMissing(*db);
@@ -846,7 +929,7 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
   }
   db->Exec("PRAGMA synchronous=NORMAL");
   db->RestoreRollbackJournalOnClose();
-  return RunStore(path, mode, std::move(db), kSchemaVersion);
+  return RunStore(path, mode, std::move(lock), std::move(db), kSchemaVersion);
 }
 
 void RunStore::SetSynchronous(const std::string& mode) {
@@ -872,7 +955,7 @@ std::string RunStore::Synchronous() const {
 }
 
 void RunStore::RequireWritable(const char* what) const {
-  if (mode_ != Mode::kReadWrite) {
+  if (mode_ == Mode::kReadOnly) {
     sqlite::Throw(path_, std::string("cannot ") + what + ": the store is open read-only");
   }
 }
@@ -1088,7 +1171,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
   Statement select(
       *db_, (std::string(kSelectJobs) + " WHERE j.test = ?1 AND j.opponent = ?2 AND j.game = ?3")
                 .c_str());
-  Statement attempts(*db_, kSelectAttemptsOfJob);
+  Statement attempts(*db_, SelectAttemptsOfJob(schema_version_).c_str());
   std::vector<JobRecord> records;
   records.reserve(jobs.size());
   // A new job is exactly what was inserted and has no attempts yet, so there is nothing to
@@ -1164,8 +1247,7 @@ void RunStore::ForEachJob(const JobFilter& filter,
   const std::string where = JobFilterSql(filter);
   const std::string jobs_sql = kSelectJobs + where + " ORDER BY j.test, j.opponent, j.game";
   const std::string attempts_sql =
-      "SELECT a.job, a.attempt, a.worker, a.result, a.detail FROM jobs j "
-      "JOIN attempts a ON a.job = j.job" +
+      "SELECT " + AttemptColumns(schema_version_) + " FROM jobs j JOIN attempts a ON a.job = j.job" +
       where + " ORDER BY j.test, j.opponent, j.game, a.attempt";
   ReadTransaction snapshot(*db_);
   Statement jobs(*db_, jobs_sql.c_str());
@@ -1190,7 +1272,7 @@ std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
     return std::nullopt;
   }
   JobRecord record = ReadJob(path_, select);
-  Statement attempts(*db_, kSelectAttemptsOfJob);
+  Statement attempts(*db_, SelectAttemptsOfJob(schema_version_).c_str());
   ReadAttempts(attempts, record);
   return record;
 }
@@ -1198,7 +1280,7 @@ std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
 namespace {
 
 constexpr const char* kInsertLease =
-    "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES (?1, ?2, ?3, ?4)";
+    "INSERT INTO attempts(job, attempt, worker, leased_at, lease) VALUES (?1, ?2, ?3, ?4, ?5)";
 constexpr int kMaxLeaseRows = 32;  // a power of two
 
 // kInsertLease for `rows` rows at once (a power of two up to kMaxLeaseRows): one statement per
@@ -1207,9 +1289,9 @@ const char* InsertLeasesSql(int rows) {
   static const std::array<std::string, 6> kSql = [] {
     std::array<std::string, 6> sql;
     for (size_t k = 0; k < sql.size(); ++k) {
-      std::string text = "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES ";
+      std::string text = "INSERT INTO attempts(job, attempt, worker, leased_at, lease) VALUES ";
       for (int row = 0; row < (1 << k); ++row) {
-        text += row == 0 ? "(?, ?, ?, ?)" : ", (?, ?, ?, ?)";
+        text += row == 0 ? "(?, ?, ?, ?, ?)" : ", (?, ?, ?, ?, ?)";
       }
       sql[k] = std::move(text);
     }
@@ -1243,11 +1325,12 @@ void RunStore::Commit(const JobWrites& writes) {
     Statement lease(*db_, InsertLeasesSql(rows), sqlite::Cached{}, kInsertLease);
     for (int row = 0; row < rows; ++row) {
       const AttemptRecord& a = writes.leased[first + static_cast<size_t>(row)];
-      const int at = 4 * row;
+      const int at = 5 * row;
       lease.Bind(at + 1, a.job)
           .Bind(at + 2, a.attempt)
           .BindStatic(at + 3, a.worker)
-          .BindStatic(at + 4, now);
+          .BindStatic(at + 4, now)
+          .BindStatic(at + 5, a.lease);
     }
     lease.Run();
     // A statement's rows get consecutive rowids, each the largest so far plus one; should they
@@ -1261,11 +1344,11 @@ void RunStore::Commit(const JobWrites& writes) {
   }
   {
     constexpr const char* kEndAttempt =
-        "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
+        "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5, counts = ?7 "
         "WHERE job = ?1 AND attempt = ?2";
     Statement end(*db_, kEndAttempt, sqlite::Cached{});
     Statement end_row(*db_,
-                      "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
+                      "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5, counts = ?7 "
                       "WHERE rowid = ?6 AND job = ?1 AND attempt = ?2",
                       sqlite::Cached{}, kEndAttempt);
     for (const AttemptRecord& a : writes.ended) {
@@ -1279,6 +1362,7 @@ void RunStore::Commit(const JobWrites& writes) {
               .BindStatic(4, a.result)
               .BindStatic(5, a.detail)
               .Bind(6, known.rowid)
+              .Bind(7, a.counts ? 1 : 0)
               .Run();
           end_row.Rewind();
           if (sqlite3_changes(db_->handle()) == 1) {
@@ -1291,6 +1375,7 @@ void RunStore::Commit(const JobWrites& writes) {
           .BindStatic(3, now)
           .BindStatic(4, a.result)
           .BindStatic(5, a.detail)
+          .Bind(7, a.counts ? 1 : 0)
           .Run();
       end.Rewind();
     }
@@ -1321,8 +1406,106 @@ void RunStore::Commit(const JobWrites& writes) {
       failed.Rewind();
     }
   }
+  if (!writes.seen.empty()) {
+    Statement seen(*db_,
+                   "INSERT INTO workers(worker, authenticated, host, first_seen, last_seen) "
+                   "VALUES (?1, ?2, ?3, ?4, ?4) ON CONFLICT(worker) DO UPDATE SET "
+                   "authenticated = excluded.authenticated, host = excluded.host, "
+                   "last_seen = excluded.last_seen",
+                   sqlite::Cached{});
+    for (const JobWrites::Seen& w : writes.seen) {
+      seen.BindStatic(1, w.worker)
+          .Bind(2, w.authenticated ? 1 : 0)
+          .BindStatic(3, w.host)
+          .BindStatic(4, now)
+          .Run();
+      seen.Rewind();
+    }
+  }
+  if (!writes.quarantined.empty()) {
+    Statement quarantine(
+        *db_,
+        "INSERT INTO workers(worker, authenticated, host, first_seen, last_seen, quarantined_at, "
+        "quarantine_reason) VALUES (?1, 0, '', ?2, ?2, ?2, ?3) ON CONFLICT(worker) DO UPDATE SET "
+        "quarantined_at = excluded.quarantined_at, quarantine_reason = excluded.quarantine_reason",
+        sqlite::Cached{});
+    for (const JobWrites::Quarantine& q : writes.quarantined) {
+      quarantine.BindStatic(1, q.worker).BindStatic(2, now).BindStatic(3, q.reason).Run();
+      quarantine.Rewind();
+    }
+  }
   PutMeta(*db_, "updated_at", now);
   transaction.Commit();
+}
+
+int64_t RunStore::EndOpenLeases(const std::string& result, const std::string& detail) {
+  RequireWritable("end open leases");
+  Transaction transaction(*db_);
+  Statement end(*db_,
+                "UPDATE attempts SET ended_at = ?1, result = ?2, detail = ?3, counts = 0 "
+                "WHERE ended_at IS NULL");
+  end.Bind(1, db_->Now()).Bind(2, result).Bind(3, detail).Run();
+  const int64_t ended = sqlite3_changes(db_->handle());
+  db_->lease_rows().clear();
+  if (ended > 0) {
+    Touch(*db_);
+  }
+  transaction.Commit();
+  return ended;
+}
+
+int64_t RunStore::CountOpenLeases() const {
+  Statement count(*db_, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL");
+  return SingleInt(count);
+}
+
+std::vector<WorkerRecord> RunStore::LoadWorkers() const {
+  std::vector<WorkerRecord> workers;
+  if (schema_version_ < 3) {
+    return workers;
+  }
+  Statement select(*db_,
+                   "SELECT worker, authenticated, host, first_seen, last_seen, "
+                   "IFNULL(quarantined_at, ''), IFNULL(quarantine_reason, ''), "
+                   "IFNULL(released_at, '') FROM workers ORDER BY worker");
+  while (select.Step()) {
+    WorkerRecord w;
+    w.worker = select.Text(0);
+    w.authenticated = select.Int(1) != 0;
+    w.host = select.Text(2);
+    w.first_seen = select.Text(3);
+    w.last_seen = select.Text(4);
+    w.quarantined_at = select.Text(5);
+    w.quarantine_reason = select.Text(6);
+    w.released_at = select.Text(7);
+    workers.push_back(std::move(w));
+  }
+  return workers;
+}
+
+bool RunStore::ReleaseWorker(const std::string& worker) {
+  RequireWritable("release a worker");
+  Transaction transaction(*db_);
+  Statement release(*db_,
+                    "UPDATE workers SET released_at = ?2 WHERE worker = ?1 AND quarantined_at "
+                    "IS NOT NULL AND (released_at IS NULL OR released_at < quarantined_at)");
+  release.Bind(1, worker).Bind(2, db_->Now()).Run();
+  const bool released = sqlite3_changes(db_->handle()) == 1;
+  transaction.Commit();
+  return released;
+}
+
+std::vector<WorkerGameSums> RunStore::SumGamesByWorker() const {
+  Statement select(*db_,
+                   "SELECT test, opponent, worker, COUNT(*), TOTAL(goals_for - goals_against), "
+                   "TOTAL((goals_for - goals_against) * (goals_for - goals_against)) FROM jobs "
+                   "WHERE state = 'done' AND test >= 0 GROUP BY test, opponent, worker");
+  std::vector<WorkerGameSums> sums;
+  while (select.Step()) {
+    sums.push_back({select.Int(0), static_cast<int>(select.Int(1)), select.Text(2),
+                    select.Int(3), select.Real(4), select.Real(5)});
+  }
+  return sums;
 }
 
 int64_t RunStore::CountJobs(const std::string& state) const {
@@ -1461,6 +1644,7 @@ void RunStore::ReadTable(const std::string& table,
                                                             {"constraints", "id"},
                                                             {"jobs", "job"},
                                                             {"attempts", "job, attempt"},
+                                                            {"workers", "worker"},
                                                             {"events", "id"}};
   const auto order = kOrder.find(table);
   if (order == kOrder.end()) {

@@ -29,6 +29,8 @@ namespace sqlite {
 class Connection;  // the RAII connection of run_store.cpp
 }  // namespace sqlite
 
+class RunLock;  // master/store/run_lock.h
+
 // Any failure of the store: the file cannot be opened, is not a dca database, was written by
 // a newer dca, conflicts with what is being saved, or SQLite reported an error. what() names
 // the file.
@@ -41,9 +43,11 @@ class StoreError : public std::runtime_error {
 struct AttemptRecord {
   int64_t job = 0;
   int attempt = 0;
-  std::string worker;
+  std::string worker;  // the worker's identity (docs/protocol.md, identities)
   std::string result;  // "ok", "lost", "abandoned" or a failure kind
   std::string detail;
+  std::string lease;    // the lease token, when leased
+  bool counts = false;  // when ended: the attempt counts against transport.max_attempts
 };
 
 // One game of a test as the store keeps it. Attempts and failures are derived from the
@@ -54,7 +58,8 @@ struct JobRecord {
   std::string state = "queued";  // queued, done or failed
   int attempts = 0;
   int failures = 0;
-  std::map<int, std::string> leased_to;  // attempt -> worker name
+  std::map<int, std::string> leased_to;     // attempt -> worker identity
+  std::map<int, std::string> lease_tokens;  // attempt -> its lease token (none before schema 3)
   std::optional<GameOutcome> outcome;    // when done
   std::string worker;                    // whose result counts, when done
   std::string finished_at;               // when done: when its result was stored
@@ -82,7 +87,47 @@ struct JobWrites {
   std::vector<AttemptRecord> ended;
   std::vector<Done> done;
   std::vector<int64_t> failed;  // jobs that failed for good
-  bool empty() const { return leased.empty() && ended.empty() && done.empty() && failed.empty(); }
+  // Workers that said hello (their row in `workers` is made or its last_seen and host updated),
+  // and workers put in quarantine.
+  struct Seen {
+    std::string worker;
+    bool authenticated = false;
+    std::string host;
+  };
+  std::vector<Seen> seen;
+  struct Quarantine {
+    std::string worker;
+    std::string reason;
+  };
+  std::vector<Quarantine> quarantined;
+  bool empty() const {
+    return leased.empty() && ended.empty() && done.empty() && failed.empty() && seen.empty() &&
+           quarantined.empty();
+  }
+};
+
+// One worker identity of the run, as the `workers` table keeps it.
+struct WorkerRecord {
+  std::string worker;          // its identity
+  bool authenticated = false;  // named by its CURVE key's line in authorized_workers
+  std::string host;            // of its latest hello
+  std::string first_seen, last_seen;
+  std::string quarantined_at;     // empty unless it was ever quarantined
+  std::string quarantine_reason;  // why, for people: the failures' kind and detail
+  std::string released_at;        // empty unless a user released it
+  // Quarantined now: put in quarantine and not released since.
+  bool quarantined() const { return !quarantined_at.empty() && released_at < quarantined_at; }
+};
+
+// Per (test, opponent, worker): the done games and the sums of their goal differences, what the
+// outlier check of docs/protocol.md needs.
+struct WorkerGameSums {
+  int64_t test = 0;
+  int opponent = 0;
+  std::string worker;
+  int64_t games = 0;
+  double sum = 0.0;     // of goals_for - goals_against
+  double sum_sq = 0.0;  // of its square
 };
 
 // One line of the run's event log.
@@ -128,13 +173,19 @@ std::string Fnv1a64Hex(std::string_view text);
 class RunStore {
  public:
   enum class Mode {
-    kReadWrite,  // creates the file and its schema if missing; the master's mode
-    kReadOnly,   // queries: the file must exist and is never created or modified
+    // The master's mode: takes the run's lock (RunLock) first, creates the file and its schema
+    // if missing, upgrades an older schema.
+    kReadWrite,
+    kReadOnly,  // queries: the file must exist and is never created or modified
+    // A short write beside a running master (dca-master release): no lock, no schema change;
+    // the file must exist and be of this schema version.
+    kSideWrite,
   };
 
-  // PRAGMA user_version. 2 added tests.stopped; a read-write open upgrades a version-1 file,
-  // a read-only one reads it as it is.
-  static constexpr int kSchemaVersion = 2;
+  // PRAGMA user_version. 2 added tests.stopped, 3 the lease tokens and counts of attempts and
+  // the workers table; a read-write open upgrades an older file, a read-only one reads it as
+  // it is.
+  static constexpr int kSchemaVersion = 3;
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
 
   // The tables of the schema, in the order docs/schema.md describes them.
@@ -143,7 +194,10 @@ class RunStore {
   // Opens (or, in kReadWrite, creates) the store at `path`. Throws StoreError, leaving the file
   // untouched, if it is not a dca database or was written by a newer schema version. Every
   // timestamp the store writes comes from `clock` (default: the system clock).
-  static RunStore Open(const std::filesystem::path& path, Mode mode, StoreClock clock = {});
+  // kReadWrite waits up to `lock_wait` for another master's lock (RunLock::Acquire) and throws
+  // RunLockError when it stays taken.
+  static RunStore Open(const std::filesystem::path& path, Mode mode, StoreClock clock = {},
+                       std::chrono::milliseconds lock_wait = std::chrono::milliseconds(0));
 
   RunStore(RunStore&&) noexcept;
   RunStore& operator=(RunStore&&) noexcept;
@@ -232,6 +286,20 @@ class RunStore {
   std::map<std::string, int64_t> CountFailedAttempts() const;
   // Workers that took a lease at or after `since`, by name.
   std::vector<WorkerActivity> WorkersActiveSince(const std::string& since) const;
+  // Ends every lease still open (a master that was killed left it so) with `result` and
+  // `detail`, counting against no job; returns how many there were.
+  int64_t EndOpenLeases(const std::string& result, const std::string& detail);
+  // Every lease still open.
+  int64_t CountOpenLeases() const;
+
+  // The workers table, by identity; empty for a file older than schema 3.
+  std::vector<WorkerRecord> LoadWorkers() const;
+  // Takes `worker` out of quarantine (kSideWrite or kReadWrite); false if it is not in
+  // quarantine, so there is nothing to release.
+  bool ReleaseWorker(const std::string& worker);
+  // Done games summed per (test, opponent, worker), ordered so; parked games left out.
+  std::vector<WorkerGameSums> SumGamesByWorker() const;
+
   // Whether any lease or counted result carries this worker name.
   bool HasWorker(const std::string& name) const;
   // Every worker name in the attempts table, sorted.
@@ -249,14 +317,15 @@ class RunStore {
                  const std::function<void(const std::vector<StoredValue>&)>& row) const;
 
  private:
-  RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db,
-           int schema_version);
+  RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<RunLock> lock,
+           std::unique_ptr<sqlite::Connection> db, int schema_version);
 
   // Throws StoreError in kReadOnly mode, naming what was attempted.
   void RequireWritable(const char* what) const;
 
   std::filesystem::path path_;
   Mode mode_ = Mode::kReadOnly;
+  std::unique_ptr<RunLock> lock_;  // kReadWrite; declared before db_ so that it outlives it
   std::unique_ptr<sqlite::Connection> db_;
   int schema_version_ = kSchemaVersion;  // of the file, which a read-only open leaves as it is
 };

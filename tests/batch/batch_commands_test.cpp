@@ -30,7 +30,7 @@ Result Command(std::vector<std::string> args) {
   const std::atomic<bool> stop{false};
   return testing::RunSubcommand(std::move(args), [&](CLI::App& app, std::function<int()>& action,
                                                      std::ostream* out, std::ostream* err) {
-    AddBatchCommands(app, action, {&stop, [] {}, "dca-master", out, err});
+    AddBatchCommands(app, action, {&stop, nullptr, [] {}, "dca-master", out, err});
   });
 }
 
@@ -76,8 +76,8 @@ void ExpectFixture(const std::string& out, const std::string& name) {
 
 void Done(RunStore& store, int64_t job, int goals_for, int goals_against) {
   JobWrites writes;
-  writes.leased.push_back({job, 1, "w1", "", ""});
-  writes.ended.push_back({job, 1, "w1", "ok", ""});
+  writes.leased.push_back({job, 1, "w1", "", "", "lease", false});
+  writes.ended.push_back({job, 1, "w1", "ok", "", "", false});
   writes.done.push_back({job, 1, "w1", {goals_for, goals_against, 600.0}});
   store.Commit(writes);
 }

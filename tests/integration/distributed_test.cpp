@@ -326,10 +326,11 @@ class ScriptedWorker {
       } else if (const auto* job = std::get_if<wire::Job>(&message)) {
         if (fails_(*job)) {
           ++failures;
-          Send(wire::Result{job->job, job->attempt, std::nullopt,
+          Send(wire::Result{job->job, job->attempt, job->lease, std::nullopt,
                             wire::Failure{failure_kind_, "scripted failure"}});
         } else {
-          Send(wire::Result{job->job, job->attempt, model_->Play(job->match), std::nullopt});
+          Send(wire::Result{job->job, job->attempt, job->lease, model_->Play(job->match),
+                            std::nullopt});
         }
       } else if (std::holds_alternative<wire::Stop>(message)) {
         break;
@@ -363,7 +364,7 @@ class ScriptedWorker {
   void WakeUpAndAnswer(const std::vector<wire::Job>& held) {
     Send(wire::Hello{wire::kProtocolVersion, "scripted", "test", 1, {"surrogate"}});
     for (const wire::Job& job : held) {
-      Send(wire::Result{job.job, job.attempt, model_->Play(job.match), std::nullopt});
+      Send(wire::Result{job.job, job.attempt, job.lease, model_->Play(job.match), std::nullopt});
     }
   }
 

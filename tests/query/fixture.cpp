@@ -61,21 +61,23 @@ std::vector<int64_t> FixtureWriter::Jobs(int test, const std::vector<Element>& d
 
 void FixtureWriter::Lease(int64_t job, int attempt, const std::string& worker) {
   JobWrites writes;
-  writes.leased.push_back({job, attempt, worker, "", ""});
+  writes.leased.push_back({job, attempt, worker, "", "", "lease-" + std::to_string(job), false});
   store_.Commit(writes);
 }
 
 void FixtureWriter::End(int64_t job, int attempt, const std::string& worker,
                         const std::string& result, const std::string& detail) {
   JobWrites writes;
-  writes.ended.push_back({job, attempt, worker, result, detail});
+  // As the broker counts them: what neither the master nor a stopping worker chose.
+  const bool counts = result != "ok" && result != "abandoned" && result != "cancelled";
+  writes.ended.push_back({job, attempt, worker, result, detail, "", counts});
   store_.Commit(writes);
 }
 
 void FixtureWriter::Done(int64_t job, int attempt, const std::string& worker, int goals_for,
                          int goals_against, double duration_s) {
   JobWrites writes;
-  writes.ended.push_back({job, attempt, worker, "ok", ""});
+  writes.ended.push_back({job, attempt, worker, "ok", "", "", false});
   writes.done.push_back({job, attempt, worker, {goals_for, goals_against, duration_s}});
   store_.Commit(writes);
 }

@@ -72,6 +72,7 @@ TEST(RcssWorkersTest, TwoWorkersOfFourSlotsPlayFortyGamesWithoutAClash) {
         wire::Job job;
         job.job = next;
         job.attempt = 1;
+        job.lease = "lease" + std::to_string(next);
         job.match.test = 1;
         job.match.opponent = 0;
         job.match.game_index = next;

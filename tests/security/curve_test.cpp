@@ -140,7 +140,8 @@ TEST_F(CurveKeysTest, LoadedKeysMatchTheGeneratedFiles) {
   EXPECT_EQ(client.worker.public_key + "\n", ReadFile(keys_ / "worker.public"));
   EXPECT_EQ(client.worker.secret_key + "\n", ReadFile(keys_ / "worker.secret"));
   EXPECT_EQ(client.master_public_key, server.master.public_key);
-  EXPECT_EQ(server.authorized_workers, std::set<std::string>{client.worker.public_key});
+  // The shared key of keygen --out has no name: its workers go by the names they give.
+  EXPECT_EQ(server.authorized_workers, (AuthorizedWorkers{{client.worker.public_key, ""}}));
 }
 
 TEST_F(CurveKeysTest, RefusesSecretReadableByOthers) {
@@ -186,8 +187,74 @@ TEST_F(CurveKeysTest, AuthorizedWorkersAllowsCommentsAndBlankLines) {
   WriteFile(keys_ / "authorized_workers", "# lab machines\n\n  " + first + "\n" + second +
                                               "   # node 2\n" + hash_key + "\n#" + "\n");
   fs::permissions(keys_ / "authorized_workers", fs::perms::owner_read | fs::perms::owner_write);
-  EXPECT_EQ(LoadServerKeys(keys_).authorized_workers,
+  EXPECT_EQ(KeysOf(LoadServerKeys(keys_).authorized_workers),
             (std::set<std::string>{first, second, hash_key}));
+}
+
+TEST_F(CurveKeysTest, AuthorizedWorkersNamesTheKeysOfOneWorker) {
+  const std::string shared = LoadClientKeys(keys_).worker.public_key;
+  const std::string node1 = GenerateKeyPair().public_key;
+  const std::string node2 = GenerateKeyPair().public_key;
+  WriteFile(keys_ / "authorized_workers",
+            shared + "  # everyone\nnode-1 " + node1 + "\n\tlab_pc.2\t" + node2 + "   # desk 2\n");
+  fs::permissions(keys_ / "authorized_workers", fs::perms::owner_read | fs::perms::owner_write);
+  EXPECT_EQ(LoadServerKeys(keys_).authorized_workers,
+            (AuthorizedWorkers{{shared, ""}, {node1, "node-1"}, {node2, "lab_pc.2"}}));
+
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"node1 " + node1 + "\nnode2 " + node1 + "\n", ":2: the key is listed twice"},
+      {"no/de " + node1 + "\n", ":1: expected a worker name"},
+      {"node1 " + node1 + " node2\n", ":1: unexpected text after the key"},
+      {"node1 node2\n", ":1: expected a worker name"},
+  };
+  for (const auto& [text, want] : bad) {
+    SCOPED_TRACE(text);
+    WriteFile(keys_ / "authorized_workers", text);
+    try {
+      LoadServerKeys(keys_);
+      ADD_FAILURE() << "accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("authorized_workers" + want), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+TEST_F(CurveKeysTest, AddWorkerKeyGivesAWorkerItsOwnKeysAndListsThemByName) {
+  const fs::path node = AddWorkerKey(keys_, "node-7");
+  EXPECT_EQ(node, keys_ / "node-7");
+  for (const char* name : {"worker.public", "worker.secret", "master.public"}) {
+    EXPECT_EQ(fs::status(node / name).permissions() & fs::perms::all,
+              fs::perms::owner_read | fs::perms::owner_write)
+        << name;
+  }
+  const ClientKeys client = LoadClientKeys(node);  // what the worker's --keys reads
+  const ServerKeys server = LoadServerKeys(keys_);
+  EXPECT_EQ(client.master_public_key, server.master.public_key);
+  EXPECT_EQ(server.authorized_workers.at(client.worker.public_key), "node-7");
+  EXPECT_EQ(server.authorized_workers.size(), 2u) << "the shared key stays";
+
+  EXPECT_THROW(AddWorkerKey(keys_, "node-7"), std::runtime_error) << "a name is given once";
+  fs::remove_all(node);
+  try {
+    AddWorkerKey(keys_, "node-7");
+    ADD_FAILURE() << "a listed name was given a second key";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("lists a worker 'node-7' already"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(AddWorkerKey(keys_, "../escape"), std::runtime_error);
+  EXPECT_THROW(AddWorkerKey(keys_, ""), std::runtime_error);
+  EXPECT_FALSE(fs::exists(keys_.parent_path() / "escape"));
+
+  // Into a directory without master keys: they are made first, and no shared worker key.
+  const fs::path fresh = keys_.parent_path() / "fresh-keys";
+  AddWorkerKey(fresh, "n1");
+  AddWorkerKey(fresh, "n2");
+  const ServerKeys fresh_server = LoadServerKeys(fresh);
+  EXPECT_EQ(fresh_server.authorized_workers.size(), 2u);
+  EXPECT_EQ(LoadClientKeys(fresh / "n2").master_public_key, fresh_server.master.public_key);
+  EXPECT_FALSE(fs::exists(fresh / "worker.secret"));
 }
 
 TEST_F(CurveKeysTest, MalformedAuthorizedWorkersLineIsReportedWithItsNumber) {
@@ -232,7 +299,7 @@ class CurveLinkTest : public CurveKeysTest {
     }
     server_keys_ = LoadServerKeys(keys_);
     client_keys_ = LoadClientKeys(keys_);
-    zap_.emplace(context_, server_keys_.authorized_workers);
+    zap_.emplace(context_, KeysOf(server_keys_.authorized_workers));
     zap_->Start();
     router_ = MakeSocket(context_, zmq::socket_type::router);
     MakeCurveServer(router_, server_keys_.master);
@@ -297,6 +364,17 @@ TEST_F(CurveLinkTest, UnlistedKeyIsRefused) {
   EXPECT_TRUE(zap_->healthy());
 }
 
+TEST_F(CurveLinkTest, AKeyTakenOffTheListIsRefusedFromItsNextConnectionOn) {
+  zmq::socket_t before = Connect(client_keys_);
+  SendHello(before);
+  ASSERT_TRUE(Receive(router_, kDelivery).has_value());
+  zap_->SetAuthorized({GenerateKeyPair().public_key});  // a reloaded list without the key
+  zmq::socket_t after = Connect(client_keys_);
+  SendHello(after);
+  EXPECT_TRUE(AwaitRefusal(0)) << "the removed key was admitted again";
+  EXPECT_FALSE(Receive(router_, kSilence).has_value());
+}
+
 TEST_F(CurveLinkTest, KeylessClientIsRefused) {
   zmq::socket_t dealer = Connect(std::nullopt);
   SendHello(dealer);
@@ -312,7 +390,7 @@ TEST_F(CurveLinkTest, ClientWithWrongServerKeyGetsNowhere) {
 }
 
 TEST_F(CurveLinkTest, SecondHandlerOnTheSameContextFailsToStart) {
-  ZapHandler second(context_, server_keys_.authorized_workers);
+  ZapHandler second(context_, KeysOf(server_keys_.authorized_workers));
   EXPECT_THROW(second.Start(), std::runtime_error);
   EXPECT_TRUE(zap_->healthy());
 }

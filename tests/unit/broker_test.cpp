@@ -57,6 +57,8 @@ class ScriptedWorker {
     released_.insert(game_index);
   }
   void SayBye() { bye_ = true; }
+  // From now on every game it gets fails at once, as on a node without rcssserver.
+  void FailEverything() { fail_ = true; }
   std::vector<int> Received() {
     std::lock_guard lock(mutex_);
     return received_;
@@ -134,7 +136,8 @@ class ScriptedWorker {
         for (auto it = held.begin(); it != held.end();) {
           if (released_.contains(it->second.match.game_index)) {
             results.push_back(
-                wire::Result{it->first, it->second.attempt, GameOutcome{1, 0, 0.0}, std::nullopt});
+                wire::Result{it->first, it->second.attempt, it->second.lease,
+                             GameOutcome{1, 0, 0.0}, std::nullopt});
             it = held.erase(it);
           } else {
             ++it;
@@ -151,13 +154,18 @@ class ScriptedWorker {
       Send(wire::Ready{slots_, prefetch_});
     } else if (const auto* job = std::get_if<wire::Job>(&message)) {
       received_.push_back(job->match.game_index);
+      if (fail_) {
+        Send(wire::Result{job->job, job->attempt, job->lease, std::nullopt,
+                          wire::Failure{"server_failed_to_start", "rcssserver: not found"}});
+        return;
+      }
       held.emplace(job->job, *job);
       most_in_flight_ = std::max(most_in_flight_, static_cast<int>(held.size()));
     } else if (const auto* cancel = std::get_if<wire::Cancel>(&message)) {
       for (int64_t id : cancel->jobs) {
         if (auto it = held.find(id); it != held.end()) {
           cancelled_.insert(id);
-          Send(wire::Result{id, it->second.attempt, std::nullopt,
+          Send(wire::Result{id, it->second.attempt, it->second.lease, std::nullopt,
                             wire::Failure{"cancelled", "cancelled by the master"}});
           held.erase(it);
         }
@@ -171,6 +179,7 @@ class ScriptedWorker {
   const bool batches_;
   std::atomic<bool> done_{false};
   std::atomic<bool> bye_{false};
+  std::atomic<bool> fail_{false};
   std::mutex mutex_;
   std::set<int> released_;
   std::vector<int> received_;  // game indices, in the order their jobs came
@@ -183,16 +192,17 @@ class ScriptedWorker {
 
 // A broker bound on loopback over a fresh run database.
 struct LoopbackBroker {
-  LoopbackBroker(int heartbeat_ms, int liveness)
+  LoopbackBroker(int heartbeat_ms, int liveness, std::chrono::milliseconds drain = {})
       : store(RunStore::Open(dir.File("run.db"), RunStore::Mode::kReadWrite)),
-        broker(context, Options(heartbeat_ms, liveness), store) {
+        broker(context, Options(heartbeat_ms, liveness, drain), store) {
     broker.Bind();
   }
-  static BrokerOptions Options(int heartbeat_ms, int liveness) {
+  static BrokerOptions Options(int heartbeat_ms, int liveness, std::chrono::milliseconds drain) {
     BrokerOptions options;
     options.heartbeat_ms = heartbeat_ms;
     options.liveness = liveness;
     options.runner = {{"kind", "surrogate"}};
+    options.drain = drain;
     return options;
   }
 
@@ -365,6 +375,214 @@ TEST(BrokerSpeculation, IdleSlotsOnlyThenAdoptedIfAskedForAndCancelledIfNot) {
   EXPECT_EQ(ended.contains("cancelled") ? ended.at("cancelled") : 0,
             static_cast<int64_t>(cancelled.size()));
   EXPECT_EQ(broker.stats().cancelled, static_cast<int64_t>(cancelled.size()));
+}
+
+}  // namespace
+}  // namespace dca
+
+namespace dca {
+namespace {
+
+std::vector<MatchJob> Games(int count) {
+  std::vector<MatchJob> games;
+  for (int g = 0; g < count; ++g) {
+    games.push_back(Game(g));
+  }
+  return games;
+}
+
+// A peer with a valid connection (and, with keys, a valid key) that knows the job ids and the
+// name of the worker holding them, but not the leases' tokens.
+TEST(BrokerLeases, AResultWithoutItsLeaseTokenIsDroppedWhateverNameItGives) {
+  LoopbackBroker loopback(100, 20);
+  ScriptedWorker worker(loopback.context, loopback.broker.endpoint(), 2, 0, "w1");
+  std::atomic<int> acks_to_forger{0};
+  std::thread forger([&] {
+    zmq::socket_t socket(loopback.context, zmq::socket_type::dealer);
+    socket.set(zmq::sockopt::linger, 0);
+    socket.connect(loopback.broker.endpoint());
+    auto send = [&](const wire::Message& m) {
+      socket.send(zmq::buffer(wire::Encode(m)), zmq::send_flags::none);
+    };
+    send(wire::Hello{wire::kProtocolVersion, "w1", "localhost", 1, {"surrogate"}});
+    testing::WaitFor([&] { return worker.Received().size() >= 2; }, 10s);
+    for (int64_t job : {1, 2}) {
+      for (const std::string& lease : {std::string(32, '0'), std::string("guess")}) {
+        send(wire::Result{job, 1, lease, GameOutcome{16, 0, 1.0}, std::nullopt});
+      }
+    }
+    const auto until = std::chrono::steady_clock::now() + 500ms;
+    while (std::chrono::steady_clock::now() < until) {
+      zmq::message_t frame;
+      if (socket.recv(frame, zmq::recv_flags::dontwait)) {
+        for (const wire::Message& m : wire::DecodeFrame(frame.to_string_view())) {
+          acks_to_forger += std::holds_alternative<wire::Ack>(m);
+        }
+      }
+      std::this_thread::sleep_for(5ms);
+    }
+    worker.Release(0);
+    worker.Release(1);
+  });
+  const std::atomic<bool> stop{false};
+  const std::vector<JobRecord> done =
+      loopback.broker.Play(loopback.store.EnsureJobs(Games(2)), {}, stop, nullptr);
+  forger.join();
+  for (const JobRecord& job : done) {
+    ASSERT_TRUE(job.outcome) << "job " << job.id;
+    EXPECT_EQ(job.outcome->goals_for, 1) << "the lease holder's result, not the forged 16-0";
+  }
+  EXPECT_EQ(loopback.broker.stats().forged, 4);
+  EXPECT_EQ(loopback.broker.stats().results, 2);
+  EXPECT_EQ(acks_to_forger.load(), 0) << "a forged result is not acknowledged";
+  for (const JobRecord& job : loopback.store.LoadJobs({})) {
+    EXPECT_EQ(job.attempts, 1);
+    EXPECT_EQ(job.lease_tokens.at(1).size(), 32u) << "the token is kept with the lease";
+  }
+}
+
+TEST(BrokerLeases, TokensAreFreshForEveryLease) {
+  LoopbackBroker loopback(100, 20);
+  ScriptedWorker worker(loopback.context, loopback.broker.endpoint(), 4, 0, "w1");
+  for (int g = 0; g < 64; ++g) {
+    worker.Release(g);
+  }
+  const std::atomic<bool> stop{false};
+  loopback.broker.Play(loopback.store.EnsureJobs(Games(64)), {}, stop, nullptr);
+  std::set<std::string> tokens;
+  for (const JobRecord& job : loopback.store.LoadJobs({})) {
+    for (const auto& [attempt, token] : job.lease_tokens) {
+      EXPECT_EQ(token.find_first_not_of("0123456789abcdef"), std::string::npos) << token;
+      tokens.insert(token);
+    }
+  }
+  EXPECT_EQ(tokens.size(), 64u);
+}
+
+// With a drain, a stop leases nothing more and waits for the games in progress; without one it
+// stops at once.
+TEST(BrokerDrain, AStopLeasesNothingMoreAndWaitsForTheGamesInProgress) {
+  LoopbackBroker loopback(100, 20, 1500ms);
+  ScriptedWorker worker(loopback.context, loopback.broker.endpoint(), 2, 0, "w1");
+  std::atomic<bool> stop{false};
+  std::thread stopper([&] {
+    testing::WaitFor([&] { return worker.Received().size() >= 2; }, 10s);
+    stop = true;
+    std::this_thread::sleep_for(300ms);
+    worker.Release(0);  // ends within the drain; game 1 never does
+  });
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_THROW(loopback.broker.Play(loopback.store.EnsureJobs(Games(6)), {}, stop, nullptr),
+               Interrupted);
+  const auto took = std::chrono::steady_clock::now() - start;
+  stopper.join();
+  EXPECT_EQ(worker.Received(), (std::vector<int>{0, 1})) << "nothing leased after the stop";
+  EXPECT_EQ(loopback.store.CountJobs("done"), 1) << "the game that ended in the drain is stored";
+  EXPECT_GE(took, 1500ms) << "the drain waited for the game still in progress";
+  EXPECT_LT(took, 10s);
+}
+
+TEST(BrokerDrain, WithoutADrainAStopEndsAtOnce) {
+  LoopbackBroker loopback(100, 20);
+  ScriptedWorker worker(loopback.context, loopback.broker.endpoint(), 2, 0, "w1");
+  std::atomic<bool> stop{false};
+  std::thread stopper([&] {
+    testing::WaitFor([&] { return worker.Received().size() >= 2; }, 10s);
+    stop = true;
+  });
+  EXPECT_THROW(loopback.broker.Play(loopback.store.EnsureJobs(Games(6)), {}, stop, nullptr),
+               Interrupted);
+  stopper.join();
+  EXPECT_EQ(loopback.store.CountJobs("done"), 0);
+}
+
+// A worker whose every game fails while the others' succeed: quarantined, its failures cost no
+// job more than one attempt, no job fails, and it stays quarantined when it comes back until the
+// user releases it.
+TEST(BrokerQuarantine, AWorkerWhoseGamesAllFailIsQuarantinedAndCostsNoJobMoreThanOneAttempt) {
+  LoopbackBroker loopback(100, 20);
+  Broker& broker = loopback.broker;
+  RunStore& store = loopback.store;
+  auto bad = std::make_unique<ScriptedWorker>(loopback.context, broker.endpoint(), 2, 0, "bad");
+  bad->FailEverything();
+  ScriptedWorker good1(loopback.context, broker.endpoint(), 2, 0, "good1");
+  ScriptedWorker good2(loopback.context, broker.endpoint(), 2, 0, "good2");
+  broker.Idle(300ms);
+  for (int g = 0; g < 40; ++g) {
+    good1.Release(g);
+    good2.Release(g);
+  }
+  const std::atomic<bool> stop{false};
+  const std::vector<JobRecord> done = broker.Play(store.EnsureJobs(Games(40)), {}, stop, nullptr);
+  EXPECT_TRUE(
+      std::all_of(done.begin(), done.end(), [](const JobRecord& j) { return j.state == "done"; }))
+      << "no job failed";
+  EXPECT_EQ(broker.stats().quarantined, 1);
+  const std::vector<WorkerRecord> workers = store.LoadWorkers();
+  ASSERT_EQ(workers.size(), 3u);
+  EXPECT_EQ(workers[0].worker, "bad");
+  EXPECT_TRUE(workers[0].quarantined());
+  EXPECT_NE(workers[0].quarantine_reason.find("server_failed_to_start: rcssserver: not found"),
+            std::string::npos)
+      << workers[0].quarantine_reason;
+  EXPECT_FALSE(workers[1].quarantined());
+  EXPECT_FALSE(workers[2].quarantined());
+  for (const JobRecord& job : store.LoadJobs({})) {
+    EXPECT_LE(job.failures, 1) << "job " << job.id << ": a bad worker costs a job one attempt";
+    EXPECT_NE(job.worker, "bad");
+  }
+  const size_t played_by_bad = bad->Received().size();
+  EXPECT_LT(played_by_bad, 40u);
+
+  // It comes back under the same name: welcomed, but no games.
+  bad = std::make_unique<ScriptedWorker>(loopback.context, broker.endpoint(), 2, 0, "bad");
+  broker.Idle(300ms);
+  for (int g = 40; g < 60; ++g) {
+    good1.Release(g);
+    good2.Release(g);
+    bad->Release(g);
+  }
+  std::vector<MatchJob> more;
+  for (int g = 40; g < 60; ++g) {
+    more.push_back(Game(g));
+  }
+  broker.Play(store.EnsureJobs(more), {}, stop, nullptr);
+  EXPECT_TRUE(bad->Received().empty()) << "a quarantined worker that reconnects gets no games";
+  EXPECT_EQ(broker.stats().workers, 3);
+  EXPECT_EQ(broker.stats().slots, 4) << "its slots are not the run's";
+
+  // The user releases it (dca-master release, beside the running master): games again.
+  RunStore side = RunStore::Open(store.path(), RunStore::Mode::kSideWrite);
+  EXPECT_TRUE(side.ReleaseWorker("bad"));
+  EXPECT_FALSE(side.ReleaseWorker("bad")) << "nothing left to release";
+  broker.Idle(2500ms);
+  EXPECT_EQ(broker.stats().quarantined, 0);
+  EXPECT_EQ(broker.stats().slots, 6);
+  std::vector<MatchJob> last;
+  for (int g = 60; g < 80; ++g) {
+    last.push_back(Game(g));
+    good1.Release(g);
+    good2.Release(g);
+    bad->Release(g);
+  }
+  broker.Play(store.EnsureJobs(last), {}, stop, nullptr);
+  EXPECT_FALSE(bad->Received().empty()) << "a released worker gets games again";
+}
+
+// When every worker fails alike, the run's games are at fault (a config, an opponent), not a
+// node: nobody is quarantined and the jobs fail as they always did.
+TEST(BrokerQuarantine, NobodyIsQuarantinedWhenEveryWorkerFails) {
+  LoopbackBroker loopback(100, 20);
+  Broker& broker = loopback.broker;
+  ScriptedWorker a(loopback.context, broker.endpoint(), 2, 0, "a");
+  ScriptedWorker b(loopback.context, broker.endpoint(), 2, 0, "b");
+  a.FailEverything();
+  b.FailEverything();
+  broker.Idle(300ms);
+  const std::atomic<bool> stop{false};
+  EXPECT_THROW(broker.Play(loopback.store.EnsureJobs(Games(4)), {}, stop, nullptr), BrokerError);
+  EXPECT_EQ(broker.stats().quarantined, 0);
+  EXPECT_EQ(loopback.store.CountJobs("failed"), 4);
 }
 
 }  // namespace

@@ -357,7 +357,7 @@ JobRecord DoneJob() {
   job.outcome = GameOutcome{2, 5, 0.1 + 0.2};
   job.worker = "node\n7";
   job.finished_at = "2019-07-02T08:15:30.125Z";
-  job.last_failure = AttemptRecord{7, 1, "w2", "runner_error", "two\nlines"};
+  job.last_failure = AttemptRecord{7, 1, "w2", "runner_error", "two\nlines", "", true};
   return job;
 }
 
@@ -402,11 +402,11 @@ TEST(MatchesTest, ProgramsGetValuesExactlyPeopleGetOneTidyLine) {
 }
 
 TEST(MatchesTest, FailureReasonsReadAsOneSentence) {
-  EXPECT_EQ(FailureReason({1, 1, "w", "lost", "lost: worker w went silent"}),
+  EXPECT_EQ(FailureReason({1, 1, "w", "lost", "lost: worker w went silent", "", true}),
             "lost: worker w went silent");
-  EXPECT_EQ(FailureReason({1, 1, "w", "runner_error", "player 7 died"}),
+  EXPECT_EQ(FailureReason({1, 1, "w", "runner_error", "player 7 died", "", true}),
             "runner_error: player 7 died");
-  EXPECT_EQ(FailureReason({1, 1, "w", "timeout", ""}), "timeout");
+  EXPECT_EQ(FailureReason({1, 1, "w", "timeout", "", "", true}), "timeout");
 }
 
 TEST(MatchesTest, OpponentNamesComeFromTheStoredConfig) {

@@ -668,21 +668,23 @@ std::vector<MatchJob> TwoTests() {
 
 void Lease(RunStore& store, int64_t job, int attempt, const std::string& worker) {
   JobWrites writes;
-  writes.leased.push_back({job, attempt, worker, "", ""});
+  writes.leased.push_back({job, attempt, worker, "", "", "lease-" + std::to_string(job), false});
   store.Commit(writes);
 }
 
 void End(RunStore& store, int64_t job, int attempt, const std::string& worker,
          const std::string& result, const std::string& detail) {
   JobWrites writes;
-  writes.ended.push_back({job, attempt, worker, result, detail});
+  // As the broker counts them: what neither the master nor a stopping worker chose.
+  const bool counts = result != "ok" && result != "abandoned" && result != "cancelled";
+  writes.ended.push_back({job, attempt, worker, result, detail, "", counts});
   store.Commit(writes);
 }
 
 void Done(RunStore& store, int64_t job, int attempt, const std::string& worker, int goals_for,
           int goals_against) {
   JobWrites writes;
-  writes.ended.push_back({job, attempt, worker, "ok", ""});
+  writes.ended.push_back({job, attempt, worker, "ok", "", "", false});
   writes.done.push_back({job, attempt, worker, {goals_for, goals_against, 600.25}});
   store.Commit(writes);
 }

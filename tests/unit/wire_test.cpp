@@ -24,9 +24,9 @@ TEST(Wire, RoundTripsEveryMessage) {
       Refuse{"worker speaks protocol 2, this master speaks protocol 1"},
       Ready{4},
       Ready{4, 8},
-      Job{42, 2, match},
-      Result{42, 2, GameOutcome{1, 4, 61.5}, std::nullopt},
-      Result{43, 1, std::nullopt, Failure{"timeout", "no end after 900 s"}},
+      Job{42, 2, "3f2a9c", match},
+      Result{42, 2, "3f2a9c", GameOutcome{1, 4, 61.5}, std::nullopt},
+      Result{43, 1, "3f2a9c", std::nullopt, Failure{"timeout", "no end after 900 s"}},
       Ack{{42, 43}},
       Heartbeat{},
       Stop{"the search is finished"},
@@ -38,7 +38,7 @@ TEST(Wire, RoundTripsEveryMessage) {
     EXPECT_EQ(back.index(), m.index()) << frame;
     EXPECT_EQ(Encode(back), frame);
   }
-  const Job job = std::get<Job>(Decode(Encode(Job{42, 2, match})));
+  const Job job = std::get<Job>(Decode(Encode(Job{42, 2, "3f2a9c", match})));
   EXPECT_EQ(job.match.design, match.design);
   EXPECT_EQ(job.match.seed, match.seed);
   EXPECT_EQ(job.match.side, Side::kRight);
@@ -54,14 +54,14 @@ TEST(Wire, TheDirectJobEncoderWritesWhatTheJsonTreeWould) {
       match.game_index = static_cast<int>(id % 100000);
       match.seed = seed;
       match.side = seed % 2 == 0 ? Side::kLeft : Side::kRight;
-      const Job job{id, static_cast<int>(id % 7) + 1, match};
+      const Job job{id, static_cast<int>(id % 7) + 1, "0123456789abcdef0123456789ABCDEF", match};
       EXPECT_EQ(Encode(job), EncodeAsJson(job));
     }
   }
   match.design = DesignPoint({-1, 0, 2147483647});
-  EXPECT_EQ(Encode(Job{5, 1, match}), EncodeAsJson(Job{5, 1, match}));
+  EXPECT_EQ(Encode(Job{5, 1, "3f2a9c", match}), EncodeAsJson(Job{5, 1, "3f2a9c", match}));
   match.design = DesignPoint();
-  EXPECT_EQ(Encode(Job{5, 1, match}), EncodeAsJson(Job{5, 1, match}));
+  EXPECT_EQ(Encode(Job{5, 1, "3f2a9c", match}), EncodeAsJson(Job{5, 1, "3f2a9c", match}));
 }
 
 TEST(Wire, ReadyCarriesPrefetchOnlyWhenThereIsOne) {
@@ -167,18 +167,18 @@ std::vector<double> SomeDoubles() {
 TEST(Wire, TheDirectEncodersWriteWhatTheJsonTreeWould) {
   for (const double duration : SomeDoubles()) {
     for (const Result& result :
-         {Result{0, 1, GameOutcome{0, 0, duration}, std::nullopt},
-          Result{INT64_MAX, INT_MAX, GameOutcome{1000, 7, duration}, std::nullopt},
-          Result{-3, -1, GameOutcome{-2, 3, -duration}, std::nullopt}}) {
+         {Result{0, 1, "3f2a9c", GameOutcome{0, 0, duration}, std::nullopt},
+          Result{INT64_MAX, INT_MAX, "3f2a9c", GameOutcome{1000, 7, duration}, std::nullopt},
+          Result{-3, -1, "3f2a9c", GameOutcome{-2, 3, -duration}, std::nullopt}}) {
       EXPECT_EQ(Encode(result), EncodeAsJson(result)) << duration;
     }
   }
   for (const double odd :
        {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::quiet_NaN()}) {
-    const Result result{5, 1, GameOutcome{1, 2, odd}, std::nullopt};
+    const Result result{5, 1, "3f2a9c", GameOutcome{1, 2, odd}, std::nullopt};
     EXPECT_EQ(Encode(result), EncodeAsJson(result));
   }
-  const Result both{5, 1, GameOutcome{1, 2, 3.0}, Failure{"x", "y"}};
+  const Result both{5, 1, "3f2a9c", GameOutcome{1, 2, 3.0}, Failure{"x", "y"}};
   EXPECT_EQ(Encode(both), EncodeAsJson(both));
   for (const std::vector<int64_t>& ids :
        std::vector<std::vector<int64_t>>{{}, {0}, {1, 2, 3}, {INT64_MAX, -1, INT64_MIN, 657000}}) {
@@ -212,7 +212,7 @@ std::vector<std::string> CanonicalFrames() {
   for (size_t i = 0; i < durations.size(); i += 7) {
     const int64_t id = static_cast<int64_t>(random() >> (i % 64));
     frames.push_back(Encode(Result{id, static_cast<int>(random() % INT_MAX) + 1,
-                                   GameOutcome{static_cast<int>(random() % 1001),
+                                   std::to_string(random()), GameOutcome{static_cast<int>(random() % 1001),
                                                static_cast<int>(random() % 1001), durations[i]},
                                    std::nullopt}));
   }
@@ -228,7 +228,7 @@ std::vector<std::string> CanonicalFrames() {
       order.push_back(static_cast<Element>(static_cast<int64_t>(random() % 4294967296) - INT_MAX));
     }
     match.design = DesignPoint(order);
-    frames.push_back(Encode(Job{i * 1000003LL, i + 1, match}));
+    frames.push_back(Encode(Job{i * 1000003LL, i + 1, "3f2a9c", match}));
     std::vector<int64_t> ids(static_cast<size_t>(i % 20));
     for (int64_t& id : ids) {
       id = static_cast<int64_t>(random() >> 1);
@@ -245,97 +245,97 @@ TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnCanonicalFrames) {
 }
 
 TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnUnusualFrames) {
-  const std::string result = R"({"attempt":2,"job":42,"outcome":{"duration_s":61.5,)"
+  const std::string result = R"({"attempt":2,"job":42,"lease":"ab12","outcome":{"duration_s":61.5,)"
                              R"("goals_against":4,"goals_for":1},"type":"result"})";
   const std::vector<std::string> frames = {
       result,
       // Layout: whitespace, key order, a byte order mark, trailing bytes.
       " \t\r\n" + result + " \n",
       R"({ "type" : "result" , "outcome" : { "goals_for" : 1 , "goals_against" : 4 ,
-          "duration_s" : 61.5 } , "job" : 42 , "attempt" : 2 })",
+          "duration_s" : 61.5 } , "job" : 42 , "attempt" : 2 , "lease" : "ab12" })",
       "\xEF\xBB\xBF" + result,
       result + "x",
       result + "{}",
       result + std::string(1, '\0'),
       // Numbers: every JSON form, and forms JSON does not have.
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":61}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":-0}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":-0.0}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":6.15E+1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":615e-1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1e400}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1e-400}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":4.9e-324}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":18446744073709551615}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":123456789012345678901234567890}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":0.10000000000000000555111512312578270211815834045410156250000001}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":-1.5}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":.5}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":5.}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":05}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":+5}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1e}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":NaN}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":"1"}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1.0,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1e0,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":-0,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1001,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":01,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":-1,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":9223372036854775807,"attempt":2147483647,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":9223372036854775808,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":99999999999999999999999,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2147483648,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":0,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":true,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":null,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":61}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":-0}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":-0.0}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":6.15E+1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":615e-1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1e400}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1e-400}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":4.9e-324}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":18446744073709551615}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":123456789012345678901234567890}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":0.10000000000000000555111512312578270211815834045410156250000001}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":-1.5}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":.5}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":5.}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":05}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":+5}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1e}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":NaN}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":"1"}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1.0,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1e0,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":-0,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1001,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":01,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":-1,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":9223372036854775807,"attempt":2147483647,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":9223372036854775808,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":99999999999999999999999,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2147483648,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":0,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":true,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":null,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
       // Members: missing, extra, repeated, escaped, of another type, nested.
       R"({"type":"result","job":42,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1,"x":2}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_for":2,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1,"x":2}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_for":2,"goals_against":4,"duration_s":1}})",
       R"({"type":"result","job":42,"job":43,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1},"extra":[1,{"a":null}]})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1},"failure":{"kind":"x","detail":""}})",
-      R"({"type":"result","job":42,"attempt":2,"failure":{"kind":"timeout","detail":"no end"}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":[1,4,1]})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1},"extra":[1,{"a":null}]})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1},"failure":{"kind":"x","detail":""}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","failure":{"kind":"timeout","detail":"no end"}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":[1,4,1]})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1})",
       R"({"type":"res\u0075lt","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
       R"({"\u0074ype":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
       R"({"type":"Result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
       R"({"type":5,"job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
       R"({"type":"result","type":"job","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1},})",
-      R"({"type":"result","job":42,"attempt":2,,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1},})",
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12",,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
       R"({"type":"result" "job":42})",
-      R"({"type":"result","job":42,"attempt":2,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}}})",
-      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"outcome\":{\"goals_for\":1,\"goals_"
+      R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}}})",
+      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"lease\":\"ab12\",\"outcome\":{\"goals_for\":1,\"goals_"
       "against\":4,\"duration_s\":1},\"x\":\"\x01\"}",
-      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"outcome\":{\"goals_for\":1,\"goals_"
+      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"lease\":\"ab12\",\"outcome\":{\"goals_for\":1,\"goals_"
       "against\":4,\"duration_s\":1},\"x\":\"\xff\"}",
       R"({})",
       R"([])",
       "",
       // Jobs and acks.
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2,-3]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":18446744073709551615,"side":"right","design":[2]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":18446744073709551616,"side":"right","design":[2]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":-0,"side":"right","design":[2]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":-5,"side":"right","design":[2]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"up","design":[2]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[4294967298]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2147483647,-2147483648]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2147483648]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[-2147483649]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2,]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2.0]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":-1,"game":0,"seed":5,"side":"left","design":[2]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":2147483648,"seed":5,"side":"left","design":[2]})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left"})",
-      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2],"jobs":[1]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2,-3]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":18446744073709551615,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":18446744073709551616,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":-0,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":-5,"side":"right","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"up","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[4294967298]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2147483647,-2147483648]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2147483648]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[-2147483649]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2,]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2.0]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":-1,"game":0,"seed":5,"side":"left","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":2147483648,"seed":5,"side":"left","design":[2]})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left"})",
+      R"({"type":"job","job":1,"attempt":1,"lease":"ab12","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2],"jobs":[1]})",
       R"({"type":"ack","jobs":[]})",
       R"({"type":"ack","jobs":[1, 2 ,3]})",
       R"({"type":"ack","jobs":[1,-2]})",
@@ -390,8 +390,8 @@ TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnMutatedFrames) {
   match.seed = 1234567890123;
   match.design = DesignPoint({2, 3, 5, 4, 8, 10, 11, 9, 6, 7});
   const std::vector<std::string> frames = {
-      Encode(Result{657000, 1, GameOutcome{3, 1, 0.0}, std::nullopt}),
-      Encode(Result{12, 2, GameOutcome{0, 10, 61.25}, std::nullopt}), Encode(Job{657000, 1, match}),
+      Encode(Result{657000, 1, "3f2a9c", GameOutcome{3, 1, 0.0}, std::nullopt}),
+      Encode(Result{12, 2, "3f2a9c", GameOutcome{0, 10, 61.25}, std::nullopt}), Encode(Job{657000, 1, "3f2a9c", match}),
       Encode(Ack{{657000, 657001, 9}})};
   const std::string bytes = std::string("09-+.eE\"\\,:}]{[ \tx") + '\0';
   int mutations = 0;
@@ -399,6 +399,42 @@ TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnMutatedFrames) {
     mutations += ForEachMutation(frame, bytes, ExpectDecodersAgree);
   }
   EXPECT_GT(mutations, 10000);
+}
+
+TEST(Wire, JobsAndResultsCarryTheirLeaseTokenAndNeedOne) {
+  EXPECT_EQ(kProtocolVersion, 2);
+  MatchJob match;
+  match.design = DesignPoint({2, 3});
+  const Job job = std::get<Job>(Decode(Encode(Job{7, 3, "9f86d081884c7d65", match})));
+  EXPECT_EQ(job.lease, "9f86d081884c7d65");
+  const Result result = ResultFor(job);
+  EXPECT_EQ(result.job, 7);
+  EXPECT_EQ(result.attempt, 3);
+  EXPECT_EQ(result.lease, "9f86d081884c7d65");
+  EXPECT_FALSE(result.outcome || result.failure);
+  // A token the direct writer cannot copy as it is goes through the tree, escaped.
+  const Result escaped{7, 3, "a\"b\\c\u00e9", GameOutcome{1, 0, 2.5}, std::nullopt};
+  EXPECT_EQ(Encode(escaped), EncodeAsJson(escaped));
+  EXPECT_EQ(std::get<Result>(Decode(Encode(escaped))).lease, escaped.lease);
+
+  ExpectError(R"({"type":"result","job":1,"attempt":1,"outcome":{"goals_for":1,"goals_against":0,"duration_s":1}})",
+              "result.lease: missing");
+  ExpectError(R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2]})",
+              "job.lease: missing");
+  ExpectError(R"({"type":"result","job":1,"attempt":1,"lease":"","failure":{"kind":"x","detail":""}})",
+              "result.lease: expected a token of 1 to 64 characters");
+  ExpectError(R"({"type":"result","job":1,"attempt":1,"lease":")" + std::string(65, 'a') +
+                  R"(","failure":{"kind":"x","detail":""}})",
+              "result.lease: expected a token of 1 to 64 characters");
+  ExpectError(R"({"type":"result","job":1,"attempt":1,"lease":5,"failure":{"kind":"x","detail":""}})",
+              "result.lease: expected a string");
+  for (const std::string& lease : {std::string(64, 'f'), std::string(65, 'f'), std::string("\\u0041"),
+                                   std::string("\xc3\xa9"), std::string("\xff"), std::string("a b")}) {
+    ExpectDecodersAgree(R"({"type":"result","job":1,"attempt":1,"lease":")" + lease +
+                        R"(","outcome":{"goals_for":1,"goals_against":0,"duration_s":1}})");
+    ExpectDecodersAgree(R"({"type":"job","job":1,"attempt":1,"lease":")" + lease +
+                        R"(","test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2]})");
+  }
 }
 
 TEST(Wire, HelloAndWelcomeSayTheyReadBatchesOnlyWhenTheyDo) {
@@ -423,10 +459,10 @@ TEST(Wire, ABatchFrameCarriesItsMessagesInOrder) {
   match.design = DesignPoint({2, 3, 5, 4});
   const std::vector<Message> messages = {
       Ack{{41}},
-      Job{42, 1, match},
-      Job{43, 2, match},
-      Result{42, 1, GameOutcome{1, 4, 61.5}, std::nullopt},
-      Result{43, 2, std::nullopt, Failure{"timeout", "no end after 900 s"}},
+      Job{42, 1, "3f2a9c", match},
+      Job{43, 2, "3f2a9c", match},
+      Result{42, 1, "3f2a9c", GameOutcome{1, 4, 61.5}, std::nullopt},
+      Result{43, 2, "3f2a9c", std::nullopt, Failure{"timeout", "no end after 900 s"}},
       Heartbeat{},
       Welcome{1, "demo", {{"kind", "surrogate"}}, 1000, 5, true}};
   const std::string frame = EncodeFrame(messages);
@@ -494,8 +530,8 @@ TEST(Wire, TheDirectFrameDecoderAgreesWithTheJsonTreeOnBatches) {
   // tree, mutated byte by byte around and between the messages.
   MatchJob match;
   match.design = DesignPoint({2, 3, 5});
-  const std::string batch = EncodeFrame({Result{12, 2, GameOutcome{0, 10, 61.25}, std::nullopt},
-                                         Job{657000, 1, match}, Ack{{657000, 9}}, Stop{"done"}});
+  const std::string batch = EncodeFrame({Result{12, 2, "3f2a9c", GameOutcome{0, 10, 61.25}, std::nullopt},
+                                         Job{657000, 1, "3f2a9c", match}, Ack{{657000, 9}}, Stop{"done"}});
   EXPECT_GT(ForEachMutation(batch, ",:}]{[ \"x", ExpectFrameDecodersAgree), 3000);
 }
 

@@ -79,6 +79,7 @@ class WorkerTest : public ::testing::Test {
     wire::Job job;
     job.job = id;
     job.attempt = 1;
+    job.lease = "lease" + std::to_string(id);
     job.match.test = 7;
     job.match.opponent = opponent;
     job.match.game_index = game;
@@ -130,6 +131,7 @@ class WorkerTest : public ::testing::Test {
                     double game_seconds = 0.0) const {
     EXPECT_EQ(result.job, job.job);
     EXPECT_EQ(result.attempt, job.attempt);
+    EXPECT_EQ(result.lease, job.lease) << "the result carries its lease's token back";
     ASSERT_TRUE(result.outcome.has_value()) << wire::Encode(result);
     const GameOutcome expected = model_->Play(job.match);
     EXPECT_EQ(result.outcome->goals_for, expected.goals_for);
@@ -475,7 +477,7 @@ TEST_F(WorkerTest, DropsMalformedAndUnexpectedMessagesAndGoesOn) {
   master.SendFrames(id, {R"([1, 2, 3])"});
   master.SendFrames(id, {R"({"type": "heartbeat"})", R"({"type": "heartbeat"})"});
   master.Send(id, wire::Hello{1, "m", "h", 1, {"surrogate"}});
-  master.Send(id, wire::Result{3, 1, GameOutcome{}, std::nullopt});
+  master.Send(id, wire::Result{3, 1, "aa", GameOutcome{}, std::nullopt});
   master.Send(id, wire::Ack{{424242}});
   master.Send(id, Welcome());  // a second welcome on one connection
   const wire::Job job = Job(11, 2, 1);
@@ -719,6 +721,7 @@ class WorkerRcssCancelTest : public WorkerTest {
     wire::Job job;
     job.job = id;
     job.attempt = 1;
+    job.lease = "lease" + std::to_string(id);
     job.match.test = 1;
     job.match.opponent = 0;
     job.match.game_index = game;

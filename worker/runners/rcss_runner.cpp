@@ -18,6 +18,7 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "worker/runners/game_dir.h"
 #include "worker/runners/game_failure.h"
 #include "worker/runners/game_logs.h"
 #include "worker/runners/game_namespace.h"
@@ -69,6 +70,10 @@ std::string NewToken() {
   std::ostringstream out;
   out << getpid() << "-" << std::hex << bits;
   return out.str();
+}
+
+fs::path WorkDirectory(const RcssConfig& rcss) {
+  return rcss.work_dir.empty() ? fs::temp_directory_path() : fs::path(rcss.work_dir);
 }
 
 std::string ParameterValue(const json& value) {
@@ -157,19 +162,11 @@ class Game {
         job_(job),
         token_(NewToken()),
         opponent_(rcss_.opponents.at(games.opponents.at(static_cast<size_t>(job.opponent)))),
-        optimised_left_(job.side == Side::kLeft) {
-    const fs::path work =
-        rcss_.work_dir.empty() ? fs::temp_directory_path() : fs::path(rcss_.work_dir);
-    dir_ = fs::absolute(work / ("dca-rcss-" + token_));
-    fs::create_directories(dir_ / "conf");
-    fs::create_directories(dir_ / "logs");
-  }
+        optimised_left_(job.side == Side::kLeft),
+        directory_(WorkDirectory(rcss_), token_),
+        dir_(directory_.path()) {}
 
-  ~Game() {
-    End();
-    std::error_code error;
-    fs::remove_all(dir_, error);
-  }
+  ~Game() { End(); }  // then directory_ goes
 
   Game(const Game&) = delete;
   Game& operator=(const Game&) = delete;
@@ -206,7 +203,8 @@ class Game {
   const std::string token_;
   const RcssTeam& opponent_;
   const bool optimised_left_;
-  fs::path dir_;
+  GameDirectory directory_;
+  const fs::path dir_;  // directory_'s
 
   std::unique_ptr<GameNamespace> namespace_;
   std::optional<PortBlock> ports_;
@@ -601,7 +599,8 @@ void Game::KeepLogs(const GameOutcome* outcome, const GameFailure* failure) {
         fs::path(rcss_.log_dir) / games_.run / ("test-" + std::to_string(job_.test));
     const std::string name = games_.opponents.at(static_cast<size_t>(job_.opponent)) + "-game-" +
                              std::to_string(job_.game_index);
-    const fs::path kept = KeepGameFiles(dir_, parent, name, rcss_.compress_logs, {"conf"});
+    const fs::path kept =
+        KeepGameFiles(dir_, parent, name, rcss_.compress_logs, {"conf", ".lock"});
     spdlog::debug("game {}: logs kept in {}", token_, kept.string());
   } catch (const std::exception& e) {
     spdlog::warn("could not keep the logs of test {} game {} against {}: {}", job_.test,
@@ -632,6 +631,8 @@ std::shared_ptr<const RcssGames> MakeRcssGames(const Config& config) {
     }
   }
   BecomeSubreaper();
+  // Games of a worker killed on this machine left their directories; their locks went with it.
+  SweepAbandonedGameDirectories(WorkDirectory(games->rcss));
   return games;
 }
 

@@ -1,0 +1,62 @@
+#include "master/broker/outliers.h"
+
+#include <cmath>
+#include <map>
+
+namespace dca {
+
+std::vector<WorkerOutlier> FindOutliers(const std::vector<WorkerGameSums>& sums) {
+  struct Residuals {
+    int64_t games = 0;
+    double sum = 0.0, sum_sq = 0.0;
+  };
+  std::map<std::string, Residuals> by_worker;
+  // The sums come ordered by test and opponent: one cell at a time.
+  for (size_t begin = 0; begin < sums.size();) {
+    size_t end = begin;
+    int64_t games = 0;
+    double total = 0.0;
+    while (end < sums.size() && sums[end].test == sums[begin].test &&
+           sums[end].opponent == sums[begin].opponent) {
+      games += sums[end].games;
+      total += sums[end].sum;
+      ++end;
+    }
+    for (size_t i = begin; i < end; ++i) {
+      const WorkerGameSums& own = sums[i];
+      Residuals& r = by_worker[own.worker];
+      const int64_t others = games - own.games;
+      if (others == 0) {
+        continue;  // only this worker played here: nothing to compare with
+      }
+      // Each game x less the others' mean m: sum (x - m) and sum (x - m)^2 from the sums.
+      const double m = (total - own.sum) / static_cast<double>(others);
+      const double n = static_cast<double>(own.games);
+      r.games += own.games;
+      r.sum += own.sum - n * m;
+      r.sum_sq += own.sum_sq - 2.0 * m * own.sum + n * m * m;
+    }
+    begin = end;
+  }
+  std::vector<WorkerOutlier> outliers;
+  for (const auto& [worker, r] : by_worker) {
+    WorkerOutlier o;
+    o.worker = worker;
+    o.games = r.games;
+    if (r.games > 0) {
+      const double n = static_cast<double>(r.games);
+      o.mean_residual = r.sum / n;
+      if (r.games >= 2) {
+        const double variance = std::max(0.0, (r.sum_sq - n * o.mean_residual * o.mean_residual) /
+                                                  (n - 1.0));
+        if (variance > 0.0) {
+          o.z = o.mean_residual / std::sqrt(variance / n);
+        }
+      }
+    }
+    outliers.push_back(o);
+  }
+  return outliers;
+}
+
+}  // namespace dca
