@@ -28,7 +28,9 @@ struct WorkerOutlier {
 };
 
 // One entry per worker of `sums` (RunStore::SumGamesByWorker), by name: each game of the
-// worker is compared with the mean of the other workers' games of the same test and opponent.
+// worker is compared with the mean of the other workers' games of the same test and opponent,
+// leaving out of those means the workers found out of line (worst first, while at least two
+// others are left), so that one bad worker does not make the healthy ones look bad.
 std::vector<WorkerOutlier> FindOutliers(const std::vector<WorkerGameSums>& sums);
 
 }  // namespace dca

@@ -54,9 +54,11 @@ Evaluation DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
     const double rate = static_cast<double>(done - already_done) / std::max(seconds, 1e-9);
     const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;
     spdlog::info(
-        "test {}: {}/{} games | {} workers, {}/{} slots busy | {:.0f} games/s, ETA {:.0f} "
+        "test {}: {}/{} games | {} workers, {}/{} slots busy | {} games/s, ETA {:.0f} "
         "s | best {}",
-        request.test, done, total, stats.workers, stats.busy, stats.slots, rate, eta,
+        request.test, done, total, stats.workers, stats.busy, stats.slots,
+        // Real games come a few a second at most: whole numbers would say 0.
+        fmt::format(fmt::runtime(rate >= 100 ? "{:.0f}" : "{:.2f}"), rate), eta,
         best_so_far_());
   };
   // A phase-2 test holds tens of thousands of jobs: hand them over and pool them in place

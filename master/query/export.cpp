@@ -136,7 +136,7 @@ std::vector<ExportedFile> ExportRun(const RunStore& store, const fs::path& dir, 
   std::vector<std::unique_ptr<TemporaryFile>> files;
   std::vector<ExportedFile> exported;
   store.ReadConsistently([&] {
-    for (const std::string& table : RunStore::TableNames()) {
+    for (const std::string& table : store.Tables()) {
       ExportedFile file{table + ".csv", 0};
       files.push_back(std::make_unique<TemporaryFile>(dir / file.name));
       TemporaryFile& out = *files.back();

@@ -9,13 +9,15 @@
 #include <stdexcept>
 #include <string>
 
+#include "master/store/run_store.h"
+
 namespace dca {
 
 // Another process holds the lock, or the file system cannot lock: what() says who or why, and
 // what to do.
-class RunLockError : public std::runtime_error {
+class RunLockError : public StoreError {
  public:
-  using std::runtime_error::runtime_error;
+  using StoreError::StoreError;
 };
 
 class RunLock {

@@ -858,6 +858,14 @@ const std::vector<std::string>& RunStore::TableNames() {
   return kNames;
 }
 
+std::vector<std::string> RunStore::Tables() const {
+  std::vector<std::string> tables = TableNames();
+  if (schema_version_ < 3) {
+    std::erase(tables, "workers");
+  }
+  return tables;
+}
+
 RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock,
                         std::chrono::milliseconds lock_wait) {
   const bool read_only = mode == Mode::kReadOnly;
@@ -955,7 +963,7 @@ std::string RunStore::Synchronous() const {
 }
 
 void RunStore::RequireWritable(const char* what) const {
-  if (mode_ == Mode::kReadOnly) {
+  if (mode_ != Mode::kReadWrite) {
     sqlite::Throw(path_, std::string("cannot ") + what + ": the store is open read-only");
   }
 }
@@ -1484,7 +1492,9 @@ std::vector<WorkerRecord> RunStore::LoadWorkers() const {
 }
 
 bool RunStore::ReleaseWorker(const std::string& worker) {
-  RequireWritable("release a worker");
+  if (mode_ == Mode::kReadOnly) {
+    sqlite::Throw(path_, "cannot release a worker: the store is open read-only");
+  }
   Transaction transaction(*db_);
   Statement release(*db_,
                     "UPDATE workers SET released_at = ?2 WHERE worker = ?1 AND quarantined_at "

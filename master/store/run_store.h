@@ -190,6 +190,8 @@ class RunStore {
 
   // The tables of the schema, in the order docs/schema.md describes them.
   static const std::vector<std::string>& TableNames();
+  // Those this file has: a file older than schema 3 has no workers table.
+  std::vector<std::string> Tables() const;
 
   // Opens (or, in kReadWrite, creates) the store at `path`. Throws StoreError, leaving the file
   // untouched, if it is not a dca database or was written by a newer schema version. Every
@@ -320,7 +322,7 @@ class RunStore {
   RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<RunLock> lock,
            std::unique_ptr<sqlite::Connection> db, int schema_version);
 
-  // Throws StoreError in kReadOnly mode, naming what was attempted.
+  // Throws StoreError unless in kReadWrite mode, naming what was attempted.
   void RequireWritable(const char* what) const;
 
   std::filesystem::path path_;

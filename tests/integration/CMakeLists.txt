@@ -2,6 +2,7 @@
 add_executable(dca_integration_tests
   disk_full_test.cpp
   distributed_test.cpp
+  one_master_test.cpp
   resume_test.cpp
   run_checks.cpp
   ../support/process.cpp)
@@ -9,6 +10,7 @@ target_link_libraries(dca_integration_tests PRIVATE dca_master_lib GTest::gtest_
 target_compile_definitions(dca_integration_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"
-  DCA_WORKER_BINARY="$<TARGET_FILE:dca-worker>")
-add_dependencies(dca_integration_tests dca-master dca-worker)
+  DCA_WORKER_BINARY="$<TARGET_FILE:dca-worker>"
+  DCA_NO_FLOCK_LIBRARY="$<TARGET_FILE:no_flock>")
+add_dependencies(dca_integration_tests dca-master dca-worker no_flock)
 gtest_discover_tests(dca_integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

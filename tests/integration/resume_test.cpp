@@ -73,6 +73,8 @@ TEST(Resume, KillMinus9AtTenPointsThenTheSameCommandFinishesTheSameRun) {
   ASSERT_EQ(last.exit_code, 0) << last.err;
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
+  integration::ExpectNoGameLeftRunning(db);
+  integration::ExpectLeasesOfKilledMastersEnded(db);
   const CommandResult constraints =
       RunCommand(integration::kMaster + " constraints --db " + db + " --format csv");
   const CommandResult reference_constraints = RunCommand(
@@ -120,6 +122,8 @@ TEST(Resume, KillMinus9InTheMiddleOfStagedTestsThenTheSameCommandFinishesTheSame
   ASSERT_EQ(last.exit_code, 0) << last.err;
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
+  integration::ExpectNoGameLeftRunning(db);
+  integration::ExpectLeasesOfKilledMastersEnded(db);
 }
 
 }  // namespace

@@ -126,4 +126,22 @@ void ExpectNoGameLeftRunning(const std::string& db_path) {
   sqlite3_close(db);
 }
 
+void ExpectLeasesOfKilledMastersEnded(const std::string& db_path) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  EXPECT_GT(QueryPairs(db,
+                       "SELECT 0, COUNT(*) FROM attempts WHERE result = 'lost' AND detail = 'the "
+                       "master stopped'")
+                .at(0),
+            0)
+      << "no lease was out when the master was killed";
+  EXPECT_EQ(QueryPairs(db,
+                       "SELECT 0, COUNT(*) FROM attempts WHERE detail = 'the master stopped' AND "
+                       "counts <> 0")
+                .at(0),
+            0)
+      << "a master stopping counted against a job";
+  sqlite3_close(db);
+}
+
 }  // namespace dca::integration

@@ -34,4 +34,8 @@ void ExpectEveryTestHasExactlyItsGames(const std::string& db_path);
 // speculative game the master cancelled.
 void ExpectNoGameLeftRunning(const std::string& db_path);
 
+// From the database of a run whose master was killed with games out: those leases were ended
+// by the next master as lost ("the master stopped"), counting against no job.
+void ExpectLeasesOfKilledMastersEnded(const std::string& db_path);
+
 }  // namespace dca::integration

@@ -334,9 +334,9 @@ TEST_F(QueryCommandsTest, StatusTable) {
       "best      test 1 [2 4 3]: -0.50000 ± 0.40000 over 6 games\n"
       "updated   2s ago (2019-07-02T08:29:58.000Z)\n"
       "workers   2 active in the last 5 min\n"
-      "  worker      leases  games  games_total  last_lease\n"
-      "  w1               1      1           14  2019-07-02T08:29:50.000Z\n"
-      "  w3, rack 2       1      1            1  2019-07-02T08:28:00.000Z\n");
+      "  worker      leases  games  games_total  z  last_lease\n"
+      "  w1               1      1           14  -  2019-07-02T08:29:50.000Z\n"
+      "  w3, rack 2       1      1            1  -  2019-07-02T08:28:00.000Z\n");
 }
 
 TEST_F(QueryCommandsTest, StatusJson) {
@@ -395,6 +395,23 @@ TEST_F(QueryCommandsTest, StatusJson) {
             "      \"games\": 1,\n"
             "      \"games_total\": 1,\n"
             "      \"last_leased_at\": \"2019-07-02T08:28:00.000Z\"\n"
+            "    }\n"
+            "  ],\n"
+            "  \"quarantined\": [],\n"
+            "  \"outliers\": [\n"
+            "    {\n"
+            "      \"worker\": \"w1\",\n"
+            "      \"games\": 0,\n"
+            "      \"mean_residual\": 0.0,\n"
+            "      \"z\": null,\n"
+            "      \"flagged\": false\n"
+            "    },\n"
+            "    {\n"
+            "      \"worker\": \"w3, rack 2\",\n"
+            "      \"games\": 0,\n"
+            "      \"mean_residual\": 0.0,\n"
+            "      \"z\": null,\n"
+            "      \"flagged\": false\n"
             "    }\n"
             "  ],\n"
             "  \"games_per_s\": {\n"
@@ -489,6 +506,8 @@ TEST_F(QueryCommandsTest, StatusOfAFinishedRunJson) {
             "  },\n"
             "  \"failures\": {},\n"
             "  \"workers\": [],\n"
+            "  \"quarantined\": [],\n"
+            "  \"outliers\": [],\n"
             "  \"games_per_s\": {\n"
             "    \"1m\": 0.0,\n"
             "    \"5m\": 0.0,\n"
@@ -529,10 +548,10 @@ TEST_F(QueryCommandsTest, ExportWritesEveryTableExactly) {
   EXPECT_EQ(r.out, "exported " + Running().string() + " to " + out.string() +
                        ": meta.csv (7 rows), tests.csv (2 rows), constraints.csv (1 row), "
                        "jobs.csv (18 rows), attempts.csv (25 rows), events.csv (2 rows), "
-                       "config.json\n");
-  EXPECT_EQ(Listing(out),
-            (std::vector<std::string>{"attempts.csv", "config.json", "constraints.csv",
-                                      "events.csv", "jobs.csv", "meta.csv", "tests.csv"}));
+                       "workers.csv (0 rows), config.json\n");
+  EXPECT_EQ(Listing(out), (std::vector<std::string>{"attempts.csv", "config.json",
+                                                    "constraints.csv", "events.csv", "jobs.csv",
+                                                    "meta.csv", "tests.csv", "workers.csv"}));
   EXPECT_EQ(ReadBytes(out / "tests.csv"),
             "test,phase,assignment,games,goal_diff,std_error,points,temperature,acceptance,mark,"
             "note,recorded_at,stopped\n"
@@ -565,36 +584,32 @@ TEST_F(QueryCommandsTest, ExportWritesEveryTableExactly) {
       "18,2,2,1,1041111232,right,2 3 4,queued,,,,,,\n");
   EXPECT_EQ(
       ReadBytes(out / "attempts.csv"),
-      "job,attempt,worker,leased_at,ended_at,result,detail\n"
-      "1,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "2,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "3,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "4,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "5,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "6,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "7,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,\n"
-      "8,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,\n"
-      "9,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,\n"
-      "10,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent\n"
-      "10,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,\n"
-      "11,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent\n"
-      "11,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,\n"
-      "12,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent\n"
-      "12,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,\n"
-      "13,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,ok,\n"
-      "14,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:29:30.000Z,ok,\n"
-      "15,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:24:00.000Z,abandoned,abandoned: "
-      "worker stopping\n"
-      "15,2,w1,2019-07-02T08:29:50.000Z,,,\n"
-      "16,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:26:00.000Z,ok,\n"
-      "17,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,runner_error,runner_error: "
-      "rcssserver exited with code 1\n"
-      "17,2,w2,2019-07-02T08:21:00.000Z,2019-07-02T08:22:00.000Z,timeout,\"timeout: no \"\"Waiting "
-      "after end of match\"\" within 900 s, killed\"\n"
-      "17,3,w2,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z,runner_error,runner_error: "
-      "rcssserver exited with code 1\n"
-      "18,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:23:00.000Z,runner_error,player 7 died\n"
-      "18,2,\"w3, rack 2\",2019-07-02T08:28:00.000Z,,,\n");
+      "job,attempt,worker,leased_at,ended_at,result,detail,lease,counts\n"
+      "1,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-1,0\n"
+      "2,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-2,0\n"
+      "3,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-3,0\n"
+      "4,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-4,0\n"
+      "5,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-5,0\n"
+      "6,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-6,0\n"
+      "7,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-7,0\n"
+      "8,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-8,0\n"
+      "9,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-9,0\n"
+      "10,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent,lease-10,1\n"
+      "10,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-10,0\n"
+      "11,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent,lease-11,1\n"
+      "11,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-11,0\n"
+      "12,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent,lease-12,1\n"
+      "12,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-12,0\n"
+      "13,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,ok,,lease-13,0\n"
+      "14,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:29:30.000Z,ok,,lease-14,0\n"
+      "15,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:24:00.000Z,abandoned,abandoned: worker stopping,lease-15,0\n"
+      "15,2,w1,2019-07-02T08:29:50.000Z,,,,lease-15,\n"
+      "16,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:26:00.000Z,ok,,lease-16,0\n"
+      "17,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,runner_error,runner_error: rcssserver exited with code 1,lease-17,1\n"
+      "17,2,w2,2019-07-02T08:21:00.000Z,2019-07-02T08:22:00.000Z,timeout,\"timeout: no \"\"Waiting after end of match\"\" within 900 s, killed\",lease-17,1\n"
+      "17,3,w2,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z,runner_error,runner_error: rcssserver exited with code 1,lease-17,1\n"
+      "18,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:23:00.000Z,runner_error,player 7 died,lease-18,1\n"
+      "18,2,\"w3, rack 2\",2019-07-02T08:28:00.000Z,,,,lease-18,\n");
   EXPECT_EQ(
       ReadBytes(out / "events.csv"),
       "id,at,level,message\n"
@@ -646,7 +661,8 @@ TEST_F(QueryCommandsTest, ExportRefusesToOverwriteUnlessForced) {
   EXPECT_EQ(forced.code, 0) << forced.err;
   EXPECT_EQ(Listing(out), (std::vector<std::string>{"attempts.csv", "config.json",
                                                     "constraints.csv", "events.csv", "jobs.csv",
-                                                    "meta.csv", "notes.txt", "tests.csv"}));
+                                                    "meta.csv", "notes.txt", "tests.csv",
+                                                    "workers.csv"}));
   EXPECT_EQ(ReadBytes(out / "jobs.csv").substr(0, 4), "job,");
   EXPECT_EQ(ReadBytes(out / "notes.txt"), "also mine\n");
 }
@@ -680,7 +696,8 @@ TEST_F(QueryCommandsTest, AFailedExportLeavesNothingBehind) {
 TEST_F(QueryCommandsTest, QueriesCreateNoFilesAndChangeNothing) {
   // The fixture's writer has closed: each database is one self-contained file.
   const std::vector<std::string> listing = Listing(*dir_);
-  ASSERT_EQ(listing, (std::vector<std::string>{"finished.db", "running.db"}));
+  ASSERT_EQ(listing, (std::vector<std::string>{"finished.db", "finished.db.lock", "running.db",
+                                               "running.db.lock"}));
   const std::string running = ReadBytes(Running()), finished = ReadBytes(Finished());
   for (const fs::path& db : {Running(), Finished()}) {
     for (const char* format : {"table", "csv", "json", "markdown"}) {

@@ -185,5 +185,57 @@ TEST(RcssWorkersTest, ABatchEvaluationPlaysEachVariantsOwnTeam) {
   EXPECT_TRUE(testing::ProcessesTagged(tag).empty());
 }
 
+// A bad node cannot sink a run: three workers on one machine, one of them started with
+// FAKE_RCSS_FAULT=exit_early in its environment, so its servers never start (as on a node
+// without rcssserver). The run ends with exactly the table of a run without that worker, no job
+// failed, and the bad worker is named as quarantined.
+TEST(RcssWorkersTest, ABadNodeIsQuarantinedAndTheRunEndsWithTheTableOfTheGoodOnes) {
+  testing::TempDir dir;
+  const std::string tag = testing::UniqueTag();
+  nlohmann::json doc = testing::FakeRcssConfig(dir.path(), tag);
+  doc["evaluate"] = {{"games", 8},
+                     {"variants", {{{"name", "base"}}, {{"name", "again"}}, {{"name", "third"}}}}};
+  testing::WriteFile(dir.File("config.json"), doc.dump());
+  const std::string master_binary = DCA_MASTER_BINARY;
+  const testing::CommandResult reference = testing::RunCommand(
+      master_binary + " evaluate --config " + dir.File("config.json") + " --db " +
+      dir.File("reference.db") + " --local-workers 1 --worker-slots 2 --format json");
+  ASSERT_EQ(reference.exit_code, 0) << reference.err;
+
+  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
+  testing::ChildProcess master({DCA_MASTER_BINARY, "evaluate", "--config", dir.File("config.json"),
+                                "--db", dir.File("run.db"), "--bind", endpoint, "--local-workers",
+                                "0", "--format", "json"},
+                               dir.File("master.log"));
+  std::vector<std::unique_ptr<testing::ChildProcess>> workers;
+  for (const std::string name : {"bad", "good1", "good2"}) {
+    std::vector<std::string> args = {DCA_WORKER_BINARY, "--connect", endpoint, "--slots", "2",
+                                     "--name", name};
+    if (name == "bad") {
+      args.insert(args.begin(), {"/usr/bin/env", "FAKE_RCSS_FAULT=exit_early"});
+    }
+    workers.push_back(std::make_unique<testing::ChildProcess>(args, dir.File(name + ".log")));
+  }
+  EXPECT_EQ(master.Wait(std::chrono::seconds(180)), 0) << master.Log();
+  const testing::CommandResult table = testing::RunCommand(
+      master_binary + " table --db " + dir.File("run.db") + " --format json");
+  EXPECT_EQ(table.out, reference.out) << "the table of a run without the bad worker";
+  const testing::CommandResult status =
+      testing::RunCommand(master_binary + " status --db " + dir.File("run.db") + " --format json");
+  ASSERT_EQ(status.exit_code, 0) << status.err;
+  const nlohmann::json s = nlohmann::json::parse(status.out);
+  EXPECT_EQ(s["games"]["failed"], 0) << "no job was marked failed";
+  ASSERT_EQ(s["quarantined"].size(), 1u) << status.out;
+  EXPECT_EQ(s["quarantined"][0]["worker"], "bad");
+  EXPECT_NE(master.Log().find("worker bad is quarantined"), std::string::npos) << master.Log();
+  const testing::CommandResult text =
+      testing::RunCommand(master_binary + " status --db " + dir.File("run.db"));
+  EXPECT_NE(text.out.find("quarantined  bad since"), std::string::npos) << text.out;
+  for (auto& worker : workers) {
+    EXPECT_EQ(worker->Wait(std::chrono::seconds(20)), 0) << worker->Log();
+  }
+  EXPECT_TRUE(testing::ProcessesTagged(tag).empty());
+}
+
 }  // namespace
 }  // namespace dca

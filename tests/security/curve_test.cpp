@@ -205,7 +205,7 @@ TEST_F(CurveKeysTest, AuthorizedWorkersNamesTheKeysOfOneWorker) {
       {"node1 " + node1 + "\nnode2 " + node1 + "\n", ":2: the key is listed twice"},
       {"no/de " + node1 + "\n", ":1: expected a worker name"},
       {"node1 " + node1 + " node2\n", ":1: unexpected text after the key"},
-      {"node1 node2\n", ":1: expected a worker name"},
+      {"node1 node2\n", ":1: expected a Z85-encoded CURVE public key"},
   };
   for (const auto& [text, want] : bad) {
     SCOPED_TRACE(text);

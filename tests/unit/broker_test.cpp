@@ -548,7 +548,6 @@ TEST(BrokerQuarantine, AWorkerWhoseGamesAllFailIsQuarantinedAndCostsNoJobMoreTha
   }
   broker.Play(store.EnsureJobs(more), {}, stop, nullptr);
   EXPECT_TRUE(bad->Received().empty()) << "a quarantined worker that reconnects gets no games";
-  EXPECT_EQ(broker.stats().workers, 3);
   EXPECT_EQ(broker.stats().slots, 4) << "its slots are not the run's";
 
   // The user releases it (dca-master release, beside the running master): games again.

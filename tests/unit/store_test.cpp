@@ -1,5 +1,7 @@
 #include "master/store/run_store.h"
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 #include <stdlib.h>
@@ -216,7 +218,7 @@ TEST_F(RunStoreTest, FileCarriesApplicationIdVersionAndWal) {
   RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
   RawDatabase raw(db_path_);
   EXPECT_EQ(raw.Text("PRAGMA application_id"), std::to_string(0x44434131));
-  EXPECT_EQ(raw.Text("PRAGMA user_version"), "2");
+  EXPECT_EQ(raw.Text("PRAGMA user_version"), "3");
   EXPECT_EQ(raw.Text("PRAGMA journal_mode"), "wal");
   const std::regex iso(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z)");
   EXPECT_TRUE(std::regex_match(raw.Text("SELECT value FROM meta WHERE key = 'created_at'"), iso));
@@ -239,7 +241,7 @@ TEST_F(RunStoreTest, ReopenedReadOnlySeesEverything) {
     store.SetState("finished");
   }
   // The closed store left one self-contained file, and reading it creates nothing.
-  EXPECT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+  EXPECT_EQ(DirectoryListing(), (std::vector<std::string>{"run.db", "run.db.lock"}));
   const std::string bytes = ReadBytes(db_path_);
 
   const RunStore store = RunStore::Open(db_path_, Mode::kReadOnly);
@@ -263,7 +265,7 @@ TEST_F(RunStoreTest, ReopenedReadOnlySeesEverything) {
   EXPECT_EQ(events[1].level, "warn");
   EXPECT_EQ(events[1].message, "worker w3 went silent");
   EXPECT_LT(events[0].id, events[1].id);
-  EXPECT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+  EXPECT_EQ(DirectoryListing(), (std::vector<std::string>{"run.db", "run.db.lock"}));
   EXPECT_EQ(ReadBytes(db_path_), bytes);
 }
 
@@ -289,13 +291,13 @@ TEST_F(RunStoreTest, ReadOnlyOpenOfAWalFileWithoutSideFilesCreatesNothing) {
     RawDatabase raw(db_path_);
     raw.Exec("PRAGMA journal_mode=WAL");
   }
-  ASSERT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+  ASSERT_EQ(DirectoryListing(), (std::vector<std::string>{"run.db", "run.db.lock"}));
   const std::string bytes = ReadBytes(db_path_);
   {
     const RunStore store = RunStore::Open(db_path_, Mode::kReadOnly);
     ASSERT_EQ(store.LoadTests().size(), 1u);
     ExpectSameTest(store.LoadTests()[0], FixtureTests()[0]);
-    EXPECT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+    EXPECT_EQ(DirectoryListing(), (std::vector<std::string>{"run.db", "run.db.lock"}));
   }
   EXPECT_EQ(ReadBytes(db_path_), bytes);
 }
@@ -422,10 +424,10 @@ TEST_F(RunStoreTest, RefusesAFileOfANewerSchemaUntouched) {
   }
   {
     RawDatabase raw(db_path_);
-    raw.Exec("PRAGMA user_version = 3");
+    raw.Exec("PRAGMA user_version = 4");
   }
   ExpectRefusedUntouched(db_path_,
-                         "was written by a newer dca (schema 3, this build reads up to 2)");
+                         "was written by a newer dca (schema 4, this build reads up to 3)");
 }
 
 TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
@@ -434,11 +436,11 @@ TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
   RawDatabase raw(db_path_);
   raw.Exec("PRAGMA journal_mode=WAL");
   raw.Exec("PRAGMA wal_autocheckpoint=0");
-  raw.Exec("PRAGMA user_version = 3");
+  raw.Exec("PRAGMA user_version = 4");
   for (Mode mode : {Mode::kReadWrite, Mode::kReadOnly}) {
     EXPECT_THROW(RunStore::Open(db_path_, mode), StoreError);
   }
-  EXPECT_EQ(raw.Text("PRAGMA user_version"), "3");
+  EXPECT_EQ(raw.Text("PRAGMA user_version"), "4");
 }
 
 TEST_F(RunStoreTest, SaveConfigStoresTextAndHashOnce) {
@@ -507,6 +509,9 @@ TEST_F(RunStoreTest, AVersion1FileIsReadAsItIsAndUpgradedByTheMaster) {
   {
     RawDatabase raw(db_path_);
     raw.Exec("ALTER TABLE tests DROP COLUMN stopped");
+    raw.Exec("ALTER TABLE attempts DROP COLUMN lease");
+    raw.Exec("ALTER TABLE attempts DROP COLUMN counts");
+    raw.Exec("DROP TABLE workers");
     raw.Exec("PRAGMA user_version = 1");
   }
   {
@@ -523,7 +528,7 @@ TEST_F(RunStoreTest, AVersion1FileIsReadAsItIsAndUpgradedByTheMaster) {
     store.SaveTest(staged);
     EXPECT_EQ(store.LoadTests()[0].stopped, "first stage");
   }
-  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "2");
+  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "3");
 }
 
 TEST_F(RunStoreTest, SavingATestAgainIsANoOpUnlessItDiffers) {
@@ -1010,10 +1015,10 @@ TEST_F(RunStoreTest, ReadOnlyQueriesOfAClosedRunCreateNoSideFiles) {
       store.ReadTable(
           "jobs", [](const std::vector<std::string>&) {}, [](const std::vector<StoredValue>&) {});
     });
-    EXPECT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+    EXPECT_EQ(DirectoryListing(), (std::vector<std::string>{"run.db", "run.db.lock"}));
     EXPECT_THROW(store.PutInfo("progress", {}), StoreError);
   }
-  EXPECT_EQ(DirectoryListing(), std::vector<std::string>{"run.db"});
+  EXPECT_EQ(DirectoryListing(), (std::vector<std::string>{"run.db", "run.db.lock"}));
   EXPECT_EQ(ReadBytes(db_path_), bytes);
 }
 
@@ -1021,6 +1026,122 @@ TEST(Fnv1a64HexTest, MatchesTheReferenceVectors) {
   EXPECT_EQ(Fnv1a64Hex(""), "cbf29ce484222325");
   EXPECT_EQ(Fnv1a64Hex("a"), "af63dc4c8601ec8c");
   EXPECT_EQ(Fnv1a64Hex("foobar"), "85944171f73967e8");
+}
+
+// Version 2 had no lease tokens, no counts and no workers: a query reads its attempts by the
+// rule they were written by, and the master's upgrade keeps that rule for them.
+TEST_F(RunStoreTest, AVersion2FileKeepsItsFailureCountsThroughTheUpgrade) {
+  {
+    RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+    const std::vector<JobRecord> jobs = store.EnsureJobs({Job(0, 0, 0), Job(0, 0, 1)});
+    for (const auto& [attempt, result] : std::vector<std::pair<int, std::string>>{
+             {1, "runner_error"}, {2, "abandoned"}, {3, "lost"}, {4, "ok"}}) {
+      Lease(store, jobs[0].id, attempt, "w1");
+      if (result == "ok") {
+        Done(store, jobs[0].id, attempt, "w1", 2, 1);
+      } else {
+        End(store, jobs[0].id, attempt, "w1", result, "");
+      }
+    }
+    Lease(store, jobs[1].id, 1, "w2");  // still out
+  }
+  {
+    RawDatabase raw(db_path_);
+    raw.Exec("ALTER TABLE attempts DROP COLUMN lease");
+    raw.Exec("ALTER TABLE attempts DROP COLUMN counts");
+    raw.Exec("DROP TABLE workers");
+    raw.Exec("PRAGMA user_version = 2");
+  }
+  const auto failures = [](const RunStore& store) {
+    std::vector<int> counts;
+    for (const JobRecord& job : store.LoadJobs({})) {
+      counts.push_back(job.failures);
+      EXPECT_TRUE(job.lease_tokens.empty());
+    }
+    return counts;
+  };
+  {
+    const RunStore reader = RunStore::Open(db_path_, Mode::kReadOnly);
+    EXPECT_EQ(failures(reader), (std::vector<int>{2, 0}));
+    EXPECT_TRUE(reader.LoadWorkers().empty());
+  }
+  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "2") << "a query changed it";
+  {
+    RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+    EXPECT_EQ(failures(store), (std::vector<int>{2, 0}));
+    EXPECT_TRUE(store.LoadWorkers().empty());
+    EXPECT_EQ(store.CountOpenLeases(), 1);
+  }
+  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "3");
+  EXPECT_EQ(RawDatabase(db_path_).Text("SELECT COUNT(*) FROM attempts WHERE counts IS NULL"), "1")
+      << "only the open lease has no counts yet";
+}
+
+TEST_F(RunStoreTest, EndingOpenLeasesCountsAgainstNoJobAndKeepsTheirTokens) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  const std::vector<JobRecord> jobs = store.EnsureJobs({Job(0, 0, 0), Job(0, 0, 1)});
+  Lease(store, jobs[0].id, 1, "w1");
+  Lease(store, jobs[1].id, 1, "w1");
+  Done(store, jobs[1].id, 1, "w1", 1, 0);
+  EXPECT_EQ(store.CountOpenLeases(), 1);
+  EXPECT_EQ(store.EndOpenLeases("lost", "the master stopped"), 1);
+  EXPECT_EQ(store.CountOpenLeases(), 0);
+  EXPECT_EQ(store.EndOpenLeases("lost", "the master stopped"), 0);
+  const JobRecord job = *store.LoadJob(jobs[0].id);
+  EXPECT_EQ(job.failures, 0) << "a master stopping is not the job's fault";
+  ASSERT_TRUE(job.last_failure);
+  EXPECT_EQ(job.last_failure->result, "lost");
+  EXPECT_EQ(job.last_failure->detail, "the master stopped");
+  EXPECT_EQ(job.lease_tokens.at(1), "lease-" + std::to_string(jobs[0].id))
+      << "a result the worker still sends can be checked";
+}
+
+TEST_F(RunStoreTest, WorkersAreSeenQuarantinedAndReleased) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  JobWrites writes;
+  writes.seen.push_back({"node1", true, "n1.cluster"});
+  writes.seen.push_back({"laptop:77", false, "laptop"});
+  store.Commit(writes);
+  writes = JobWrites();
+  writes.seen.push_back({"node1", true, "n1b.cluster"});
+  writes.quarantined.push_back({"node1", "its last 3 games failed"});
+  store.Commit(writes);
+  std::vector<WorkerRecord> workers = store.LoadWorkers();
+  ASSERT_EQ(workers.size(), 2u);
+  EXPECT_EQ(workers[1].worker, "node1");
+  EXPECT_TRUE(workers[1].authenticated);
+  EXPECT_EQ(workers[1].host, "n1b.cluster") << "the latest hello's host";
+  EXPECT_TRUE(workers[1].quarantined());
+  EXPECT_EQ(workers[1].quarantine_reason, "its last 3 games failed");
+  EXPECT_FALSE(workers[0].quarantined());
+  EXPECT_FALSE(workers[0].authenticated);
+
+  // Released beside the running master, which holds the lock.
+  RunStore side = RunStore::Open(db_path_, Mode::kSideWrite);
+  EXPECT_TRUE(side.ReleaseWorker("node1"));
+  EXPECT_FALSE(side.ReleaseWorker("node1"));
+  EXPECT_FALSE(side.ReleaseWorker("laptop:77"));
+  EXPECT_FALSE(store.LoadWorkers()[1].quarantined());
+  EXPECT_THROW(side.SaveTest(FixtureTests()[0]), StoreError) << "a side write is only that";
+}
+
+TEST_F(RunStoreTest, ASecondWriterIsRefusedNamingTheFirstAndQueriesStillRead) {
+  RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
+  store.SaveTest(FixtureTests()[0]);
+  try {
+    RunStore::Open(db_path_, Mode::kReadWrite);
+    FAIL() << "a second writer was let in";
+  } catch (const StoreError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("is in use by another master"), std::string::npos) << what;
+    EXPECT_NE(what.find("pid " + std::to_string(getpid())), std::string::npos) << what;
+    EXPECT_NE(what.find("since 20"), std::string::npos) << what;
+  }
+  EXPECT_EQ(RunStore::Open(db_path_, Mode::kReadOnly).LoadTests().size(), 1u);
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_THROW(RunStore::Open(db_path_, Mode::kReadWrite, {}, std::chrono::milliseconds(600)),
+               StoreError);
+  EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(600));
 }
 
 }  // namespace

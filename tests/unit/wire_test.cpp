@@ -101,18 +101,18 @@ TEST(Wire, RejectsMalformedMessagesWithTheField) {
   ExpectError(R"({"type": "ready", "slots": 1, "prefetch": -1})", "ready.prefetch: out of range");
   ExpectError(R"({"type": "ready", "slots": 1, "prefetch": "2"})",
               "ready.prefetch: expected an integer");
-  ExpectError(R"({"type": "result", "job": 1, "attempt": 1})", "exactly one of");
-  ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "outcome": {"goals_for": -1,
+  ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "lease": "ab", "lease": "ab"})", "exactly one of");
+  ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "lease": "ab", "outcome": {"goals_for": -1,
               "goals_against": 0, "duration_s": 1}})",
               "result.outcome.goals_for");
-  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "test": 0, "opponent": 0, "game": 0,
+  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "lease": "ab", "test": 0, "opponent": 0, "game": 0,
               "seed": -5, "side": "left", "design": [2]})",
               "job.seed");
-  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "test": 0, "opponent": 0, "game": 0,
+  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "lease": "ab", "test": 0, "opponent": 0, "game": 0,
               "seed": 5, "side": "up", "design": [2]})",
               "job.side");
   ExpectError(R"({"type": "ack", "jobs": [1, "x"]})", "ack.jobs");
-  ExpectError(R"({"type": "result", "job": 18446744073709551615, "attempt": 1,
+  ExpectError(R"({"type": "result", "job": 18446744073709551615, "attempt": 1, "lease": "ab",
               "failure": {"kind": "x", "detail": ""}})",
               "result.job");
 }

@@ -232,7 +232,7 @@ TEST_F(WorkerTest, SaysHelloTakesWelcomeAndPlaysJobsLikeTheModel) {
 
   const FromWorker hello = master.Expect("hello", kWait);
   const auto& h = std::get<wire::Hello>(hello.message);
-  EXPECT_EQ(h.protocol, 1);
+  EXPECT_EQ(h.protocol, wire::kProtocolVersion);
   EXPECT_EQ(h.worker, "w1");
   EXPECT_EQ(h.host, HostName());
   EXPECT_EQ(h.pid, worker_->pid());
