@@ -274,7 +274,7 @@ TEST(BatchEndToEnd, EvaluateResumesAfterKillMinus9WithTheSameTable) {
       continue;
     }
     master.Signal(SIGKILL);
-    master.Wait(10s);
+    master.Wait(60s);  // a loaded machine can take seconds to end it
     ++kills;
   }
   EXPECT_GE(kills, 2);

@@ -15,6 +15,7 @@
 #include "common/config.h"
 #include "common/surrogate.h"
 #include "common/transport/curve.h"
+#include "master/store/run_store.h"
 #include "common/wire/messages.h"
 #include "tests/integration/run_checks.h"
 #include "tests/support/process.h"
@@ -202,7 +203,7 @@ TEST(Distributed, AMasterKilledAndRestartedGetsTheGamesFinishedMeanwhile) {
   auto b = run.Worker("b", 2);
   ASSERT_TRUE(run.WaitForLog("test  10"));
   run.master().Signal(SIGKILL);
-  run.master().Wait(10s);
+  run.master().Wait(60s);
   run.Start();
   run.ExpectTheInProcessResult();
   EXPECT_TRUE(run.LogSays("resuming")) << run.log();
@@ -218,14 +219,16 @@ TEST(Distributed, MalformedMessagesAreDroppedAndTheRunGoesOn) {
        {std::string("not json"), std::string(R"({"type": "launch"})"),
         std::string(R"({"type": "result", "job": 1, "attempt": 1, "outcome": {"goals_for": 9,
          "goals_against": 0, "duration_s": 0}})"),
-        std::string(R"({"type": "hello", "protocol": 99, "worker": "future", "host": "h",
+        std::string(R"({"type": "hello", "protocol": 1, "worker": "old", "host": "h",
          "pid": 1, "runners": ["surrogate"]})")}) {
     raw.send(zmq::buffer(junk), zmq::send_flags::none);
   }
   zmq::message_t reply;
   raw.set(zmq::sockopt::rcvtimeo, 5000);
   ASSERT_TRUE(raw.recv(reply));
-  EXPECT_NE(reply.to_string().find("this master speaks protocol 1"), std::string::npos)
+  // A worker from before lease tokens is refused, naming both versions.
+  EXPECT_NE(reply.to_string().find("worker speaks protocol 1, this master speaks protocol 2"),
+            std::string::npos)
       << reply.to_string();
   auto honest = run.Worker("honest", 2);
   run.ExpectTheInProcessResult();
@@ -258,6 +261,59 @@ TEST(Distributed, CurveAdmitsListedWorkersOnly) {
   EXPECT_TRUE(LogHas(master_log, "worker listed")) << ReadFile(master_log);
   EXPECT_FALSE(LogHas(master_log, "worker stranger"));
   EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
+}
+
+// Keys of their own (keygen --worker): the books name each worker by its key, whatever it calls
+// itself; taking a key off authorized_workers ends its connection, re-queues its games and
+// refuses it, without a restart of the master, and SIGHUP reloads the file at once.
+TEST(Distributed, WorkersAreKnownByTheirKeysAndARemovedKeyIsRevokedWhileTheRunGoesOn) {
+  TempDir dir;
+  const std::string config = WriteConfig(dir, 0.02);
+  const std::string db = dir.File("run.db");
+  const std::string keys = dir.File("keys");
+  for (const char* name : {"node-a", "node-b"}) {
+    const CommandResult made = RunCommand(kMaster + " keygen --out " + keys + " --worker " + name);
+    ASSERT_EQ(made.exit_code, 0) << made.err;
+    EXPECT_NE(made.out.find("--keys " + keys + "/" + name), std::string::npos) << made.out;
+  }
+  const int port = FreeTcpPort();
+  const std::string master_log = dir.File("master.log");
+  ChildProcess master(
+      MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port), "--keys", keys}),
+      master_log);
+  // Both call themselves "impostor": the master goes by their keys.
+  ChildProcess a(WorkerArgs(port, "impostor", 2, {"--keys", keys + "/node-a"}), dir.File("a.log"));
+  ChildProcess b(WorkerArgs(port, "impostor", 2, {"--keys", keys + "/node-b"}), dir.File("b.log"));
+  ASSERT_TRUE(WaitFor([&] { return LogHas(master_log, "test   2 phase 1"); }, 60s))
+      << ReadFile(master_log);
+  // node-b's line goes; a SIGHUP makes the master read the file at once.
+  const std::string file = keys + "/authorized_workers";
+  std::string text = ReadFile(file), kept;
+  for (size_t at = 0; at < text.size();) {
+    const size_t end = std::min(text.find('\n', at), text.size());
+    const std::string line = text.substr(at, end - at);
+    if (line.rfind("node-b ", 0) != 0) {
+      kept += line + "\n";
+    }
+    at = end + 1;
+  }
+  WriteFile(file, kept);
+  master.Signal(SIGHUP);
+  EXPECT_EQ(b.Wait(30s), 3) << "a revoked worker is refused and exits with code 3\n" << b.Log();
+  EXPECT_NE(b.Log().find("key was removed from the master's authorized_workers"), std::string::npos)
+      << b.Log();
+  ASSERT_EQ(master.Wait(120s), 0) << ReadFile(master_log);
+  EXPECT_TRUE(LogHas(master_log, "worker node-b (impostor on ")) << ReadFile(master_log);
+  EXPECT_TRUE(LogHas(master_log, "its key was removed from authorized_workers"))
+      << ReadFile(master_log);
+  EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
+  integration::ExpectNoGameLeftRunning(db);
+  const RunStore store = RunStore::Open(db, RunStore::Mode::kReadOnly);
+  EXPECT_EQ(store.WorkerNames(), (std::vector<std::string>{"node-a", "node-b"}))
+      << "the books name the keys, not the hello";
+  const std::vector<WorkerRecord> workers = store.LoadWorkers();
+  ASSERT_EQ(workers.size(), 2u);
+  EXPECT_TRUE(workers[0].authenticated && workers[1].authenticated);
 }
 
 TEST(Distributed, BindingBeyondLoopbackWithoutKeysIsRefused) {

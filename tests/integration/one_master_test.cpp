@@ -57,11 +57,18 @@ TEST(OneMaster, TwoMastersStartedTogetherLeaveOneRunningAndTheInProcessTable) {
   const std::string reference = integration::ReferenceCsv(dir, config);
   for (int order = 0; order < 2; ++order) {
     SCOPED_TRACE(order == 0 ? "first, then second" : "second, then first");
-    const std::string db = dir.File("together-" + std::to_string(order) + ".db");
-    auto a = std::make_unique<ChildProcess>(RunArgs(config, db), dir.File("a.log"));
-    auto b = std::make_unique<ChildProcess>(RunArgs(config, db), dir.File("b.log"));
-    if (order == 1) {
-      std::swap(a, b);
+    const std::string run = std::to_string(order);
+    const std::string db = dir.File("together-" + run + ".db");
+    std::unique_ptr<ChildProcess> a, b;
+    auto start = [&](std::unique_ptr<ChildProcess>& master, const char* name) {
+      master = std::make_unique<ChildProcess>(RunArgs(config, db), dir.File(name + run + ".log"));
+    };
+    if (order == 0) {
+      start(a, "a");
+      start(b, "b");
+    } else {
+      start(b, "b");
+      start(a, "a");
     }
     // Whichever won, the other is refused within seconds; the winner finishes the run.
     ASSERT_TRUE(WaitFor([&] { return !a->Running() || !b->Running(); }, 30s));
@@ -121,7 +128,7 @@ TEST(OneMaster, AMasterKilledWithKillMinus9LetsTheLockGoAndItsLeasesAreEndedFirs
                         60s))
         << first.Log();
     first.Signal(SIGKILL);
-    first.Wait(10s);
+    first.Wait(60s);
   }
   const int64_t left_open = Count(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL");
   EXPECT_GT(left_open, 0) << "the kill should land while games are out";

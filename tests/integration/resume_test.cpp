@@ -61,7 +61,7 @@ TEST(Resume, KillMinus9AtTenPointsThenTheSameCommandFinishesTheSameRun) {
       continue;
     }
     master.Signal(SIGKILL);
-    master.Wait(10s);
+    master.Wait(60s);  // a loaded machine can take seconds to end it
     ++kills;
     std::printf("killed the master after \"%s\" (%s)\n", point.after.c_str(), point.where.c_str());
     SCOPED_TRACE("killed at: " + point.where);
@@ -110,7 +110,7 @@ TEST(Resume, KillMinus9InTheMiddleOfStagedTestsThenTheSameCommandFinishesTheSame
     }
     std::this_thread::sleep_for(100ms);  // into the stage that follows
     master.Signal(SIGKILL);
-    master.Wait(10s);
+    master.Wait(60s);  // a loaded machine can take seconds to end it
     ++kills;
     const int64_t done = done_games();
     EXPECT_GE(done, done_before) << "killed after \"" << after << "\": finished games were lost";
