@@ -168,9 +168,10 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
           }
           GameOutcome outcome = model->Play(job->match);
           outcome.duration_s = game_ms / 1000.0;
-          playing.push(Game{
-              got + std::chrono::microseconds(static_cast<int64_t>(length(random) * 1000.0)), i,
-              job->match.test, wire::Result{job->job, job->attempt, job->lease, outcome, std::nullopt}});
+          playing.push(
+              Game{got + std::chrono::microseconds(static_cast<int64_t>(length(random) * 1000.0)),
+                   i, job->match.test,
+                   wire::Result{job->job, job->attempt, job->lease, outcome, std::nullopt}});
         } else if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
           if (!model) {
             const Config config = ParseConfig(welcome->runner.at("config"), fs::current_path());

@@ -102,7 +102,9 @@ void ReadRun(const std::string& db_path, DcaRun& run) {
         const GameOutcome outcome{sqlite3_column_int(s, 8), sqlite3_column_int(s, 9),
                                   sqlite3_column_double(s, 10)};
         run.job_bytes = wire::Encode(job).size();
-        run.result_bytes = wire::Encode(wire::Result{job.job, 1, std::string(32, '0'), outcome, std::nullopt}).size();
+        run.result_bytes =
+            wire::Encode(wire::Result{job.job, 1, std::string(32, '0'), outcome, std::nullopt})
+                .size();
       });
   sqlite3_close(db);
 }

@@ -661,9 +661,9 @@ std::string OneOf(const Section& section, std::string_view key, const std::strin
 }
 
 TransportConfig ParseTransport(const json& value) {
-  const Section transport(value, "transport",
-                          {"heartbeat_ms", "liveness", "max_attempts", "allow_failed_games",
-                           "quarantine_after"});
+  const Section transport(
+      value, "transport",
+      {"heartbeat_ms", "liveness", "max_attempts", "allow_failed_games", "quarantine_after"});
   TransportConfig out;
   out.heartbeat_ms = transport.IntOr("heartbeat_ms", 1000, 10);
   out.liveness = transport.IntOr("liveness", 5, 2);

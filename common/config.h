@@ -146,7 +146,7 @@ struct TransportConfig {
   int liveness = 5;                 // missed intervals before a peer counts as dead
   int max_attempts = 3;             // failed attempts before a job is marked failed
   bool allow_failed_games = false;  // evaluate a test without its failed jobs, or stop
-  int quarantine_after = 3;  // failures in a row that quarantine a worker (0: never)
+  int quarantine_after = 3;         // failures in a row that quarantine a worker (0: never)
 };
 
 // How the master writes its SQLite file (docs/schema.md). "normal" survives a crash of the

@@ -252,8 +252,9 @@ AuthorizedWorkers LoadAuthorizedWorkers(const fs::path& path) {
     if (!IsZ85Key(key) && !next.empty() && next.front() != '#') {
       // "NAME KEY": a key of one worker.
       if (!IsWorkerName(key)) {
-        throw std::runtime_error(where + ": expected a worker name (1 to 64 of A-Z a-z 0-9 . _ -) "
-                                         "before the key, got '" +
+        throw std::runtime_error(where +
+                                 ": expected a worker name (1 to 64 of A-Z a-z 0-9 . _ -) "
+                                 "before the key, got '" +
                                  std::string(key.substr(0, 60)) + "'");
       }
       name = key;
@@ -408,8 +409,8 @@ fs::path AddWorkerKey(const fs::path& dir, const std::string& name) {
   out << name << " " << worker.public_key << "\n";
   out.flush();
   if (!out) {
-    throw std::runtime_error((dir / kAuthorizedWorkers).string() + ": cannot append: " +
-                             ErrnoText());
+    throw std::runtime_error((dir / kAuthorizedWorkers).string() +
+                             ": cannot append: " + ErrnoText());
   }
   return worker_dir;
 }

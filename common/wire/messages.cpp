@@ -730,9 +730,9 @@ bool ReadDirect(DirectReader& in, Message& message) {
   }
   if (f.type == "result") {
     if (f.seen != (kType | kJob | kAttempt | kLease | kOutcome) || !IsLeaseToken(f.lease) ||
-        !InRange(f.job, 0, kMaxId) ||
-        !InRange(f.attempt, 1, kMaxInt) || !InRange(f.goals_for, 0, 1000) ||
-        !InRange(f.goals_against, 0, 1000) || !(f.duration_s >= 0.0)) {
+        !InRange(f.job, 0, kMaxId) || !InRange(f.attempt, 1, kMaxInt) ||
+        !InRange(f.goals_for, 0, 1000) || !InRange(f.goals_against, 0, 1000) ||
+        !(f.duration_s >= 0.0)) {
       return false;
     }
     message = Result{

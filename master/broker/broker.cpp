@@ -110,7 +110,7 @@ struct Broker::Session {
   int slots = 0;     // 0 until ready
   int prefetch = 0;  // jobs it wants queued behind its slots (ready.prefetch)
   bool leaving = false;
-  bool quarantined = false;  // its worker is: it gets no leases
+  bool quarantined = false;    // its worker is: it gets no leases
   bool reads_batches = false;  // hello.batches
   bool wanting = false;        // in the broker's line of connections with credit (wanting_)
   std::set<int64_t> leased;
@@ -299,8 +299,7 @@ void Broker::Handle(const std::string& peer, std::string_view frame, const std::
   }
 }
 
-void Broker::Handle(const std::string& peer, const wire::Message& message,
-                    const std::string& key) {
+void Broker::Handle(const std::string& peer, const wire::Message& message, const std::string& key) {
   if (const auto* hello = std::get_if<wire::Hello>(&message)) {
     OnHello(peer, *hello, key);
     return;
@@ -836,8 +835,8 @@ void Broker::ReloadKeysIfDue() {
     return;
   }
   const Clock::time_point now = Clock::now();
-  const bool asked = options_.reload_requests != nullptr &&
-                     options_.reload_requests->load() != reloads_seen_;
+  const bool asked =
+      options_.reload_requests != nullptr && options_.reload_requests->load() != reloads_seen_;
   if (!asked && now < next_key_check_) {
     return;
   }
@@ -878,16 +877,18 @@ void Broker::ReloadKeysIfDue() {
 
 void Broker::Revoke(Session& session) {
   ++stats_.revoked;
-  spdlog::warn("worker {}: its key was removed from authorized_workers; its {} games go back to "
-               "the queue and it is refused",
-               session.Describe(), session.leased.size());
+  spdlog::warn(
+      "worker {}: its key was removed from authorized_workers; its {} games go back to "
+      "the queue and it is refused",
+      session.Describe(), session.leased.size());
   for (int64_t id : std::set<int64_t>(session.leased)) {
     auto job = jobs_.find(id);
     if (job != jobs_.end() && job->second.leased_peer == session.peer &&
         job->second.record.state == "queued") {
-      Requeue(job->second, &session, "revoked: the key of worker " + session.identity +
-                                         " was removed from authorized_workers",
-              false);
+      Requeue(
+          job->second, &session,
+          "revoked: the key of worker " + session.identity + " was removed from authorized_workers",
+          false);
     }
   }
   for (auto carried = carried_.begin(); carried != carried_.end();) {
@@ -974,7 +975,8 @@ void Broker::AdoptOrCancelCarried() {
       continue;
     }
     speculative_records_.push_back(std::move(carried->second.record));
-    jobs_.emplace(carried->first, OpenJob{speculative_records_.back(), carried->second.peer, true, {}, {}});
+    jobs_.emplace(carried->first,
+                  OpenJob{speculative_records_.back(), carried->second.peer, true, {}, {}});
     carried_.erase(carried);
   }
   speculative_queue_ = std::move(still_queued);

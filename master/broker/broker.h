@@ -247,7 +247,7 @@ class Broker {
     int busy = 0;
   };
   std::optional<SlotSample> last_account_;
-  Clock::time_point last_trim_;  // of freed heap pages (ReleaseFreedMemory)
+  Clock::time_point last_trim_;                        // of freed heap pages (ReleaseFreedMemory)
   std::unordered_map<std::string, WorkerBook> books_;  // by worker identity
   struct RecentResult {
     std::string identity;

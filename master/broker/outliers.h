@@ -24,7 +24,9 @@ struct WorkerOutlier {
   int64_t games = 0;           // its games of tests and opponents other workers played too
   double mean_residual = 0.0;  // mean of (its goal difference - the others' mean there)
   std::optional<double> z;     // mean_residual / its standard error; none below 2 games
-  bool flagged() const { return games >= kOutlierMinGames && z && (*z > kOutlierZ || *z < -kOutlierZ); }
+  bool flagged() const {
+    return games >= kOutlierMinGames && z && (*z > kOutlierZ || *z < -kOutlierZ);
+  }
 };
 
 // One entry per worker of `sums` (RunStore::SumGamesByWorker), by name: each game of the

@@ -96,8 +96,9 @@ int Keygen(const std::string& dir, const std::string& worker) {
   if (!worker.empty()) {
     const std::filesystem::path worker_dir = transport::AddWorkerKey(dir, worker);
     std::cout << "wrote a key pair for worker " << worker << " to " << worker_dir.string()
-              << " and listed it in " << (std::filesystem::path(dir) / "authorized_workers").string()
-              << ": copy " << worker_dir.string() << " to that worker, which takes --keys "
+              << " and listed it in "
+              << (std::filesystem::path(dir) / "authorized_workers").string() << ": copy "
+              << worker_dir.string() << " to that worker, which takes --keys "
               << worker_dir.string() << "; a running master admits it within seconds (or at "
               << "once on SIGHUP). Remove its line to revoke it\n";
     return 0;
@@ -122,8 +123,8 @@ int Release(const std::string& db_file, const std::string& worker) {
     std::cout << "worker " << worker << " is not in quarantine; nothing to do\n";
     return 0;
   }
-  std::cout << "released worker " << worker << " from quarantine (it was: "
-            << it->quarantine_reason << "); a running master gives it games again within "
+  std::cout << "released worker " << worker << " from quarantine (it was: " << it->quarantine_reason
+            << "); a running master gives it games again within "
             << "seconds, a later one from its start\n";
   return 0;
 }
@@ -266,10 +267,9 @@ int MasterMain(int argc, char** argv) {
 
   AddQueryCommands(app, action);
   AddReportCommand(app, action);
-  AddBatchCommands(
-      app, action,
-      {&g_stop_requested, &g_reload_requests, InstallStopHandlers, CommandLine(argc, argv),
-       &std::cout, &std::cerr});
+  AddBatchCommands(app, action,
+                   {&g_stop_requested, &g_reload_requests, InstallStopHandlers,
+                    CommandLine(argc, argv), &std::cout, &std::cerr});
 
   try {
     app.parse(argc, argv);

@@ -58,8 +58,7 @@ Evaluation DistributedEvaluator::Evaluate(const EvaluationRequest& request) {
         "s | best {}",
         request.test, done, total, stats.workers, stats.busy, stats.slots,
         // Real games come a few a second at most: whole numbers would say 0.
-        fmt::format(fmt::runtime(rate >= 100 ? "{:.0f}" : "{:.2f}"), rate), eta,
-        best_so_far_());
+        fmt::format(fmt::runtime(rate >= 100 ? "{:.0f}" : "{:.2f}"), rate), eta, best_so_far_());
   };
   // A phase-2 test holds tens of thousands of jobs: hand them over and pool them in place
   // rather than copy them (and their design points) again.

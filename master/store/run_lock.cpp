@@ -29,8 +29,8 @@ std::string HostName() {
 // The holder's lines, written over whatever an earlier holder left. Best effort: the lock is
 // what counts, and a full disk must not keep a master from resuming.
 void WriteHolder(int fd) {
-  const std::string text = "host " + HostName() + "\npid " + std::to_string(getpid()) +
-                           "\nsince " + FormatTimestamp(std::chrono::system_clock::now()) + "\n";
+  const std::string text = "host " + HostName() + "\npid " + std::to_string(getpid()) + "\nsince " +
+                           FormatTimestamp(std::chrono::system_clock::now()) + "\n";
   if (ftruncate(fd, 0) == 0) {
     (void)!pwrite(fd, text.data(), text.size(), 0);
   }
@@ -81,8 +81,7 @@ RunLock RunLock::Acquire(const std::filesystem::path& database, std::chrono::mil
       ::close(fd);
       if (LockingUnsupported(error)) {
         throw RunLockError(
-            file.string() + ": this file system cannot lock files (flock: " +
-            std::strerror(error) +
+            file.string() + ": this file system cannot lock files (flock: " + std::strerror(error) +
             "), so nothing would keep a second master from writing the same run; put the run "
             "database on a local file system or one with working locks (NFS with lockd, Lustre "
             "mounted with -o flock)");

@@ -662,10 +662,9 @@ JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
 // result, detail, lease, counts. A file before version 3 has no tokens, and its counts follow
 // the rule it was written by.
 std::string AttemptColumns(int schema_version) {
-  return schema_version >= 3
-             ? "a.job, a.attempt, a.worker, a.result, a.detail, a.lease, a.counts"
-             : "a.job, a.attempt, a.worker, a.result, a.detail, NULL, "
-               "(a.result NOT IN ('ok', 'abandoned', 'cancelled'))";
+  return schema_version >= 3 ? "a.job, a.attempt, a.worker, a.result, a.detail, a.lease, a.counts"
+                             : "a.job, a.attempt, a.worker, a.result, a.detail, NULL, "
+                               "(a.result NOT IN ('ok', 'abandoned', 'cancelled'))";
 }
 
 // Adds one attempt row (AttemptColumns) to its job: the attempt count, the failures that count
@@ -687,8 +686,7 @@ void AddAttempt(const Statement& row, JobRecord& job) {
   const bool counts = !row.IsNull(6) && row.Int(6) != 0;
   job.failures += counts;
   if (!job.last_failure || job.last_failure->attempt < attempt) {
-    job.last_failure =
-        AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4), "", counts};
+    job.last_failure = AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4), "", counts};
   }
 }
 
@@ -1254,9 +1252,9 @@ void RunStore::ForEachJob(const JobFilter& filter,
   // SQLite sorts nothing, and one snapshot keeps the two in step while the master writes.
   const std::string where = JobFilterSql(filter);
   const std::string jobs_sql = kSelectJobs + where + " ORDER BY j.test, j.opponent, j.game";
-  const std::string attempts_sql =
-      "SELECT " + AttemptColumns(schema_version_) + " FROM jobs j JOIN attempts a ON a.job = j.job" +
-      where + " ORDER BY j.test, j.opponent, j.game, a.attempt";
+  const std::string attempts_sql = "SELECT " + AttemptColumns(schema_version_) +
+                                   " FROM jobs j JOIN attempts a ON a.job = j.job" + where +
+                                   " ORDER BY j.test, j.opponent, j.game, a.attempt";
   ReadTransaction snapshot(*db_);
   Statement jobs(*db_, jobs_sql.c_str());
   Statement attempts(*db_, attempts_sql.c_str());
@@ -1512,8 +1510,8 @@ std::vector<WorkerGameSums> RunStore::SumGamesByWorker() const {
                    "WHERE state = 'done' AND test >= 0 GROUP BY test, opponent, worker");
   std::vector<WorkerGameSums> sums;
   while (select.Step()) {
-    sums.push_back({select.Int(0), static_cast<int>(select.Int(1)), select.Text(2),
-                    select.Int(3), select.Real(4), select.Real(5)});
+    sums.push_back({select.Int(0), static_cast<int>(select.Int(1)), select.Text(2), select.Int(3),
+                    select.Real(4), select.Real(5)});
   }
   return sums;
 }

@@ -60,9 +60,9 @@ struct JobRecord {
   int failures = 0;
   std::map<int, std::string> leased_to;     // attempt -> worker identity
   std::map<int, std::string> lease_tokens;  // attempt -> its lease token (none before schema 3)
-  std::optional<GameOutcome> outcome;    // when done
-  std::string worker;                    // whose result counts, when done
-  std::string finished_at;               // when done: when its result was stored
+  std::optional<GameOutcome> outcome;       // when done
+  std::string worker;                       // whose result counts, when done
+  std::string finished_at;                  // when done: when its result was stored
   // The latest attempt that ended without a result (lost, abandoned or a failure kind).
   std::optional<AttemptRecord> last_failure;
 };

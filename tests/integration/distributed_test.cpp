@@ -15,8 +15,8 @@
 #include "common/config.h"
 #include "common/surrogate.h"
 #include "common/transport/curve.h"
-#include "master/store/run_store.h"
 #include "common/wire/messages.h"
+#include "master/store/run_store.h"
 #include "tests/integration/run_checks.h"
 #include "tests/support/process.h"
 

@@ -26,8 +26,8 @@ using testing::TempDir;
 using testing::WaitFor;
 
 std::vector<std::string> RunArgs(const std::string& config, const std::string& db) {
-  return {integration::kMaster, "run",          "--config",        config, "--db", db,
-          "--local-workers",    "1",            "--worker-slots", "8"};
+  return {integration::kMaster, "run", "--config",       config, "--db", db,
+          "--local-workers",    "1",   "--worker-slots", "8"};
 }
 
 // The one that lost: exit 1 at once, naming the holder and what to do.
@@ -45,7 +45,8 @@ int64_t Count(const std::string& db_path, const std::string& sql) {
   EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
   sqlite3_stmt* statement = nullptr;
   EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
-  const int64_t count = sqlite3_step(statement) == SQLITE_ROW ? sqlite3_column_int64(statement, 0) : -1;
+  const int64_t count =
+      sqlite3_step(statement) == SQLITE_ROW ? sqlite3_column_int64(statement, 0) : -1;
   sqlite3_finalize(statement);
   sqlite3_close(db);
   return count;
@@ -88,8 +89,8 @@ TEST(OneMaster, ASecondMasterOnALiveRunIsRefusedAndWaitsWhenAskedTo) {
   const std::string reference = integration::ReferenceCsv(dir, config);
   const std::string db = dir.File("run.db");
   ChildProcess first(RunArgs(config, db), dir.File("first.log"));
-  ASSERT_TRUE(WaitFor([&] { return first.Log().find("test   3 phase 1") != std::string::npos; },
-                      60s))
+  ASSERT_TRUE(
+      WaitFor([&] { return first.Log().find("test   3 phase 1") != std::string::npos; }, 60s))
       << first.Log();
   {
     ChildProcess second(RunArgs(config, db), dir.File("second.log"));
@@ -107,8 +108,8 @@ TEST(OneMaster, ASecondMasterOnALiveRunIsRefusedAndWaitsWhenAskedTo) {
   std::vector<std::string> waiting = RunArgs(config, db);
   waiting.insert(waiting.end(), {"--lock-wait-s", "120"});
   ChildProcess patient(waiting, dir.File("patient.log"));
-  ASSERT_TRUE(WaitFor([&] { return patient.Log().find("waiting up to 120 s") != std::string::npos; },
-                      20s))
+  ASSERT_TRUE(
+      WaitFor([&] { return patient.Log().find("waiting up to 120 s") != std::string::npos; }, 20s))
       << patient.Log();
   EXPECT_EQ(first.Wait(120s), 0) << first.Log();
   EXPECT_EQ(patient.Wait(60s), 0) << patient.Log();
@@ -124,8 +125,8 @@ TEST(OneMaster, AMasterKilledWithKillMinus9LetsTheLockGoAndItsLeasesAreEndedFirs
   const std::string db = dir.File("run.db");
   {
     ChildProcess first(RunArgs(config, db), dir.File("first.log"));
-    ASSERT_TRUE(WaitFor([&] { return first.Log().find("test   2 phase 1") != std::string::npos; },
-                        60s))
+    ASSERT_TRUE(
+        WaitFor([&] { return first.Log().find("test   2 phase 1") != std::string::npos; }, 60s))
         << first.Log();
     first.Signal(SIGKILL);
     first.Wait(60s);
@@ -134,11 +135,13 @@ TEST(OneMaster, AMasterKilledWithKillMinus9LetsTheLockGoAndItsLeasesAreEndedFirs
   EXPECT_GT(left_open, 0) << "the kill should land while games are out";
   ChildProcess next(RunArgs(config, db), dir.File("next.log"));
   EXPECT_EQ(next.Wait(120s), 0) << next.Log();
-  EXPECT_NE(next.Log().find("ended " + std::to_string(left_open) + " leases the last master left open"),
-            std::string::npos)
+  EXPECT_NE(
+      next.Log().find("ended " + std::to_string(left_open) + " leases the last master left open"),
+      std::string::npos)
       << next.Log();
-  EXPECT_EQ(Count(db, "SELECT COUNT(*) FROM attempts WHERE detail = 'the master stopped' AND "
-                      "result = 'lost' AND counts = 0"),
+  EXPECT_EQ(Count(db,
+                  "SELECT COUNT(*) FROM attempts WHERE detail = 'the master stopped' AND "
+                  "result = 'lost' AND counts = 0"),
             left_open);
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectNoGameLeftRunning(db);
@@ -150,9 +153,9 @@ TEST(OneMaster, WithoutWorkingLocksTheMasterRefusesToStart) {
   TempDir dir;
   const std::string config = integration::WriteSmallConfig(dir, 0.0);
   const std::string db = dir.File("run.db");
-  const CommandResult r = RunCommand("LD_PRELOAD=" + std::string(DCA_NO_FLOCK_LIBRARY) + " " +
-                                     integration::kMaster + " run --in-process --config " + config +
-                                     " --db " + db);
+  const CommandResult r =
+      RunCommand("LD_PRELOAD=" + std::string(DCA_NO_FLOCK_LIBRARY) + " " + integration::kMaster +
+                 " run --in-process --config " + config + " --db " + db);
   EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
   EXPECT_NE(r.err.find("this file system cannot lock files"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(db)) << "it wrote the database";

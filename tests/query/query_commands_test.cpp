@@ -594,21 +594,29 @@ TEST_F(QueryCommandsTest, ExportWritesEveryTableExactly) {
       "7,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-7,0\n"
       "8,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-8,0\n"
       "9,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-9,0\n"
-      "10,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent,lease-10,1\n"
+      "10,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went "
+      "silent,lease-10,1\n"
       "10,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-10,0\n"
-      "11,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent,lease-11,1\n"
+      "11,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went "
+      "silent,lease-11,1\n"
       "11,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-11,0\n"
-      "12,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent,lease-12,1\n"
+      "12,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went "
+      "silent,lease-12,1\n"
       "12,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-12,0\n"
       "13,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,ok,,lease-13,0\n"
       "14,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:29:30.000Z,ok,,lease-14,0\n"
-      "15,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:24:00.000Z,abandoned,abandoned: worker stopping,lease-15,0\n"
+      "15,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:24:00.000Z,abandoned,abandoned: "
+      "worker stopping,lease-15,0\n"
       "15,2,w1,2019-07-02T08:29:50.000Z,,,,lease-15,\n"
       "16,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:26:00.000Z,ok,,lease-16,0\n"
-      "17,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,runner_error,runner_error: rcssserver exited with code 1,lease-17,1\n"
-      "17,2,w2,2019-07-02T08:21:00.000Z,2019-07-02T08:22:00.000Z,timeout,\"timeout: no \"\"Waiting after end of match\"\" within 900 s, killed\",lease-17,1\n"
-      "17,3,w2,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z,runner_error,runner_error: rcssserver exited with code 1,lease-17,1\n"
-      "18,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:23:00.000Z,runner_error,player 7 died,lease-18,1\n"
+      "17,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,runner_error,runner_error: "
+      "rcssserver exited with code 1,lease-17,1\n"
+      "17,2,w2,2019-07-02T08:21:00.000Z,2019-07-02T08:22:00.000Z,timeout,\"timeout: no \"\"Waiting "
+      "after end of match\"\" within 900 s, killed\",lease-17,1\n"
+      "17,3,w2,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z,runner_error,runner_error: "
+      "rcssserver exited with code 1,lease-17,1\n"
+      "18,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:23:00.000Z,runner_error,player 7 "
+      "died,lease-18,1\n"
       "18,2,\"w3, rack 2\",2019-07-02T08:28:00.000Z,,,,lease-18,\n");
   EXPECT_EQ(
       ReadBytes(out / "events.csv"),
@@ -659,10 +667,9 @@ TEST_F(QueryCommandsTest, ExportRefusesToOverwriteUnlessForced) {
 
   const Result forced = Query({"export", "--db", Running(), "--out", out, "--force"});
   EXPECT_EQ(forced.code, 0) << forced.err;
-  EXPECT_EQ(Listing(out), (std::vector<std::string>{"attempts.csv", "config.json",
-                                                    "constraints.csv", "events.csv", "jobs.csv",
-                                                    "meta.csv", "notes.txt", "tests.csv",
-                                                    "workers.csv"}));
+  EXPECT_EQ(Listing(out), (std::vector<std::string>{
+                              "attempts.csv", "config.json", "constraints.csv", "events.csv",
+                              "jobs.csv", "meta.csv", "notes.txt", "tests.csv", "workers.csv"}));
   EXPECT_EQ(ReadBytes(out / "jobs.csv").substr(0, 4), "job,");
   EXPECT_EQ(ReadBytes(out / "notes.txt"), "also mine\n");
 }

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/rcss/rcss_test_support.h"
+#include "worker/runners/game_dir.h"
 #include "worker/runners/game_logs.h"
 #include "worker/runners/game_namespace.h"
 #include "worker/runners/log_name.h"
@@ -298,6 +299,48 @@ TEST(GameNamespaceTest, ANamespaceDiesWithAWorkerKilledWithSigkill) {
   const bool gone =
       testing::WaitFor([&] { return ProcessesTagged(tag).empty(); }, std::chrono::seconds(5));
   EXPECT_TRUE(gone) << ProcessesTagged(tag).front();
+}
+
+// A worker killed with SIGKILL leaves its games' directories; the next sweep (a worker starting)
+// removes those and leaves the directories of games still being played.
+TEST(GameDirectoryTest, ASweepRemovesTheDirectoriesOfKilledWorkersOnly) {
+  testing::TempDir work;
+  const std::filesystem::path dir(work.path());
+  int ready[2];
+  ASSERT_EQ(pipe(ready), 0);
+  const pid_t killed = fork();
+  ASSERT_GE(killed, 0);
+  if (killed == 0) {
+    // The "worker" of two games, killed while they run.
+    GameDirectory a(dir, "killed-1"), b(dir, "killed-2");
+    std::ofstream(a.path() / "logs" / "incomplete.rcg") << "ULG6\n";
+    (void)!write(ready[1], "x", 1);
+    pause();
+    _exit(0);
+  }
+  char byte = 0;
+  ASSERT_EQ(read(ready[0], &byte, 1), 1);
+  kill(killed, SIGKILL);
+  int status = 0;
+  ASSERT_EQ(waitpid(killed, &status, 0), killed);
+  close(ready[0]);
+  close(ready[1]);
+  EXPECT_TRUE(std::filesystem::exists(dir / "dca-rcss-killed-1" / "logs" / "incomplete.rcg"))
+      << "no destructor ran";
+  const std::filesystem::path other = dir / "not-a-game";
+  std::filesystem::create_directories(other);
+  {
+    GameDirectory live(dir, "live");  // another worker's game, in progress
+    EXPECT_TRUE(std::filesystem::exists(live.path() / "conf"));
+    EXPECT_EQ(SweepAbandonedGameDirectories(dir), 2);
+    EXPECT_FALSE(std::filesystem::exists(dir / "dca-rcss-killed-1"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "dca-rcss-killed-2"));
+    EXPECT_TRUE(std::filesystem::exists(live.path())) << "a live game's directory stays";
+    EXPECT_TRUE(std::filesystem::exists(other)) << "what is not dca's stays";
+    EXPECT_EQ(SweepAbandonedGameDirectories(dir), 0);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "dca-rcss-live")) << "a game removes its own";
+  EXPECT_EQ(SweepAbandonedGameDirectories(dir / "missing"), 0) << "never throws";
 }
 
 TEST(GameLogsTest, KeepsFilesCompressedInAFreshDirectoryEachTime) {

@@ -203,22 +203,22 @@ TEST(RcssWorkersTest, ABadNodeIsQuarantinedAndTheRunEndsWithTheTableOfTheGoodOne
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
 
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
-  testing::ChildProcess master({DCA_MASTER_BINARY, "evaluate", "--config", dir.File("config.json"),
-                                "--db", dir.File("run.db"), "--bind", endpoint, "--local-workers",
-                                "0", "--format", "json"},
-                               dir.File("master.log"));
+  testing::ChildProcess master(
+      {DCA_MASTER_BINARY, "evaluate", "--config", dir.File("config.json"), "--db",
+       dir.File("run.db"), "--bind", endpoint, "--local-workers", "0", "--format", "json"},
+      dir.File("master.log"));
   std::vector<std::unique_ptr<testing::ChildProcess>> workers;
   for (const std::string name : {"bad", "good1", "good2"}) {
     std::vector<std::string> args = {DCA_WORKER_BINARY, "--connect", endpoint, "--slots", "2",
-                                     "--name", name};
+                                     "--name",          name};
     if (name == "bad") {
       args.insert(args.begin(), {"/usr/bin/env", "FAKE_RCSS_FAULT=exit_early"});
     }
     workers.push_back(std::make_unique<testing::ChildProcess>(args, dir.File(name + ".log")));
   }
   EXPECT_EQ(master.Wait(std::chrono::seconds(180)), 0) << master.Log();
-  const testing::CommandResult table = testing::RunCommand(
-      master_binary + " table --db " + dir.File("run.db") + " --format json");
+  const testing::CommandResult table =
+      testing::RunCommand(master_binary + " table --db " + dir.File("run.db") + " --format json");
   EXPECT_EQ(table.out, reference.out) << "the table of a run without the bad worker";
   const testing::CommandResult status =
       testing::RunCommand(master_binary + " status --db " + dir.File("run.db") + " --format json");
@@ -235,6 +235,23 @@ TEST(RcssWorkersTest, ABadNodeIsQuarantinedAndTheRunEndsWithTheTableOfTheGoodOne
     EXPECT_EQ(worker->Wait(std::chrono::seconds(20)), 0) << worker->Log();
   }
   EXPECT_TRUE(testing::ProcessesTagged(tag).empty());
+  // The user fixes the node and releases it; a second release has nothing to do.
+  const testing::CommandResult release =
+      testing::RunCommand(master_binary + " release --db " + dir.File("run.db") + " --worker bad");
+  EXPECT_EQ(release.exit_code, 0) << release.err;
+  EXPECT_NE(release.out.find("released worker bad from quarantine"), std::string::npos)
+      << release.out;
+  EXPECT_EQ(testing::RunCommand(master_binary + " status --db " + dir.File("run.db"))
+                .out.find("quarantined  bad"),
+            std::string::npos);
+  EXPECT_NE(
+      testing::RunCommand(master_binary + " release --db " + dir.File("run.db") + " --worker bad")
+          .out.find("is not in quarantine"),
+      std::string::npos);
+  const testing::CommandResult unknown = testing::RunCommand(
+      master_binary + " release --db " + dir.File("run.db") + " --worker nobody");
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_NE(unknown.err.find("--worker nobody: no such worker"), std::string::npos) << unknown.err;
 }
 
 }  // namespace

@@ -7,7 +7,8 @@ add_test(NAME Slurm.ClusterRun
   COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/slurm_cluster_test.sh
           $<TARGET_FILE:dca-master> $<TARGET_FILE:dca-worker> ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR})
-# About 100 s on 2 cores: two interrupted and resumed runs of ~30 s, one requeue delay of ~11 s.
+# About 100 s on 2 cores: two interrupted and resumed runs of ~30 s, one requeue delay of ~11 s;
+# and two chains of the drain check.
 # The timeout leaves room for waiting on another run of the test (it takes a machine-wide lock).
 set_tests_properties(Slurm.ClusterRun PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS slurm)
 

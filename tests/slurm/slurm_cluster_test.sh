@@ -250,4 +250,50 @@ if grep -q "submitted successor" "$work/slurm-$job4.out"; then fail "job $job4 s
 [ -z "$(squeue -h -n "$name" -o %i)" ] || fail "a job is queued after the workers failed"
 say "failing workers: job $job4 stopped the master and failed without a successor"
 
+# --- 5. drain: games that last a second each, the time-limit signal while 32 are in progress.
+# Without a drain (DCA_DRAIN_S=0) the stop abandons them; with the default drain the master
+# leases nothing more, lets them end and stores them. Both chains end with the in-process table.
+config5=$work/drain.json
+cat >"$config5" <<'JSON'
+{
+  "run": {"name": "slurm-drain", "seed": 2019},
+  "design": {"initial": [11, 2, 3, 10, 9, 6, 4, 5, 7, 8]},
+  "opponents": [{"name": "A", "weight": 1.0, "surrogate": {"goals_for": [0.0, 0.4], "goals_against": [4.3, 0.0]}}],
+  "evaluation": {"kind": "surrogate"},
+  "surrogate": {"game_seconds": 1.0},
+  "search": {"phase1": {"initial_games": 64, "games": 64, "threshold_se": 1.0}, "phase2": {"enabled": false}}
+}
+JSON
+"$master" run --config "$config5" --db "$work/drain-reference.db" --in-process >/dev/null 2>&1 ||
+  fail "the --in-process reference run of the drain config failed"
+"$master" tests --db "$work/drain-reference.db" --format csv >"$work/drain-reference.csv"
+# Leases a stop threw away: abandoned by the workers, or ended as lost when the master stopped.
+thrown_away() {
+  "$master" status --db "$1" --format json | tr -d ' \n' |
+    sed -nE 's/.*"failures":\{([^}]*)\}.*/\1/p' | tr ',' '\n' |
+    sed -nE 's/"(abandoned|lost)":([0-9]+)/\2/p' | awk '{ n += $1 } END { print n + 0 }'
+}
+declare -A thrown
+for drain in 0 default; do
+  db5=$work/drain-$drain.db
+  if [ "$drain" = 0 ]; then extra=(DCA_DRAIN_S=0); else extra=(); fi
+  job5=$(submit DCA_CONFIG="$config5" DCA_DB="$db5" DCA_ON_TIME_LIMIT=resubmit "${extra[@]}")
+  wait_tests "$db5" 3 "$job5"
+  scancel --signal=USR1 --batch "$job5"
+  wait_gone "$job5" 120
+  expect_completed "$job5"
+  successor=$(sed -n 's/.*submitted successor job \([0-9]*\).*/\1/p' "$work/slurm-$job5.out" | head -n 1)
+  [ -n "$successor" ] || fail "job $job5 (drain $drain) submitted no successor"
+  wait_gone "$successor" 240
+  expect_completed "$successor"
+  "$master" tests --db "$db5" --format csv >"$work/drain-$drain.csv"
+  diff -u "$work/drain-reference.csv" "$work/drain-$drain.csv" >"$work/drain-$drain.diff" ||
+    fail "drain $drain: the per-test table differs from the uninterrupted run: $(head -c 2000 "$work/drain-$drain.diff")"
+  thrown[$drain]=$(thrown_away "$db5")
+  say "drain $drain: job $job5 stopped, $successor finished; ${thrown[$drain]} games thrown away"
+done
+expect_in_output "$job5" "--drain-s 150"
+[ "${thrown[default]}" -lt "${thrown[0]}" ] ||
+  fail "the drain threw away ${thrown[default]} games, not fewer than the ${thrown[0]} without it"
+
 say "passed"

@@ -135,9 +135,8 @@ class ScriptedWorker {
         std::vector<wire::Message> results;
         for (auto it = held.begin(); it != held.end();) {
           if (released_.contains(it->second.match.game_index)) {
-            results.push_back(
-                wire::Result{it->first, it->second.attempt, it->second.lease,
-                             GameOutcome{1, 0, 0.0}, std::nullopt});
+            results.push_back(wire::Result{it->first, it->second.attempt, it->second.lease,
+                                           GameOutcome{1, 0, 0.0}, std::nullopt});
             it = held.erase(it);
           } else {
             ++it;
@@ -514,9 +513,9 @@ TEST(BrokerQuarantine, AWorkerWhoseGamesAllFailIsQuarantinedAndCostsNoJobMoreTha
   }
   const std::atomic<bool> stop{false};
   const std::vector<JobRecord> done = broker.Play(store.EnsureJobs(Games(40)), {}, stop, nullptr);
-  EXPECT_TRUE(
-      std::all_of(done.begin(), done.end(), [](const JobRecord& j) { return j.state == "done"; }))
-      << "no job failed";
+  EXPECT_TRUE(std::all_of(done.begin(), done.end(), [](const JobRecord& j) {
+    return j.state == "done";
+  })) << "no job failed";
   EXPECT_EQ(broker.stats().quarantined, 1);
   const std::vector<WorkerRecord> workers = store.LoadWorkers();
   ASSERT_EQ(workers.size(), 3u);

@@ -101,16 +101,20 @@ TEST(Wire, RejectsMalformedMessagesWithTheField) {
   ExpectError(R"({"type": "ready", "slots": 1, "prefetch": -1})", "ready.prefetch: out of range");
   ExpectError(R"({"type": "ready", "slots": 1, "prefetch": "2"})",
               "ready.prefetch: expected an integer");
-  ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "lease": "ab", "lease": "ab"})", "exactly one of");
-  ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "lease": "ab", "outcome": {"goals_for": -1,
+  ExpectError(R"({"type": "result", "job": 1, "attempt": 1, "lease": "ab", "lease": "ab"})",
+              "exactly one of");
+  ExpectError(
+      R"({"type": "result", "job": 1, "attempt": 1, "lease": "ab", "outcome": {"goals_for": -1,
               "goals_against": 0, "duration_s": 1}})",
-              "result.outcome.goals_for");
-  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "lease": "ab", "test": 0, "opponent": 0, "game": 0,
+      "result.outcome.goals_for");
+  ExpectError(
+      R"({"type": "job", "job": 1, "attempt": 1, "lease": "ab", "test": 0, "opponent": 0, "game": 0,
               "seed": -5, "side": "left", "design": [2]})",
-              "job.seed");
-  ExpectError(R"({"type": "job", "job": 1, "attempt": 1, "lease": "ab", "test": 0, "opponent": 0, "game": 0,
+      "job.seed");
+  ExpectError(
+      R"({"type": "job", "job": 1, "attempt": 1, "lease": "ab", "test": 0, "opponent": 0, "game": 0,
               "seed": 5, "side": "up", "design": [2]})",
-              "job.side");
+      "job.side");
   ExpectError(R"({"type": "ack", "jobs": [1, "x"]})", "ack.jobs");
   ExpectError(R"({"type": "result", "job": 18446744073709551615, "attempt": 1, "lease": "ab",
               "failure": {"kind": "x", "detail": ""}})",
@@ -211,10 +215,11 @@ std::vector<std::string> CanonicalFrames() {
   const std::vector<double> durations = SomeDoubles();
   for (size_t i = 0; i < durations.size(); i += 7) {
     const int64_t id = static_cast<int64_t>(random() >> (i % 64));
-    frames.push_back(Encode(Result{id, static_cast<int>(random() % INT_MAX) + 1,
-                                   std::to_string(random()), GameOutcome{static_cast<int>(random() % 1001),
-                                               static_cast<int>(random() % 1001), durations[i]},
-                                   std::nullopt}));
+    frames.push_back(
+        Encode(Result{id, static_cast<int>(random() % INT_MAX) + 1, std::to_string(random()),
+                      GameOutcome{static_cast<int>(random() % 1001),
+                                  static_cast<int>(random() % 1001), durations[i]},
+                      std::nullopt}));
   }
   MatchJob match;
   for (int i = 0; i < 200; ++i) {
@@ -311,9 +316,11 @@ TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnUnusualFrames) {
       R"({"type":"result","job":42,"attempt":2,"lease":"ab12",,"outcome":{"goals_for":1,"goals_against":4,"duration_s":1}})",
       R"({"type":"result" "job":42})",
       R"({"type":"result","job":42,"attempt":2,"lease":"ab12","outcome":{"goals_for":1,"goals_against":4,"duration_s":1}}})",
-      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"lease\":\"ab12\",\"outcome\":{\"goals_for\":1,\"goals_"
+      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"lease\":\"ab12\",\"outcome\":{\"goals_for\":"
+      "1,\"goals_"
       "against\":4,\"duration_s\":1},\"x\":\"\x01\"}",
-      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"lease\":\"ab12\",\"outcome\":{\"goals_for\":1,\"goals_"
+      "{\"type\":\"result\",\"job\":42,\"attempt\":2,\"lease\":\"ab12\",\"outcome\":{\"goals_for\":"
+      "1,\"goals_"
       "against\":4,\"duration_s\":1},\"x\":\"\xff\"}",
       R"({})",
       R"([])",
@@ -391,8 +398,8 @@ TEST(Wire, TheDirectDecodersAgreeWithTheJsonTreeOnMutatedFrames) {
   match.design = DesignPoint({2, 3, 5, 4, 8, 10, 11, 9, 6, 7});
   const std::vector<std::string> frames = {
       Encode(Result{657000, 1, "3f2a9c", GameOutcome{3, 1, 0.0}, std::nullopt}),
-      Encode(Result{12, 2, "3f2a9c", GameOutcome{0, 10, 61.25}, std::nullopt}), Encode(Job{657000, 1, "3f2a9c", match}),
-      Encode(Ack{{657000, 657001, 9}})};
+      Encode(Result{12, 2, "3f2a9c", GameOutcome{0, 10, 61.25}, std::nullopt}),
+      Encode(Job{657000, 1, "3f2a9c", match}), Encode(Ack{{657000, 657001, 9}})};
   const std::string bytes = std::string("09-+.eE\"\\,:}]{[ \tx") + '\0';
   int mutations = 0;
   for (const std::string& frame : frames) {
@@ -417,19 +424,24 @@ TEST(Wire, JobsAndResultsCarryTheirLeaseTokenAndNeedOne) {
   EXPECT_EQ(Encode(escaped), EncodeAsJson(escaped));
   EXPECT_EQ(std::get<Result>(Decode(Encode(escaped))).lease, escaped.lease);
 
-  ExpectError(R"({"type":"result","job":1,"attempt":1,"outcome":{"goals_for":1,"goals_against":0,"duration_s":1}})",
-              "result.lease: missing");
-  ExpectError(R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2]})",
-              "job.lease: missing");
-  ExpectError(R"({"type":"result","job":1,"attempt":1,"lease":"","failure":{"kind":"x","detail":""}})",
-              "result.lease: expected a token of 1 to 64 characters");
+  ExpectError(
+      R"({"type":"result","job":1,"attempt":1,"outcome":{"goals_for":1,"goals_against":0,"duration_s":1}})",
+      "result.lease: missing");
+  ExpectError(
+      R"({"type":"job","job":1,"attempt":1,"test":0,"opponent":0,"game":0,"seed":5,"side":"left","design":[2]})",
+      "job.lease: missing");
+  ExpectError(
+      R"({"type":"result","job":1,"attempt":1,"lease":"","failure":{"kind":"x","detail":""}})",
+      "result.lease: expected a token of 1 to 64 characters");
   ExpectError(R"({"type":"result","job":1,"attempt":1,"lease":")" + std::string(65, 'a') +
                   R"(","failure":{"kind":"x","detail":""}})",
               "result.lease: expected a token of 1 to 64 characters");
-  ExpectError(R"({"type":"result","job":1,"attempt":1,"lease":5,"failure":{"kind":"x","detail":""}})",
-              "result.lease: expected a string");
-  for (const std::string& lease : {std::string(64, 'f'), std::string(65, 'f'), std::string("\\u0041"),
-                                   std::string("\xc3\xa9"), std::string("\xff"), std::string("a b")}) {
+  ExpectError(
+      R"({"type":"result","job":1,"attempt":1,"lease":5,"failure":{"kind":"x","detail":""}})",
+      "result.lease: expected a string");
+  for (const std::string& lease :
+       {std::string(64, 'f'), std::string(65, 'f'), std::string("\\u0041"), std::string("\xc3\xa9"),
+        std::string("\xff"), std::string("a b")}) {
     ExpectDecodersAgree(R"({"type":"result","job":1,"attempt":1,"lease":")" + lease +
                         R"(","outcome":{"goals_for":1,"goals_against":0,"duration_s":1}})");
     ExpectDecodersAgree(R"({"type":"job","job":1,"attempt":1,"lease":")" + lease +
@@ -530,8 +542,9 @@ TEST(Wire, TheDirectFrameDecoderAgreesWithTheJsonTreeOnBatches) {
   // tree, mutated byte by byte around and between the messages.
   MatchJob match;
   match.design = DesignPoint({2, 3, 5});
-  const std::string batch = EncodeFrame({Result{12, 2, "3f2a9c", GameOutcome{0, 10, 61.25}, std::nullopt},
-                                         Job{657000, 1, "3f2a9c", match}, Ack{{657000, 9}}, Stop{"done"}});
+  const std::string batch =
+      EncodeFrame({Result{12, 2, "3f2a9c", GameOutcome{0, 10, 61.25}, std::nullopt},
+                   Job{657000, 1, "3f2a9c", match}, Ack{{657000, 9}}, Stop{"done"}});
   EXPECT_GT(ForEachMutation(batch, ",:}]{[ \"x", ExpectFrameDecodersAgree), 3000);
 }
 

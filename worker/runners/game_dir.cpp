@@ -46,8 +46,8 @@ GameDirectory::GameDirectory(const fs::path& work_dir, const std::string& token)
   fs::rename(making, path_, error);
   if (error) {
     fs::remove_all(making, error);
-    throw std::runtime_error(path_.string() + ": cannot make the game directory: " +
-                             error.message());
+    throw std::runtime_error(path_.string() +
+                             ": cannot make the game directory: " + error.message());
   }
 }
 

@@ -599,8 +599,7 @@ void Game::KeepLogs(const GameOutcome* outcome, const GameFailure* failure) {
         fs::path(rcss_.log_dir) / games_.run / ("test-" + std::to_string(job_.test));
     const std::string name = games_.opponents.at(static_cast<size_t>(job_.opponent)) + "-game-" +
                              std::to_string(job_.game_index);
-    const fs::path kept =
-        KeepGameFiles(dir_, parent, name, rcss_.compress_logs, {"conf", ".lock"});
+    const fs::path kept = KeepGameFiles(dir_, parent, name, rcss_.compress_logs, {"conf", ".lock"});
     spdlog::debug("game {}: logs kept in {}", token_, kept.string());
   } catch (const std::exception& e) {
     spdlog::warn("could not keep the logs of test {} game {} against {}: {}", job_.test,
