@@ -554,26 +554,10 @@ void Broker::ExpireSilentSessions() {
     }
     spdlog::warn("worker {} silent for more than {} ms: re-queueing its {} games",
                  session.Describe(), limit.count(), session.leased.size());
-    for (int64_t id : std::set<int64_t>(session.leased)) {
-      auto job = jobs_.find(id);
-      if (job != jobs_.end() && job->second.leased_peer == session.peer &&
-          job->second.record.state == "queued") {
-        ++stats_.lost_leases;
-        Requeue(job->second, &session, "lost: worker " + session.identity + " went silent", true);
-      }
-    }
+    stats_.lost_leases +=
+        TakeBackLeases(session, "lost: worker " + session.identity + " went silent", true);
     for (const int64_t id : session.leased) {
       cancelled_.erase(id);
-    }
-    for (auto carried = carried_.begin(); carried != carried_.end();) {
-      if (carried->second.peer != session.peer) {
-        ++carried;
-        continue;
-      }
-      const JobRecord& record = carried->second.record;
-      pending_.ended.push_back(Ended(record.id, record.attempts, session.identity, "lost",
-                                     "lost: worker " + session.identity + " went silent", true));
-      carried = carried_.erase(carried);
     }
     it = EraseSession(it);
   }
@@ -875,20 +859,14 @@ void Broker::ReloadKeysIfDue() {
   }
 }
 
-void Broker::Revoke(Session& session) {
-  ++stats_.revoked;
-  spdlog::warn(
-      "worker {}: its key was removed from authorized_workers; its {} games go back to "
-      "the queue and it is refused",
-      session.Describe(), session.leased.size());
+int Broker::TakeBackLeases(Session& session, const std::string& why, bool counts) {
+  int taken = 0;
   for (int64_t id : std::set<int64_t>(session.leased)) {
     auto job = jobs_.find(id);
     if (job != jobs_.end() && job->second.leased_peer == session.peer &&
         job->second.record.state == "queued") {
-      Requeue(
-          job->second, &session,
-          "revoked: the key of worker " + session.identity + " was removed from authorized_workers",
-          false);
+      ++taken;
+      Requeue(job->second, &session, why, counts);
     }
   }
   for (auto carried = carried_.begin(); carried != carried_.end();) {
@@ -897,10 +875,23 @@ void Broker::Revoke(Session& session) {
       continue;
     }
     const JobRecord& record = carried->second.record;
-    pending_.ended.push_back(Ended(record.id, record.attempts, session.identity, "revoked",
-                                   "revoked: the key was removed from authorized_workers", false));
+    pending_.ended.push_back(Ended(record.id, record.attempts, session.identity,
+                                   why.substr(0, why.find(':')), why, counts));
     carried = carried_.erase(carried);
   }
+  return taken;
+}
+
+void Broker::Revoke(Session& session) {
+  ++stats_.revoked;
+  spdlog::warn(
+      "worker {}: its key was removed from authorized_workers; its {} games go back to "
+      "the queue and it is refused",
+      session.Describe(), session.leased.size());
+  TakeBackLeases(
+      session,
+      "revoked: the key of worker " + session.identity + " was removed from authorized_workers",
+      false);
   const std::string peer = session.peer;
   Send(peer, wire::Refuse{"this worker's key was removed from the master's authorized_workers"});
   EraseSession(sessions_.find(peer));

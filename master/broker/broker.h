@@ -188,6 +188,10 @@ class Broker {
   // went are ended and their leases re-queued.
   void ReloadKeysIfDue();
   void Revoke(Session& session);
+  // Takes back the leases of a connection that is going (silent, revoked): re-queues them and
+  // ends its speculative ones carried over, `why` being "kind: detail". Returns how many were
+  // re-queued.
+  int TakeBackLeases(Session& session, const std::string& why, bool counts);
   void CommitIfDue(bool force);
   // After a stop: true while the games in progress may still end (BrokerOptions::drain), with
   // nothing leased meanwhile; false once they all have or the time is over (log says which).

@@ -406,7 +406,16 @@ CREATE TABLE attempts (
   counts INTEGER,
   PRIMARY KEY (job, attempt)
 );
-CREATE TABLE workers (
+CREATE TABLE events (
+  id INTEGER PRIMARY KEY,
+  at TEXT NOT NULL,
+  level TEXT NOT NULL,
+  message TEXT NOT NULL
+);
+)sql";
+
+// Version 3's table, made by a new file's schema and by the upgrade alike.
+constexpr char kCreateWorkers[] = R"sql(CREATE TABLE workers (
   worker TEXT PRIMARY KEY,
   authenticated INTEGER NOT NULL,
   host TEXT NOT NULL,
@@ -415,14 +424,7 @@ CREATE TABLE workers (
   quarantined_at TEXT,
   quarantine_reason TEXT,
   released_at TEXT
-);
-CREATE TABLE events (
-  id INTEGER PRIMARY KEY,
-  at TEXT NOT NULL,
-  level TEXT NOT NULL,
-  message TEXT NOT NULL
-);
-)sql";
+))sql";
 
 uint32_t BigEndian32(const unsigned char* bytes) {
   return (uint32_t{bytes[0]} << 24) | (uint32_t{bytes[1]} << 16) | (uint32_t{bytes[2]} << 8) |
@@ -490,6 +492,7 @@ void CreateSchemaIfMissing(Connection& db) {
     return;
   }
   db.Exec(kCreateSchema);
+  db.Exec(kCreateWorkers);
   const std::string now = db.Now();
   Statement insert(db, "INSERT INTO meta(key, value) VALUES (?1, ?2)");
   for (const auto& [key, value] : {std::pair<const char*, std::string>{"state", "running"},
@@ -511,16 +514,7 @@ void UpgradeToVersion3(Connection& db) {
   db.Exec(
       "UPDATE attempts SET counts = (result NOT IN ('ok', 'abandoned', 'cancelled')) "
       "WHERE result IS NOT NULL");
-  db.Exec(R"sql(CREATE TABLE workers (
-  worker TEXT PRIMARY KEY,
-  authenticated INTEGER NOT NULL,
-  host TEXT NOT NULL,
-  first_seen TEXT NOT NULL,
-  last_seen TEXT NOT NULL,
-  quarantined_at TEXT,
-  quarantine_reason TEXT,
-  released_at TEXT
-))sql");
+  db.Exec(kCreateWorkers);
 }
 
 // Brings a file of an older schema up to this one, in one transaction.

@@ -200,24 +200,6 @@ TEST_F(CurveKeysTest, AuthorizedWorkersNamesTheKeysOfOneWorker) {
   fs::permissions(keys_ / "authorized_workers", fs::perms::owner_read | fs::perms::owner_write);
   EXPECT_EQ(LoadServerKeys(keys_).authorized_workers,
             (AuthorizedWorkers{{shared, ""}, {node1, "node-1"}, {node2, "lab_pc.2"}}));
-
-  const std::vector<std::pair<std::string, std::string>> bad = {
-      {"node1 " + node1 + "\nnode2 " + node1 + "\n", ":2: the key is listed twice"},
-      {"no/de " + node1 + "\n", ":1: expected a worker name"},
-      {"node1 " + node1 + " node2\n", ":1: unexpected text after the key"},
-      {"node1 node2\n", ":1: expected a Z85-encoded CURVE public key"},
-  };
-  for (const auto& [text, want] : bad) {
-    SCOPED_TRACE(text);
-    WriteFile(keys_ / "authorized_workers", text);
-    try {
-      LoadServerKeys(keys_);
-      ADD_FAILURE() << "accepted";
-    } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find("authorized_workers" + want), std::string::npos)
-          << e.what();
-    }
-  }
 }
 
 TEST_F(CurveKeysTest, AddWorkerKeyGivesAWorkerItsOwnKeysAndListsThemByName) {
@@ -266,6 +248,11 @@ TEST_F(CurveKeysTest, MalformedAuthorizedWorkersLineIsReportedWithItsNumber) {
       {key + "\n" + bad_character + "\n", ":2:"},
       {key.substr(0, 39) + "\n", ":1:"},
       {key + " trailing words\n", ":1:"},
+      // Named lines (NAME KEY): a key names one worker.
+      {"node1 " + key + "\nnode2 " + key + "\n", ":2: the key is listed twice"},
+      {"no/de " + key + "\n", ":1: expected a worker name"},
+      {"node1 " + key + " node2\n", ":1: unexpected text after the key"},
+      {"node1 node2\n", ":1: expected a Z85-encoded CURVE public key"},
   };
   for (const auto& [text, where] : cases) {
     SCOPED_TRACE(text);
