@@ -352,7 +352,10 @@ int EndGameProcesses(const std::set<pid_t>& groups, const std::set<pid_t>& child
           waitpid(p.pid, nullptr, WNOHANG);
         }
         for (pid_t child : children) {
-          if (waitpid(child, nullptr, WNOHANG) == child && registry) {
+          // Reaped here or just above (a zombie the scan found): gone either way, so out of the
+          // registry too, which would otherwise keep its pid for the worker's whole life.
+          waitpid(child, nullptr, WNOHANG);
+          if (registry) {
             registry->Remove(child);
           }
         }
