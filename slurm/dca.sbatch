@@ -55,6 +55,12 @@ set -euo pipefail
 : "${DCA_CONTAINER:=}"
 : "${DCA_MAX_JOBS:=100}"               # a chain stops after this many jobs (a guard against a loop)
 : "${DCA_WORKER_GRACE:=30}"            # seconds the workers get to end after the master stopped
+# Seconds the master lets games in progress end after the time-limit signal, leasing nothing
+# more, before it stops (0: abandon them at once). Empty: half of the --signal margin above.
+: "${DCA_DRAIN_S:=}"
+# Seconds a master waits for the lock of a predecessor on the same database that is still
+# stopping (a requeued or resubmitted job that starts early); past it the job fails.
+: "${DCA_LOCK_WAIT_S:=120}"
 # ---------------------------------------------------------------------------------------------
 
 log() { echo "[dca.sbatch $(date +%H:%M:%S)] $*"; }
@@ -86,6 +92,12 @@ if [ -n "$DCA_CONTAINER" ]; then
   [ ${#container[@]} -ge 3 ] ||
     die "DCA_CONTAINER must end in the image, e.g. \"podman run IMAGE\" or \"apptainer exec dca.sif\", not '$DCA_CONTAINER'"
 fi
+case "$DCA_DRAIN_S" in
+  *[!0-9]*) die "DCA_DRAIN_S must be whole seconds, not '$DCA_DRAIN_S'" ;;
+esac
+case "$DCA_LOCK_WAIT_S" in
+  "" | *[!0-9]*) die "DCA_LOCK_WAIT_S must be whole seconds, not '$DCA_LOCK_WAIT_S'" ;;
+esac
 
 workdir=$PWD
 # Which job of the chain this is: DCA_JOB_INDEX counts resubmissions, SLURM_RESTART_COUNT requeues.
@@ -279,6 +291,15 @@ fi
 slot_args=()
 if [ -n "$DCA_SLOTS" ]; then slot_args=(--slots "$DCA_SLOTS"); fi
 
+# --- stopping. The margin of the time-limit signal is read from this script's own #SBATCH
+# line (Slurm runs a copy of it as $0); the drain takes half of it by default, the rest is for
+# stopping the workers and copying the database back.
+if [ -z "$DCA_DRAIN_S" ]; then
+  margin=$(sed -nE 's/^#SBATCH[[:space:]]+--signal=[^@]*@([0-9]+).*/\1/p' "$0" | head -n 1)
+  DCA_DRAIN_S=$((${margin:-300} / 2))
+fi
+stop_args=(--drain-s "$DCA_DRAIN_S" --lock-wait-s "$DCA_LOCK_WAIT_S")
+
 # --- signals. Bash runs a trap only when its foreground command returns, so the master and
 # the workers run in the background and this shell waits for them; `wait` returns at once when
 # a trapped signal arrives.
@@ -306,8 +327,8 @@ master_out="$scratch/master.out"
 key_dirs=()
 if [ "${key_args[0]:-}" = --keys ]; then key_dirs=("$DCA_KEYS"); fi
 dca_cmd dca-master "$(dirname -- "$config")" "$(dirname -- "$db")" "$scratch" "${key_dirs[@]}"
-log "master: ${cmd[*]} run --config $config --db $run_db --bind $bind ${key_args[*]}"
-"${cmd[@]}" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" >"$master_out" &
+log "master: ${cmd[*]} run --config $config --db $run_db --bind $bind ${key_args[*]} ${stop_args[*]}"
+"${cmd[@]}" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" "${stop_args[@]}" >"$master_out" &
 master_pid=$!
 master_started=yes
 if [ "$time_limit" = yes ] || [ "$terminated" = yes ]; then kill -TERM "$master_pid"; fi
