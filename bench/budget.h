@@ -46,7 +46,9 @@ class TestCollector : public SearchObserver {
  public:
   void OnTest(const TestRecord& test) override { tests_.insert_or_assign(test.index, test); }
   void OnConstraint(const InducedConstraint&) override {}
+  void OnDecision(const DecisionRecord& decision) override { decisions_.push_back(decision); }
   void OnFinished(const TestRecord&) override {}
+  const std::vector<DecisionRecord>& decisions() const { return decisions_; }
 
   // In index order, as BestOfLatestPhase wants them.
   std::vector<TestRecord> tests() const {
@@ -59,6 +61,7 @@ class TestCollector : public SearchObserver {
 
  private:
   std::map<int, TestRecord> tests_;
+  std::vector<DecisionRecord> decisions_;
 };
 
 }  // namespace dca::bench

@@ -71,19 +71,51 @@ json Line(double lo, double at_lo, double hi, double at_hi) {
   return json::array({at_zero, at_zero + slope});
 }
 
-// 1 to 3 opponents from much weaker to much stronger than the optimised team; how steeply
-// their goals change with its strength (the landscape's signal against the game's noise)
-// varies as widely.
-json DrawOpponents(const StrengthRange& range, int chances, Rng& rng) {
+// How many opponents a family's landscapes have, and how much they score.
+struct OpponentPlan {
+  int fewest = 1;
+  int most = 3;
+  bool low_scoring = false;
+};
+
+OpponentPlan OpponentPlanOf(Family family) {
+  switch (family) {
+    case Family::kGroups:
+      return {2, 3, false};
+    case Family::kOneOpponent:
+      return {1, 1, false};
+    case Family::kManyOpponents:
+      return {5, 8, false};
+    case Family::kLowScoring:
+      return {1, 3, true};
+    default:
+      return {1, 3, false};
+  }
+}
+
+// Opponents from much weaker to much stronger than the optimised team; how steeply their goals
+// change with its strength (the landscape's signal against the game's noise) varies as widely.
+// Low-scoring opponents score and concede about as often as teams do in short real games: under
+// two goals a game, so most games end 0-0, 1-0 or 0-1 and the goal difference is a coarse,
+// draw-heavy integer.
+json DrawOpponents(const StrengthRange& range, int chances, const OpponentPlan& plan, Rng& rng) {
   json opponents = json::array();
-  const int count = 1 + static_cast<int>(rng.NextBelow(3));
+  const int count = plan.fewest + static_cast<int>(rng.NextBelow(plan.most - plan.fewest + 1));
   for (int o = 0; o < count; ++o) {
     const double strength = rng.NextDouble();  // 0: a weak opponent, 1: a strong one
     const double steep = Uniform(rng, 0.1, 1.0);
-    const double for_best = chances * (0.05 + 0.45 * (1.0 - strength)) * Uniform(rng, 0.5, 1.0);
-    const double for_worst = for_best * (1.0 - steep);
-    const double against_best = chances * 0.3 * strength * Uniform(rng, 0.0, 1.0);
-    const double against_worst = against_best + (chances - against_best) * steep;
+    double for_best = 0, for_worst = 0, against_best = 0, against_worst = 0;
+    if (plan.low_scoring) {
+      for_best = Uniform(rng, 0.3, 1.5) * (1.0 - 0.5 * strength);
+      for_worst = for_best * (1.0 - steep);
+      against_best = Uniform(rng, 0.05, 0.5) * (0.5 + strength);
+      against_worst = against_best + Uniform(rng, 0.3, 1.5) * steep;
+    } else {
+      for_best = chances * (0.05 + 0.45 * (1.0 - strength)) * Uniform(rng, 0.5, 1.0);
+      for_worst = for_best * (1.0 - steep);
+      against_best = chances * 0.3 * strength * Uniform(rng, 0.0, 1.0);
+      against_worst = against_best + (chances - against_best) * steep;
+    }
     opponents.push_back(
         {{"name", "opponent" + std::to_string(o)},
          {"weight", Uniform(rng, 0.2, 1.0)},
@@ -92,6 +124,126 @@ json DrawOpponents(const StrengthRange& range, int chances, Rng& rng) {
            {"goals_against", Line(range.lo, against_worst, range.hi, against_best)}}}});
   }
   return opponents;
+}
+
+json Coupling(Element a, Element b, double weight) {
+  return {{"a", a}, {"b", b}, {"weight", weight}};
+}
+
+// A formation of lines (defence, midfield, attack: 4-3-3 for ten roles), each line's roles
+// ordered across the pitch; neighbours are the roles next to each other in a line and, between
+// two lines, each role and the role of the next line nearest across the pitch. Every
+// neighbouring pair is strongly coupled, most of them positively (two good players side by side
+// combine), some negatively (they get in each other's way).
+json DrawNeighbourCouplings(const std::vector<Element>& elements, double mean_weight, Rng& rng) {
+  const int n = static_cast<int>(elements.size());
+  const int defence = std::max(1, static_cast<int>(std::lround(0.4 * n)));
+  const int midfield = std::max(0, std::min(n - defence, static_cast<int>(std::lround(0.3 * n))));
+  std::vector<std::vector<Element>> lines(3);
+  for (int i = 0; i < n; ++i) {
+    lines[i < defence ? 0 : i < defence + midfield ? 1 : 2].push_back(elements[i]);
+  }
+  std::erase_if(lines, [](const std::vector<Element>& line) { return line.empty(); });
+  auto across = [](size_t i, size_t size) {  // 0 (one touchline) .. 1 (the other)
+    return size == 1 ? 0.5 : static_cast<double>(i) / static_cast<double>(size - 1);
+  };
+  std::vector<std::pair<Element, Element>> pairs;
+  for (size_t l = 0; l < lines.size(); ++l) {
+    for (size_t i = 0; i + 1 < lines[l].size(); ++i) {
+      pairs.emplace_back(lines[l][i], lines[l][i + 1]);
+    }
+    if (l + 1 == lines.size()) {
+      continue;
+    }
+    const std::vector<Element>& next = lines[l + 1];
+    for (size_t i = 0; i < lines[l].size(); ++i) {
+      size_t nearest = 0;
+      for (size_t j = 1; j < next.size(); ++j) {
+        const double x = across(i, lines[l].size());
+        if (std::abs(across(j, next.size()) - x) < std::abs(across(nearest, next.size()) - x)) {
+          nearest = j;
+        }
+      }
+      pairs.emplace_back(lines[l][i], next[nearest]);
+    }
+  }
+  json couplings = json::array();
+  for (const auto& [a, b] : pairs) {
+    const double sign = rng.NextDouble() < 0.75 ? 1.0 : -1.0;
+    couplings.push_back(Coupling(a, b, sign * Uniform(rng, 1.0, 3.0) * mean_weight));
+  }
+  return couplings;
+}
+
+// The roles in random groups of 3 or 4; every pair inside a group is coupled with the group's
+// sign (a unit that works together, or one whose members compete for the same ball).
+json DrawGroupCouplings(const std::vector<Element>& elements, double mean_weight, Rng& rng) {
+  const std::vector<Element> order = Shuffled(elements, rng);
+  json couplings = json::array();
+  for (size_t start = 0; start < order.size();) {
+    const size_t left = order.size() - start;
+    size_t size = 3 + rng.NextBelow(2);
+    if (left < size + 3) {
+      size = left;  // no group of fewer than three at the end
+    }
+    const double sign = rng.NextDouble() < 0.5 ? 1.0 : -1.0;
+    const double scale = Uniform(rng, 0.5, 2.0) * mean_weight;
+    for (size_t a = start; a < start + size; ++a) {
+      for (size_t b = a + 1; b < start + size; ++b) {
+        couplings.push_back(Coupling(order[a], order[b], sign * scale * Uniform(rng, 0.5, 1.0)));
+      }
+    }
+    start += size;
+  }
+  return couplings;
+}
+
+// The strongest roles crowd each other out (negative couplings among the 3-4 of highest weight)
+// and each of them lifts a weak role (a positive coupling), so the order by role weight, which
+// gives the best types to all the strong roles together, is far from the best.
+json DrawDeceptiveCouplings(const std::vector<Element>& elements, const json& role_weights,
+                            double mean_weight, Rng& rng) {
+  std::vector<Element> by_weight = elements;
+  std::stable_sort(by_weight.begin(), by_weight.end(), [&](Element a, Element b) {
+    return role_weights[std::to_string(a)].get<double>() >
+           role_weights[std::to_string(b)].get<double>();
+  });
+  const size_t strong = std::min(by_weight.size() - 1, size_t{3} + rng.NextBelow(2));
+  json couplings = json::array();
+  for (size_t a = 0; a < strong; ++a) {
+    for (size_t b = a + 1; b < strong; ++b) {
+      const double scale = (role_weights[std::to_string(by_weight[a])].get<double>() +
+                            role_weights[std::to_string(by_weight[b])].get<double>()) /
+                           2.0;
+      couplings.push_back(Coupling(by_weight[a], by_weight[b], -Uniform(rng, 0.6, 1.2) * scale));
+    }
+    const Element weak = by_weight[strong + rng.NextBelow(by_weight.size() - strong)];
+    couplings.push_back(Coupling(by_weight[a], weak, Uniform(rng, 0.5, 1.5) * mean_weight));
+  }
+  return couplings;
+}
+
+json DrawCouplings(Family family, const std::vector<Element>& elements, const json& role_weights,
+                   double mean_weight, Rng& rng) {
+  switch (family) {
+    case Family::kNeighbours:
+      return DrawNeighbourCouplings(elements, mean_weight, rng);
+    case Family::kGroups:
+      return DrawGroupCouplings(elements, mean_weight, rng);
+    case Family::kDeceptive:
+      return DrawDeceptiveCouplings(elements, role_weights, mean_weight, rng);
+    default:
+      return DrawInteractions(elements, mean_weight, rng);
+  }
+}
+
+// The generator of landscape `index` of a family: kMixed keeps the stream it had before
+// there were families, so its landscapes (and every table made of them) stay what they were.
+Rng LandscapeRng(uint64_t seed, int index, Family family) {
+  const uint64_t base = family == Family::kMixed
+                            ? Mix64(seed)
+                            : Mix64(seed ^ Mix64(0x66616d696c79ULL + static_cast<uint64_t>(family)));
+  return Rng(Mix64(base + static_cast<uint64_t>(index)));
 }
 
 // The model's strength range of a surrogate section, as ParseConfig will read it.
@@ -120,6 +272,42 @@ DesignPoint ByRoleWeight(const SurrogateConfig& surrogate) {
 
 }  // namespace
 
+const std::vector<FamilyInfo>& Families() {
+  static const std::vector<FamilyInfo> families = {
+      {Family::kMixed, "mixed", "couplings of either sign at one of four scales, 1-3 opponents"},
+      {Family::kNeighbours, "neighbours",
+       "strong couplings between neighbouring roles of a 4-3-3 formation, 1-3 opponents"},
+      {Family::kGroups, "groups", "couplings of one sign inside groups of 3-4 roles, 2-3 opponents"},
+      {Family::kDeceptive, "deceptive",
+       "the strongest roles crowd each other out: sorting by role weight is wrong, 1-3 opponents"},
+      {Family::kOneOpponent, "one-opponent", "the mixed couplings, one opponent"},
+      {Family::kManyOpponents, "many-opponents", "the mixed couplings, 5-8 opponents"},
+      {Family::kLowScoring, "low-scoring",
+       "the mixed couplings, 1-3 opponents scoring under two goals a game"},
+  };
+  return families;
+}
+
+Family FamilyOf(const std::string& key) {
+  std::string known;
+  for (const FamilyInfo& info : Families()) {
+    if (key == info.key) {
+      return info.family;
+    }
+    known += std::string(known.empty() ? "" : ", ") + info.key;
+  }
+  throw std::invalid_argument("unknown landscape family \"" + key + "\" (" + known + ")");
+}
+
+const char* KeyOf(Family family) {
+  for (const FamilyInfo& info : Families()) {
+    if (info.family == family) {
+      return info.key;
+    }
+  }
+  throw std::logic_error("a family without a name");
+}
+
 json PaperSearch() {
   return {{"phase1", {{"initial_games", 2000}, {"games", 1000}, {"threshold_se", 1.0}}},
           {"phase2",
@@ -141,7 +329,7 @@ Config Variant(const Landscape& landscape, const json& search) {
 }
 
 Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& options) {
-  Rng rng(Mix64(Mix64(seed) + static_cast<uint64_t>(index)));
+  Rng rng = LandscapeRng(seed, index, options.family);
   std::vector<Element> elements;
   for (int e = 2; e < 2 + options.elements; ++e) {
     elements.push_back(e);
@@ -153,14 +341,20 @@ Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& option
   for (const auto& item : surrogate["role_weights"].items()) {
     mean_weight += item.value().get<double>() / static_cast<double>(elements.size());
   }
-  surrogate["interactions"] = DrawInteractions(elements, mean_weight, rng);
-  const json opponents = DrawOpponents(RangeOf(surrogate), chances, rng);
+  surrogate["interactions"] =
+      DrawCouplings(options.family, elements, surrogate["role_weights"], mean_weight, rng);
+  const json opponents =
+      DrawOpponents(RangeOf(surrogate), chances, OpponentPlanOf(options.family), rng);
   const uint64_t run_seed = rng.NextU64() >> 1;
 
   // A random start; one that is already optimal leaves no improvement to share, so draw again.
   for (int attempt = 0;; ++attempt) {
     const json document = {
-        {"run", {{"name", "landscape" + std::to_string(index)}, {"seed", run_seed}}},
+        {"run",
+         {{"name", (options.family == Family::kMixed ? std::string("landscape")
+                                                      : std::string(KeyOf(options.family))) +
+                       std::to_string(index)},
+          {"seed", run_seed}}},
         {"design", {{"elements", elements}, {"initial", Shuffled(elements, rng)}}},
         {"opponents", opponents},
         {"evaluation", {{"kind", "surrogate"}}},

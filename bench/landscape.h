@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -14,7 +15,30 @@
 
 namespace dca::bench {
 
+// Kinds of landscape, each reported on its own: the search must do well on all of them.
+enum class Family {
+  kMixed,          // couplings of either sign at one of four scales, 1-3 opponents
+  kNeighbours,     // strong couplings between neighbouring roles of a formation
+  kGroups,         // couplings of one sign inside groups of 3-4 roles, 2-3 opponents
+  kDeceptive,      // sorting the roles by weight is wrong: strong roles crowd each other out
+  kOneOpponent,    // the mixed couplings against a single opponent
+  kManyOpponents,  // the mixed couplings against 5-8 opponents
+  kLowScoring,     // goal rates of real short games: most games end 0-0 or 1-0
+};
+
+struct FamilyInfo {
+  Family family;
+  const char* key;          // --families name
+  const char* description;  // one line for the report
+};
+// Every family, kMixed (the benchmark's original landscapes) first.
+const std::vector<FamilyInfo>& Families();
+// The family named `key`; throws std::invalid_argument naming the known ones.
+Family FamilyOf(const std::string& key);
+const char* KeyOf(Family family);
+
 struct LandscapeOptions {
+  Family family = Family::kMixed;
   int elements = 10;  // design elements 2..elements+1 (the paper's 2..11 at 10)
   // The search section every landscape gets: the paper-faithful one unless told otherwise.
   nlohmann::json search;
@@ -42,7 +66,8 @@ struct Landscape {
   double ShareOf(const DesignPoint& design) const;
 };
 
-// Landscape `index` of the run with `seed`: the same numbers on every machine. Draws again
+// Landscape `index` of `options.family` from `seed`: the same numbers on every machine (kMixed
+// draws exactly the landscapes it drew before there were families). Draws again
 // (deterministically) until the initial design point is not already optimal.
 Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& options);
 

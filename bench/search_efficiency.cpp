@@ -44,7 +44,9 @@ struct Algorithm {
 };
 
 const std::vector<Algorithm> kAlgorithms = {{"paper", "paper DCA"},
+                                            {"exact", "exact DCA"},
                                             {"efficient", "efficient DCA"},
+                                            {"budgeted", "budgeted DCA"},
                                             {"hill", "hill climbing"},
                                             {"annealing", "annealing"},
                                             {"random", "random search"}};
@@ -76,6 +78,7 @@ struct Row {
   SearchOutcome outcome;
   double truth = 0.0;
   double share = 0.0;
+  double share_phase1 = 0.0;
   bool optimal = false;
 };
 
@@ -101,16 +104,26 @@ struct Plan {
   std::vector<std::string> algorithms;
   std::vector<double> fractions;  // ascending, ends with 1
   json efficient_search;
+  json budgeted_search;  // merged over efficient_search, with the budget's games added
   json hill_search = {{"phase2", {{"enabled", false}}}};
 };
 
-SearchOutcome RunAlgorithm(const std::string& key, const Landscape& landscape,
+SearchOutcome RunAlgorithm(const Plan& plan, const std::string& key, const Landscape& landscape,
                            const std::map<std::string, Config>& configs, int64_t budget) {
+  if (key == "budgeted") {
+    json search = plan.efficient_search;
+    search.merge_patch(plan.budgeted_search);
+    search["budget"]["games"] = budget;
+    return RunDca(Variant(landscape, search), landscape.model, budget);
+  }
   if (key == "annealing") {
     return RunAnnealing(landscape.config, landscape.model, budget);
   }
   if (key == "random") {
     return RunRandomSearch(landscape.config, landscape.model, budget);
+  }
+  if (key == "exact") {
+    return RunExactDca(configs.at("efficient"), landscape.model);
   }
   return RunDca(configs.at(key), landscape.model, budget);
 }
@@ -121,7 +134,8 @@ LandscapeResult RunLandscape(const Plan& plan, int index) {
   const double draw_seconds = Seconds(Clock::now() - start);
   std::map<std::string, Config> configs = {{"paper", landscape.config}};
   configs.emplace("hill", Variant(landscape, plan.hill_search));
-  if (std::count(plan.algorithms.begin(), plan.algorithms.end(), "efficient")) {
+  if (std::count(plan.algorithms.begin(), plan.algorithms.end(), "efficient") ||
+      std::count(plan.algorithms.begin(), plan.algorithms.end(), "exact")) {
     configs.emplace("efficient", Variant(landscape, plan.efficient_search));
   }
 
@@ -139,23 +153,33 @@ LandscapeResult RunLandscape(const Plan& plan, int index) {
 
   const SearchOutcome paper = RunDca(landscape.config, landscape.model, -1);
   result.paper_games = paper.games;
+  auto add_row = [&](const std::string& key, double fraction, int64_t budget,
+                     SearchOutcome outcome) {
+    Row row;
+    row.algorithm = key;
+    row.fraction = fraction;
+    row.budget = budget;
+    row.outcome = std::move(outcome);
+    row.truth = landscape.model.TrueFitness(row.outcome.found);
+    row.share = landscape.ShareOf(row.outcome.found);
+    row.share_phase1 = landscape.ShareOf(row.outcome.phase1_found);
+    row.optimal = row.outcome.found == landscape.optimum;
+    result.rows.push_back(std::move(row));
+  };
   for (double fraction : plan.fractions) {
     const auto budget =
         static_cast<int64_t>(std::llround(fraction * static_cast<double>(paper.games)));
     for (const std::string& key : plan.algorithms) {
-      Row row;
-      row.algorithm = key;
-      row.fraction = fraction;
-      row.budget = budget;
       // Paper DCA at its own budget is the run that set it.
-      row.outcome = key == "paper" && budget == paper.games
-                        ? paper
-                        : RunAlgorithm(key, landscape, configs, budget);
-      row.truth = landscape.model.TrueFitness(row.outcome.found);
-      row.share = landscape.ShareOf(row.outcome.found);
-      row.optimal = row.outcome.found == landscape.optimum;
-      result.rows.push_back(std::move(row));
+      add_row(key, fraction, budget,
+              key == "paper" && budget == paper.games
+                  ? paper
+                  : RunAlgorithm(plan, key, landscape, configs, budget));
     }
+  }
+  if (std::find(plan.algorithms.begin(), plan.algorithms.end(), "paper") ==
+      plan.algorithms.end()) {
+    add_row("paper", 1.0, paper.games, paper);  // every table's reference, asked for or not
   }
   result.seconds = Seconds(Clock::now() - start);
   return result;
@@ -236,8 +260,8 @@ std::vector<double> ParseFractions(const std::string& text) {
   std::stringstream in(text);
   for (std::string item; std::getline(in, item, ',');) {
     const double f = std::stod(item);
-    if (!(f > 0.0 && f <= 1.0)) {
-      throw std::invalid_argument("--budgets: fractions must lie in (0, 1], got " + item);
+    if (!(f > 0.0 && f <= 100.0)) {
+      throw std::invalid_argument("--budgets: fractions must lie in (0, 100], got " + item);
     }
     fractions.push_back(f);
   }
@@ -264,11 +288,56 @@ std::vector<std::string> ChooseAlgorithms(const std::string& text) {
       }
       chosen.push_back(item);
     }
-    if (std::find(chosen.begin(), chosen.end(), "paper") == chosen.end()) {
-      chosen.insert(chosen.begin(), "paper");  // it sets the budgets and the reference
-    }
+
   }
   return chosen;
+}
+
+// Every decision of every run, with the truth of both tests: which went wrong, at what cost.
+Table DecisionRows(const Plan& plan, const std::vector<LandscapeResult>& results) {
+  Table table({"landscape", "algorithm", "budget_fraction", "kind", "a", "b", "phase_a",
+               "threshold", "above", "settled", "pairs", "mean", "games", "truth_difference",
+               "right", "loss"});
+  for (const LandscapeResult& r : results) {
+    const Landscape landscape = DrawLandscape(plan.seed, r.index, plan.landscape);
+    for (const Row& row : r.rows) {
+      for (const DecisionRecord& d : row.outcome.decisions) {
+        const auto published = static_cast<int>(row.outcome.records.size());
+        if (d.a >= published || d.b >= published) {
+          continue;  // a test the budget cut off before it was published
+        }
+        const TestRecord& a = row.outcome.records.at(d.a);
+        const TestRecord& b = row.outcome.records.at(d.b);
+        const double excess = landscape.model.TrueFitness(a.design) -
+                              landscape.model.TrueFitness(b.design) - d.threshold;
+        const bool right = (excess > 0) == d.above || excess == 0.0;
+        table.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction), d.kind,
+                   std::to_string(d.a), std::to_string(d.b), std::to_string(a.phase),
+                   Exact(d.threshold), d.above ? "1" : "0", d.settled ? "1" : "0",
+                   std::to_string(d.pairs), Exact(d.mean), std::to_string(d.games),
+                   Exact(excess), right ? "1" : "0", Exact(right ? 0.0 : std::abs(excess))});
+      }
+    }
+  }
+  return table;
+}
+
+// Every test of every run, with its truth.
+Table TestRows(const Plan& plan, const std::vector<LandscapeResult>& results) {
+  Table table({"landscape", "algorithm", "budget_fraction", "test", "phase", "design", "truth",
+               "goal_diff", "games", "mark", "stopped", "note"});
+  for (const LandscapeResult& r : results) {
+    const Landscape landscape = DrawLandscape(plan.seed, r.index, plan.landscape);
+    for (const Row& row : r.rows) {
+      for (const TestRecord& t : row.outcome.records) {
+        table.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction),
+                   std::to_string(t.index), std::to_string(t.phase), t.design.ToString(),
+                   Exact(landscape.model.TrueFitness(t.design)), Exact(t.fitness.goal_diff),
+                   std::to_string(t.fitness.games), t.mark, t.stopped, t.note});
+      }
+    }
+  }
+  return table;
 }
 
 int Main(int argc, char** argv) {
@@ -279,6 +348,8 @@ int Main(int argc, char** argv) {
   bool quick = false;
   app.add_option("--landscapes", landscapes, "landscapes to draw (default 20)");
   app.add_option("--seed", plan.seed, "seed of the landscapes (default 1)");
+  std::string family = "mixed";
+  app.add_option("--family", family, "landscape family (default mixed)");
   app.add_option("--elements", plan.landscape.elements,
                  "design elements per landscape, 2..elements+1 (default 10: the paper's)");
   app.add_option("--budgets", budgets,
@@ -291,10 +362,17 @@ int Main(int argc, char** argv) {
   app.add_option("--efficient-search", efficient_search,
                  "JSON merged over the paper's search section for the efficient DCA (default: "
                  "sequential stages of 30, alpha = beta = 0.05, indifference 0.15)");
+  std::string budgeted_search;
+  app.add_option("--budgeted-search", budgeted_search,
+                 "JSON merged over the efficient DCA's section for the budgeted DCA");
   app.add_option("--threads", threads, "landscapes run in parallel (default 1)");
   app.add_flag("--quick", quick, "a smoke run: 6 landscapes of 8 elements, budgets 0.1,0.2,1");
   app.add_option("--csv", csv, "write the per-landscape rows as CSV here");
   app.add_option("--json", json_file, "write everything as JSON here");
+  std::string decisions_csv, tests_csv;
+  app.add_option("--tests", tests_csv, "write every test of every run as CSV here, with the truth");
+  app.add_option("--decisions", decisions_csv,
+                 "write every sequential decision of every run as CSV here, with the truth");
   CLI11_PARSE(app, argc, argv);
 
   spdlog::set_level(spdlog::level::warn);  // the evaluator's progress lines are noise here
@@ -310,12 +388,14 @@ int Main(int argc, char** argv) {
         "--elements within 2..12");
   }
   plan.landscape.search = PaperSearch();
+  plan.landscape.family = FamilyOf(family);
   plan.fractions = ParseFractions(budgets);
   plan.efficient_search = EfficientSearch(efficient_tests);
   if (!efficient_search.empty()) {
     plan.efficient_search.merge_patch(json::parse(efficient_search));
   }
   plan.algorithms = ChooseAlgorithms(algorithms);
+  plan.budgeted_search = budgeted_search.empty() ? json::object() : json::parse(budgeted_search);
 
   const json machine = MachineFacts();
   std::cerr << "machine: " << machine.dump() << "\n";
@@ -385,7 +465,7 @@ int Main(int argc, char** argv) {
   Table rows({"landscape", "algorithm", "budget_fraction", "budget_games", "games", "tests",
               "exhausted", "found", "truth_found", "truth_initial", "truth_optimum", "share",
               "optimal", "paper_games", "opponents", "interactions", "max_coupling_ratio",
-              "additive_share"});
+              "additive_share", "share_phase1"});
   for (const LandscapeResult& r : results) {
     for (const Row& row : r.rows) {
       rows.Add(
@@ -394,11 +474,18 @@ int Main(int argc, char** argv) {
            row.outcome.exhausted ? "1" : "0", row.outcome.found.ToString(), Exact(row.truth),
            Exact(r.truth_initial), Exact(r.truth_optimum), Exact(row.share),
            row.optimal ? "1" : "0", std::to_string(r.paper_games), std::to_string(r.opponents),
-           std::to_string(r.interactions), Exact(r.max_coupling_ratio), Exact(r.additive_share)});
+           std::to_string(r.interactions), Exact(r.max_coupling_ratio), Exact(r.additive_share),
+           Exact(row.share_phase1)});
     }
   }
   if (!csv.empty()) {
     WriteText(csv, rows.Csv());
+  }
+  if (!decisions_csv.empty()) {
+    WriteText(decisions_csv, DecisionRows(plan, results).Csv());
+  }
+  if (!tests_csv.empty()) {
+    WriteText(tests_csv, TestRows(plan, results).Csv());
   }
   if (!json_file.empty()) {
     json landscape_list = json::array();

@@ -5,6 +5,9 @@
 #include <set>
 #include <stdexcept>
 #include <vector>
+#include <cstdlib>
+#include <sstream>
+#include "master/search/judge.h"
 
 #include "bench/budget.h"
 #include "common/constraint.h"
@@ -36,8 +39,18 @@ SearchOutcome Budgeted(const Config& config, const SurrogateModel& model, int64_
   const std::vector<TestRecord> tests = collector.tests();
   const TestRecord* best = BestOfLatestPhase(tests);
   outcome.found = best ? best->design : config.initial;
+  std::vector<TestRecord> phase1;
+  for (const TestRecord& test : tests) {
+    if (test.phase == 1) {
+      phase1.push_back(test);
+    }
+  }
+  const TestRecord* phase1_best = BestOfLatestPhase(phase1);
+  outcome.phase1_found = phase1_best ? phase1_best->design : config.initial;
   outcome.games = runner.games();
   outcome.tests = static_cast<int>(tests.size());
+  outcome.records = tests;
+  outcome.decisions = collector.decisions();
   return outcome;
 }
 
@@ -51,9 +64,48 @@ int64_t RequireBudget(int64_t budget, const char* search) {
 }  // namespace
 
 SearchOutcome RunDca(const Config& config, const SurrogateModel& model, int64_t budget) {
-  return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
+  ExperimentOracle oracle;
+  if (const char* kinds = std::getenv("DCA_ORACLE")) {
+    oracle.truth = [&](const DesignPoint& d) { return model.TrueFitness(d); };
+    std::stringstream in(kinds);
+    for (std::string k; std::getline(in, k, ',');) oracle.kinds.insert(k);
+    if (config.budget.games > 0) g_oracle = &oracle;
+  }
+  auto result = Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
     RunDcaSearch(config, evaluator, collector);
   });
+  g_oracle = nullptr;
+  return result;
+}
+
+namespace {
+
+// Every test's fitness is the design point's truth: no game, no error.
+class ExactEvaluator : public Evaluator {
+ public:
+  explicit ExactEvaluator(const SurrogateModel& model) : model_(model) {}
+  Evaluation Evaluate(const EvaluationRequest& request) override {
+    Evaluation evaluation;
+    evaluation.fitness.goal_diff = model_.TrueFitness(request.design);
+    return evaluation;
+  }
+
+ private:
+  const SurrogateModel& model_;
+};
+
+}  // namespace
+
+SearchOutcome RunExactDca(const Config& config, const SurrogateModel& model) {
+  Config exact = config;
+  exact.sequential.enabled = false;
+  ExactEvaluator evaluator(model);
+  TestCollector collector;
+  const TestRecord best = RunDcaSearch(exact, evaluator, collector);
+  SearchOutcome outcome;
+  outcome.found = best.design;
+  outcome.tests = static_cast<int>(collector.tests().size());
+  return outcome;
 }
 
 int GamesPerTest(int games, int min_tests, int64_t budget, int opponents) {

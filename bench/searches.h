@@ -8,19 +8,31 @@
 #include "common/config.h"
 #include "common/design_point.h"
 #include "common/surrogate.h"
+#include "master/search/records.h"
 
 namespace dca::bench {
 
 struct SearchOutcome {
   DesignPoint found;
+  DesignPoint phase1_found;  // the answer of phase 1 alone
   int64_t games = 0;       // games played, counted at the runner
   int tests = 0;           // tests published
   bool exhausted = false;  // stopped by the budget rather than by its own end
+  // What it did, for --decisions: its tests (by index) and its sequential decisions.
+  std::vector<TestRecord> records;
+  std::vector<DecisionRecord> decisions;
 };
 
 // RunDcaSearch of master/search with `config` (its search section picks paper-faithful,
 // sequential or phase 1 alone). budget < 0: unlimited.
 SearchOutcome RunDca(const Config& config, const SurrogateModel& model, int64_t budget);
+
+// RunDcaSearch of master/search driven by the surrogate's exact fitness: every test's fitness
+// is TrueFitness with no error and no game is played, so every decision is right. `config`'s
+// search section picks the moves (a sequential section is read as its paper-faithful
+// counterpart: with exact fitness there is nothing to stop early). Its share is the ceiling of
+// the search's moves.
+SearchOutcome RunExactDca(const Config& config, const SurrogateModel& model);
 
 // Games per test for a budgeted baseline: `games` unless the budget would then allow fewer
 // than `min_tests` tests, else as many as allow exactly that (at least 2).

@@ -627,8 +627,30 @@ SequentialConfig ParseSequential(const json& value) {
   return out;
 }
 
+BudgetConfig ParseBudget(const json& value) {
+  const Section budget(value, "search.budget",
+                       {"games", "phase1_share", "confirm_share", "phase2_tests", "cap_factor",
+                        "effort", "stage_growth", "beats_factor", "beats_stay", "beats_peak", "beats_best", "effort2", "cap_factor2"});
+  BudgetConfig out;
+  out.games = ReadInteger(budget.Get("games", "the most games the run may play"),
+                          budget.PathOf("games"), 1, int64_t{1} << 50);
+  out.phase1_share = budget.NumberOr("phase1_share", out.phase1_share, Sign::kPositive);
+  out.confirm_share = budget.NumberOr("confirm_share", out.confirm_share, Sign::kPositive);
+  out.phase2_tests = budget.IntOr("phase2_tests", out.phase2_tests, 1);
+  out.cap_factor = budget.NumberOr("cap_factor", out.cap_factor, Sign::kPositive);
+  out.effort = budget.NumberOr("effort", out.effort, Sign::kPositive);
+  out.stage_growth = budget.NumberOr("stage_growth", out.stage_growth, Sign::kNonNegative);
+  out.beats_factor = budget.NumberOr("beats_factor", out.beats_factor, Sign::kPositive);
+  out.beats_stay = budget.BoolOr("beats_stay", out.beats_stay);
+  out.beats_peak = budget.BoolOr("beats_peak", out.beats_peak);
+  out.beats_best = budget.BoolOr("beats_best", out.beats_best);
+  out.effort2 = budget.NumberOr("effort2", out.effort2, Sign::kPositive);
+  out.cap_factor2 = budget.NumberOr("cap_factor2", out.cap_factor2, Sign::kPositive);
+  return out;
+}
+
 void ParseSearch(const json& value, Config* config) {
-  const Section search(value, "search", {"phase1", "phase2", "sequential"});
+  const Section search(value, "search", {"phase1", "phase2", "sequential", "budget"});
   const json empty = json::object();
   const json* phase1 = search.Find("phase1");
   const json* phase2 = search.Find("phase2");
@@ -636,6 +658,13 @@ void ParseSearch(const json& value, Config* config) {
   config->phase1 = ParsePhase1(phase1 ? *phase1 : empty);
   config->phase2 = ParsePhase2(phase2 ? *phase2 : empty, static_cast<int>(config->elements.size()));
   config->sequential = ParseSequential(sequential ? *sequential : empty);
+  if (const json* budget = search.Find("budget")) {
+    config->budget = ParseBudget(*budget);
+    if (!config->sequential.enabled) {
+      Fail("search.budget.games",
+           "needs search.sequential.enabled: the paper-faithful search plays fixed game counts");
+    }
+  }
   if (config->sequential.enabled && config->evaluation_kind == "table") {
     Fail("search.sequential.enabled",
          "needs the score of every game; evaluation.kind \"table\" has only each test's summary");
@@ -1157,7 +1186,7 @@ json SurrogateJson(const SurrogateConfig& surrogate) {
 }
 
 json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2,
-                const SequentialConfig& sequential) {
+                const SequentialConfig& sequential, const BudgetConfig& budget) {
   json out = {{"phase1",
                {{"initial_games", phase1.initial_games},
                 {"games", phase1.games},
@@ -1179,6 +1208,21 @@ json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2,
                          {"beta", sequential.test.beta},
                          {"indifference", sequential.test.indifference}};
   }
+  if (budget.games > 0) {  // likewise: only budgeted runs have it
+    out["budget"] = {{"games", budget.games},
+                     {"phase1_share", budget.phase1_share},
+                     {"confirm_share", budget.confirm_share},
+                     {"phase2_tests", budget.phase2_tests},
+                     {"cap_factor", budget.cap_factor},
+                     {"effort", budget.effort},
+                     {"stage_growth", budget.stage_growth},
+                     {"beats_factor", budget.beats_factor},
+                     {"beats_stay", budget.beats_stay},
+                     {"beats_peak", budget.beats_peak},
+                     {"beats_best", budget.beats_best},
+                     {"effort2", budget.effort2},
+                     {"cap_factor2", budget.cap_factor2}};
+  }
   return out;
 }
 
@@ -1195,7 +1239,7 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
               {"opponents", OpponentsJson(config.opponents)},
               {"evaluation", evaluation},
               {"surrogate", SurrogateJson(config.surrogate)},
-              {"search", SearchJson(config.phase1, config.phase2, config.sequential)},
+              {"search", SearchJson(config.phase1, config.phase2, config.sequential, config.budget)},
               {"transport",
                {{"heartbeat_ms", config.transport.heartbeat_ms},
                 {"liveness", config.transport.liveness},

@@ -82,6 +82,26 @@ struct SequentialConfig {
   SequentialTestConfig test;
 };
 
+// A game budget (docs/statistics.md "The game budget"): the most games the whole run may play,
+// every phase and the confirmation included. The sequential search plans its precision to use
+// it. No budget (games 0): every test is capped by its phase's game count, as before.
+struct BudgetConfig {
+  int64_t games = 0;
+  // Tuning (experimental).
+  double phase1_share = 0.4;
+  double confirm_share = 0.05;
+  int phase2_tests = 20;
+  double cap_factor = 3.0;
+  double effort = 0.4;
+  double stage_growth = 0.0;
+  double beats_factor = 1.0;
+  bool beats_stay = false;
+  bool beats_peak = false;
+  bool beats_best = false;
+  double effort2 = 1.0;
+  double cap_factor2 = 2.0;
+};
+
 struct Phase2Config {
   bool enabled = true;
   int reevaluate_games = 16000;
@@ -189,6 +209,7 @@ struct Config {
   Phase1Config phase1;
   Phase2Config phase2;
   SequentialConfig sequential;
+  BudgetConfig budget;
   // Game g against opponent o has the same seed (player types) for every candidate, so
   // comparisons cancel the luck of the draw. Off, every test draws its own seeds.
   bool common_random_numbers = true;

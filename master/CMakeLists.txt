@@ -25,6 +25,7 @@ add_library(dca_master_lib
   report/report.cpp
   run.cpp
   search/dca_search.cpp
+  search/budget.cpp
   search/judge.cpp
   search/ledger.cpp
   search/phase1.cpp

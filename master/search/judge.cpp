@@ -14,8 +14,9 @@ double AcceptanceProbability(double current_value, double candidate_value, doubl
 
 Judge::Step Judge::Compare(int before, int after) {
   if (sequential_.enabled) {
-    return SettledAbove(after, before, 0.0, "rises from " + std::to_string(before),
-                        "drops from " + std::to_string(before))
+    return Settle({"compare", after, before, 0.0, 0, "rises from " + std::to_string(before),
+                   "drops from " + std::to_string(before), true})
+                   .above
                ? Step::kRise
                : Step::kDrop;
   }
@@ -26,8 +27,9 @@ Judge::Step Judge::Compare(int before, int after) {
 
 bool Judge::Beats(int candidate, int incumbent) {
   if (sequential_.enabled) {
-    return SettledAbove(candidate, incumbent, 0.0, "beats " + std::to_string(incumbent),
-                        "does not beat " + std::to_string(incumbent));
+    return Settle({"beats", candidate, incumbent, 0.0, 0, "beats " + std::to_string(incumbent),
+                   "does not beat " + std::to_string(incumbent), true})
+        .above;
   }
   return ledger_.Test(candidate).fitness.BetterThan(ledger_.Test(incumbent).fitness);
 }
@@ -38,13 +40,13 @@ std::optional<Judge::Difference> Judge::Differ(int a, int b) {
     // an SPRT of "no difference" against "twice the indifference".
     const RunningStats so_far = PairedDifferences(ledger_.Scores(a), ledger_.Scores(b));
     const auto [better, worse] = so_far.mean() >= 0.0 ? std::pair{a, b} : std::pair{b, a};
-    double mean = 0.0;
-    const double threshold = sequential_.test.indifference;
-    if (!SettledAbove(better, worse, threshold, "differs from " + std::to_string(worse),
-                      "no different from " + std::to_string(worse), &mean)) {
+    const Answer answer =
+        Settle({"differ", better, worse, 0.0, 1, "differs from " + std::to_string(worse),
+                "no different from " + std::to_string(worse), true});
+    if (!answer.above) {
       return std::nullopt;
     }
-    return Difference{better, worse, mean, threshold};
+    return Difference{better, worse, answer.mean, answer.threshold};
   }
   const Fitness& fa = ledger_.Test(a).fitness;
   const Fitness& fb = ledger_.Test(b).fitness;
@@ -60,51 +62,104 @@ std::optional<Judge::Difference> Judge::Differ(int a, int b) {
 bool Judge::Accepts(int candidate, int current, double t, double u, double* probability) {
   if (sequential_.enabled) {
     // u < exp((f(candidate) - f(current)) / T)  <=>  f(candidate) - f(current) > T ln u.
-    double mean = 0.0;
-    const bool accepted = SettledAbove(candidate, current, t * std::log(u),
-                                       "accepted over " + std::to_string(current),
-                                       "rejected against " + std::to_string(current), &mean);
-    *probability = AcceptanceProbability(0.0, mean, t);
-    return accepted;
+    const Answer answer =
+        Settle({"accepts", candidate, current, t * std::log(u), 0,
+                "accepted over " + std::to_string(current),
+                "rejected against " + std::to_string(current), true});
+    *probability = AcceptanceProbability(0.0, answer.mean, t);
+    return answer.above;
   }
   *probability = AcceptanceProbability(ledger_.Test(current).fitness.goal_diff,
                                        ledger_.Test(candidate).fitness.goal_diff, t);
   return u < *probability;
 }
 
-bool Judge::SettledAbove(int a, int b, double threshold, const std::string& above,
-                         const std::string& below, double* mean_difference) {
-  const int cap = std::min(ledger_.CapOf(a), ledger_.CapOf(b));
+bool Judge::Confirms(int answer, int initial, double alpha, bool* settled) {
+  const Answer result = Settle({"confirms", answer, initial, 0.0, 1,
+                                 "confirmed over " + std::to_string(initial),
+                                 "not confirmed over " + std::to_string(initial), false},
+                                alpha);
+  *settled = result.settled;
+  // Unsettled, the evidence decides: the better of the two by the paired mean.
+  return result.settled ? result.above : result.mean > 0.0;
+}
+
+thread_local ExperimentOracle* g_oracle = nullptr;  // EXPERIMENT ONLY
+
+Judge::Answer Judge::Settle(const Question& q, std::optional<double> alpha) {
+  if (g_oracle && g_oracle->kinds.count(q.kind)) {
+    const double truth = g_oracle->truth(ledger_.Test(q.a).design) -
+                         g_oracle->truth(ledger_.Test(q.b).design);
+    Answer answer;
+    answer.settled = true;
+    answer.threshold = q.threshold;
+    answer.above = truth > q.threshold;
+    answer.mean = truth;
+    return answer;
+  }
+  int cap = std::min(ledger_.CapOf(q.a), ledger_.CapOf(q.b));
+  const bool beats = std::string(q.kind) == "beats";
+  const double factor = precision_ && beats ? precision_->beats_factor : 1.0;
+  if (precision_) {
+    cap = std::min(cap, static_cast<int>(precision_->cap_pairs * factor));
+  }
+  const int64_t games_before = ledger_.games_played();
   bool played_a = false, played_b = false;
   for (;;) {
-    const RunningStats differences = PairedDifferences(ledger_.Scores(a), ledger_.Scores(b));
-    const Verdict verdict = SprtVerdict(sequential_.test, differences, threshold);
-    const int pairs = std::min(ledger_.GamesOf(a), ledger_.GamesOf(b));
-    if (verdict != Verdict::kUndecided || pairs >= cap) {
-      const bool is_above = verdict == Verdict::kAbove ||
-                            (verdict == Verdict::kUndecided && differences.mean() > threshold);
-      const std::string how = verdict == Verdict::kUndecided ? " (max games)" : " (sprt)";
-      for (auto [test, played, why] :
-           {std::tuple{a, played_a, is_above ? above : below},
-            std::tuple{b, played_b, "compared by " + std::to_string(a)}}) {
-        TestRecord record = ledger_.Test(test);
+    const RunningStats differences = PairedDifferences(ledger_.Scores(q.a), ledger_.Scores(q.b));
+    SequentialTestConfig test = sequential_.test;
+    if (alpha) {
+      test.alpha = *alpha;
+    }
+    if (precision_ && differences.stddev() > 0.0) {
+      // The indifference at which this sample's SPRT plays tie_pairs pairs on equal tests: its
+      // boundary, a s^2 / (2 delta) in summed differences, is s sqrt(tie_pairs).
+      test.indifference = std::log((1.0 - test.beta) / test.alpha) * differences.stddev() /
+                          (2.0 * std::sqrt(static_cast<double>(precision_->tie_pairs) * factor));
+    }
+    const double threshold = q.threshold + q.indifferences * test.indifference;
+    Verdict verdict = SprtVerdict(test, differences, threshold);
+    if (verdict == Verdict::kBelow && !q.stops_below) {
+      verdict = Verdict::kUndecided;
+    }
+    const int pairs = std::min(ledger_.GamesOf(q.a), ledger_.GamesOf(q.b));
+    const bool out_of_games = ledger_.IndicesLeft() == 0;
+    if (verdict != Verdict::kUndecided || pairs >= cap || out_of_games) {
+      Answer answer;
+      answer.settled = verdict != Verdict::kUndecided;
+      answer.above = verdict == Verdict::kAbove ||
+                     (verdict == Verdict::kUndecided && differences.mean() > threshold &&
+                      !(beats && precision_ && precision_->beats_stay));
+      answer.mean = differences.mean();
+      answer.threshold = threshold;
+      const std::string how = answer.settled ? " (sprt)"
+                              : pairs >= cap ? " (max games)"
+                                             : " (budget spent)";
+      for (auto [test_index, played, why] :
+           {std::tuple{q.a, played_a, answer.above ? q.above : q.below},
+            std::tuple{q.b, played_b, "compared by " + std::to_string(q.a)}}) {
+        TestRecord record = ledger_.Test(test_index);
         if (played || record.stopped == TestLedger::kFirstStage) {
           record.stopped = why + how;
           ledger_.Annotate(record);
         }
       }
-      if (mean_difference) {
-        *mean_difference = differences.mean();
-      }
+      ledger_.Decided({q.kind, q.a, q.b, threshold, answer.above, answer.settled,
+                       static_cast<int>(differences.count()), answer.mean,
+                       ledger_.games_played() - games_before});
       ledger_.Anticipate({});  // this decision needs no more games
-      return is_above;
+      return answer;
     }
-    const int target = std::min(cap, pairs + sequential_.stage);
+    int stage = sequential_.stage;
+    if (precision_) {
+      stage = std::max(stage, static_cast<int>(precision_->stage_growth * pairs));
+    }
+    const int target = std::min(cap, pairs + stage);
     // Should this look not settle it, the next one plays on both tests.
-    const int after = std::min(cap, target + sequential_.stage);
-    ledger_.Anticipate({{a, after}, {b, after}});
-    played_a = ledger_.Extend(a, target) || played_a;
-    played_b = ledger_.Extend(b, target) || played_b;
+    const int after = std::min(cap, target + stage);
+    ledger_.Anticipate({{q.a, after}, {q.b, after}});
+    played_a = ledger_.Extend(q.a, target) || played_a;
+    played_b = ledger_.Extend(q.b, target) || played_b;
   }
 }
 

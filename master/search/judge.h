@@ -8,9 +8,19 @@
 #include <string>
 
 #include "common/config.h"
+#include "master/search/budget.h"
 #include "master/search/ledger.h"
 
+#include <functional>
+#include <set>
+
 namespace dca {
+
+struct ExperimentOracle {  // EXPERIMENT ONLY
+  std::function<double(const DesignPoint&)> truth;
+  std::set<std::string> kinds;
+};
+extern thread_local ExperimentOracle* g_oracle;
 
 // P = 1 if delta <= 0, else exp(-delta / T), with delta = f(current) - f(candidate).
 double AcceptanceProbability(double current_value, double candidate_value, double temperature);
@@ -23,6 +33,10 @@ class Judge {
 
   // Whether decisions play stages (sequential stopping) or read the tests' fixed samples.
   bool sequential() const { return sequential_.enabled; }
+
+  // With a game budget: the precision of the decisions from now on (BudgetPlan). Without, the
+  // config's indifference and each test's game count.
+  void SetPrecision(std::optional<Precision> precision) { precision_ = precision; }
 
   enum class Step { kDrop, kRise, kFlat };
   // The scan's step from test `before` to test `after`, the next rank: does f fall or rise?
@@ -44,14 +58,37 @@ class Judge {
   // accept when u < P. Sets *probability to P (from the paired difference where sequential).
   bool Accepts(int candidate, int current, double t, double u, double* probability);
 
+  // Sequential only: whether test `answer` is better than test `initial` at the one-sided
+  // error rate `alpha` (an SPRT of "no better" against "better by twice the indifference",
+  // which stops early only to confirm). Sets *settled to whether it confirmed; if not, the
+  // games ran out and the sign of the paired mean decides.
+  bool Confirms(int answer, int initial, double alpha, bool* settled);
+
  private:
-  // Plays stages of a and b until the SPRT settles whether the mean of x_a(g) - x_b(g) is
-  // above `threshold`, or the pairs reach the smaller of their caps (then the sign of the mean
-  // decides). Notes the reason on each test it played on: `above` or `below`, for test a.
-  bool SettledAbove(int a, int b, double threshold, const std::string& above,
-                    const std::string& below, double* mean_difference = nullptr);
+  // Is the mean of x_a(g) - x_b(g) above threshold + indifferences * the indifference?
+  struct Question {
+    const char* kind;  // for DecisionRecord
+    int a = 0;
+    int b = 0;
+    double threshold = 0.0;
+    int indifferences = 0;
+    std::string above;  // test a's `stopped` for each answer
+    std::string below;
+    bool stops_below = true;  // false: only "above" ends the test early
+  };
+  struct Answer {
+    bool above = false;
+    bool settled = false;  // by the SPRT, not the cap
+    double mean = 0.0;     // of the paired differences
+    double threshold = 0.0;
+  };
+  // Plays stages of a and b until the SPRT settles the question, or the pairs reach the cap
+  // (the smaller of the tests' caps and the precision's; then the sign of the mean decides).
+  // Notes the reason on each test it played on. `alpha`, if given, replaces the config's.
+  Answer Settle(const Question& question, std::optional<double> alpha = std::nullopt);
 
   SequentialConfig sequential_;
+  std::optional<Precision> precision_;
   double threshold_se_;
   TestLedger& ledger_;
 };

@@ -1,6 +1,7 @@
 #include "master/search/ledger.h"
 
 #include <algorithm>
+#include <limits>
 #include <stdexcept>
 
 namespace dca {
@@ -8,6 +9,18 @@ namespace dca {
 const TestRecord* TestLedger::Latest(const DesignPoint& design) const {
   auto it = latest_.find(design);
   return it == latest_.end() ? nullptr : &tests_[it->second].record;
+}
+
+int64_t TestLedger::IndicesLeft() const {
+  if (!limit_) {
+    return std::numeric_limits<int>::max();
+  }
+  return std::max<int64_t>(*limit_ - games_played_, 0) / opponents_;
+}
+
+void TestLedger::RaiseCap(int index, int games) {
+  TestState& state = tests_.at(index);
+  state.cap = std::max(state.cap, games);
 }
 
 TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games, std::string note) {
@@ -21,15 +34,22 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
   state.record.design = design;
   state.record.note = std::move(note);
   state.cap = games;
-  const int first = staging_ ? std::min(staging_->first, games) : games;
+  const int first = static_cast<int>(
+      std::min<int64_t>(staging_ ? std::min(staging_->first, games) : games, IndicesLeft()));
+  if (first < 1) {
+    throw BudgetSpent();
+  }
   new_test_.reset();  // this is the next new test, guessed right or not
-  if (first < games) {
+  const int second = static_cast<int>(
+      std::min<int64_t>(games - first, IndicesLeft() - first));
+  if (staging_ && second > 0) {
     // Whatever decision comes next will most likely want its second stage.
     evaluator_.Anticipate(
-        {{state.record.index, design, std::min(games - first, staging_->next), phase, first}});
+        {{state.record.index, design, std::min(second, staging_->next), phase, first}});
   }
   Evaluation evaluation = evaluator_.Evaluate({state.record.index, design, first, phase, 0});
   state.record.fitness = evaluation.fitness;
+  games_played_ += static_cast<int64_t>(first) * opponents_;
   if (staging_) {
     state.record.stopped = kFirstStage;
   }
@@ -63,15 +83,17 @@ void TestLedger::Annotate(const TestRecord& record) {
 
 void TestLedger::Anticipate(const std::vector<Next>& next) {
   std::vector<EvaluationRequest> likely;
+  int64_t left = IndicesLeft();  // what speculation may start: games the search could still use
   for (const Next& n : next) {
     const TestState& state = tests_.at(n.index);
     const int have = static_cast<int>(state.scores.size());
-    const int target = std::min(n.games, state.cap);
-    if (target > have) {
-      likely.push_back({n.index, state.record.design, target - have, state.record.phase, have});
+    const int more = static_cast<int>(std::min<int64_t>(std::min(n.games, state.cap) - have, left));
+    if (more > 0) {
+      likely.push_back({n.index, state.record.design, more, state.record.phase, have});
+      left -= more;
     }
   }
-  if (new_test_) {
+  if (new_test_ && left >= new_test_->games) {
     likely.push_back(*new_test_);  // last: a guess, less likely wanted than the looks
   }
   evaluator_.Anticipate(std::move(likely));
@@ -88,7 +110,8 @@ void TestLedger::AnticipateNewTest(int phase, const DesignPoint& design, int gam
 bool TestLedger::Extend(int index, int games) {
   TestState& state = tests_.at(index);
   const int have = static_cast<int>(state.scores.size());
-  const int target = std::min(games, state.cap);
+  const int target =
+      static_cast<int>(std::min<int64_t>(std::min(games, state.cap), have + IndicesLeft()));
   if (target <= have) {
     return false;
   }
@@ -101,6 +124,7 @@ bool TestLedger::Extend(int index, int games) {
     state.opponents[o].Merge(more.opponents[o]);
   }
   state.scores.insert(state.scores.end(), more.scores.begin(), more.scores.end());
+  games_played_ += static_cast<int64_t>(target - have) * opponents_;
   state.record.fitness = PoolFitness(state.opponents, weights_);
   if (static_cast<size_t>(index) < published_) {
     observer_.OnTest(state.record);

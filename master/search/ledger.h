@@ -3,8 +3,11 @@
 // plays staged tests on when a decision needs more games, and tells the observer.
 #pragma once
 
+#include <algorithm>
+#include <cstdint>
 #include <map>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -12,6 +15,13 @@
 #include "master/search/records.h"
 
 namespace dca {
+
+// Thrown by the ledger when its game limit leaves nothing for a new test: the search has spent
+// what it may, and answers with what it has.
+class BudgetSpent : public std::runtime_error {
+ public:
+  BudgetSpent() : std::runtime_error("the game budget is spent") {}
+};
 
 class TestLedger {
  public:
@@ -32,13 +42,21 @@ class TestLedger {
       : evaluator_(evaluator),
         observer_(observer),
         weights_(std::move(weights)),
-        staging_(staging) {}
+        staging_(staging),
+        opponents_(std::max<int>(1, static_cast<int>(weights_.size()))) {}
 
   // The latest test of `design`, or nullptr if it was never evaluated.
   const TestRecord* Latest(const DesignPoint& design) const;
   bool WasEvaluated(const DesignPoint& design) const { return Latest(design) != nullptr; }
   // A test by index, as it stands now.
   const TestRecord& Test(int index) const { return tests_.at(index).record; }
+
+  // The most games (every opponent together) the tests may have played; a request beyond it
+  // plays what is left, and a new test with nothing left throws BudgetSpent. Counted in games
+  // asked for: one per opponent of `weights` per game index. No limit until this is called.
+  void SetLimit(int64_t games) { limit_ = games; }
+  // Game indices (one game per opponent each) the limit still allows; a large number without.
+  int64_t IndicesLeft() const;
 
   // Plays up to `games` games per opponent of `design` as test next_index(). The caller may
   // add temperature, acceptance and mark before it hands the record to Publish.
@@ -49,8 +67,8 @@ class TestLedger {
   // the observer; its games and fitness stay the ledger's.
   void Annotate(const TestRecord& record);
 
-  // Plays test `index` on to `games` games per opponent, never beyond what it asked for, and
-  // tells the observer. Returns whether it played any.
+  // Plays test `index` on to `games` games per opponent, never beyond what it asked for (nor
+  // the limit), and tells the observer. Returns whether it played any.
   bool Extend(int index, int games);
   // Tells the evaluator which tests the search will probably play on next, each to `games` per
   // opponent (within its cap), so idle slots can start them (Evaluator::Anticipate). Replaces
@@ -67,10 +85,15 @@ class TestLedger {
   // Games per opponent played so far, and the most the test may play.
   int GamesOf(int index) const { return static_cast<int>(tests_.at(index).scores.size()); }
   int CapOf(int index) const { return tests_.at(index).cap; }
+  // Lets test `index` play up to `games` per opponent (never fewer than it may already).
+  void RaiseCap(int index, int games);
   // The score of each game index so far (Evaluation::scores), for paired comparisons.
   const std::vector<double>& Scores(int index) const { return tests_.at(index).scores; }
 
   void Induced(const InducedConstraint& constraint) { observer_.OnConstraint(constraint); }
+  void Decided(const DecisionRecord& decision) { observer_.OnDecision(decision); }
+  // Games asked for so far, every test and every opponent together.
+  int64_t games_played() const { return games_played_; }
   void Finished(const TestRecord& best) { observer_.OnFinished(best); }
 
   int next_index() const { return static_cast<int>(published_); }
@@ -90,6 +113,9 @@ class TestLedger {
   std::optional<EvaluationRequest> new_test_;  // AnticipateNewTest's first stage
   std::vector<TestState> tests_;  // by index; the last may be evaluated but not yet published
   size_t published_ = 0;
+  int64_t games_played_ = 0;
+  std::optional<int64_t> limit_;
+  int opponents_;
   std::map<DesignPoint, int> latest_;  // test index by design point
 };
 

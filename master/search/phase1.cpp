@@ -17,19 +17,39 @@ struct ScanStep {
 
 class Phase1 {
  public:
-  Phase1(const Phase1Config& config, TestLedger& ledger, Judge& judge)
-      : config_(config), ledger_(ledger), judge_(judge) {}
+  Phase1(const Phase1Config& config, TestLedger& ledger, Judge& judge, const BudgetPlan* plan)
+      : config_(config), ledger_(ledger), judge_(judge), plan_(plan) {}
 
   Phase1Result Run(const DesignPoint& initial) {
-    TestRecord first = ledger_.Evaluate(1, initial, config_.initial_games, "initial design point");
+    TestRecord first = ledger_.Evaluate(
+        1, initial, plan_ ? plan_->TestCap() : config_.initial_games, "initial design point");
     first.mark = "*";
     best_so_far_ = first.fitness;
     ledger_.Publish(first);
     current_ = first.index;
-    for (Element e : initial.order()) {
-      Insert(e);
+    const int n = static_cast<int>(initial.size());
+    // What the scans so far played per new test, in tie_pairs: the plan's guess until then.
+    double tie_pair_tests = 0.0;
+    try {
+      for (int i = 0; i < n; ++i) {
+        const int tests_before = ledger_.next_index();
+        Precision precision;
+        if (plan_) {
+          const double effort =
+              tie_pair_tests > 0.0 ? static_cast<double>(ledger_.games_played()) /
+                                         (plan_->opponents() * tie_pair_tests)
+                                   : 0.0;
+          precision = plan_->Phase1(ledger_.games_played(), n - i, effort);
+          judge_.SetPrecision(precision);
+        }
+        Insert(initial.order()[i]);
+        tie_pair_tests +=
+            static_cast<double>(precision.tie_pairs) * (ledger_.next_index() - tests_before);
+      }
+    } catch (const BudgetSpent&) {
+      spent_ = true;
     }
-    return {ledger_.Test(current_), constraints_};
+    return {ledger_.Test(current_), constraints_, spent_};
   }
 
  private:
@@ -64,7 +84,17 @@ class Phase1 {
              })->rank;
     }
 
+    const int best_rank =
+        std::max_element(path.begin(), path.end(), [&](const ScanStep& a, const ScanStep& b) {
+          return Value(a) < Value(b);
+        })->rank;
     for (const ScanStep& step : path) {
+      if (plan_ && plan_->config().beats_peak && step.rank != *peak) {
+        continue;
+      }
+      if (plan_ && plan_->config().beats_best && step.rank != best_rank) {
+        continue;
+      }
       if (step.test != current_ && judge_.Beats(step.test, current_)) {
         current_ = step.test;
         NewBest(current_);
@@ -87,7 +117,7 @@ class Phase1 {
       return earlier->index;
     }
     TestRecord test =
-        ledger_.Evaluate(1, candidate, config_.games,
+        ledger_.Evaluate(1, candidate, plan_ ? plan_->TestCap() : config_.games,
                          "insert " + std::to_string(e) + " at rank " + std::to_string(rank));
     // With fixed samples "*" marks a new highest fitness, which the scan then takes as X; a
     // sequential test is marked when a decision settles it as the new X (NewBest).
@@ -130,6 +160,8 @@ class Phase1 {
   const Phase1Config& config_;
   TestLedger& ledger_;
   Judge& judge_;
+  const BudgetPlan* plan_;
+  bool spent_ = false;
   int current_ = 0;  // the test of X, the current design point
   Fitness best_so_far_;
   ConstraintSet constraints_;
@@ -138,8 +170,8 @@ class Phase1 {
 }  // namespace
 
 Phase1Result RunPhase1(const Phase1Config& config, const DesignPoint& initial, TestLedger& ledger,
-                       Judge& judge) {
-  return Phase1(config, ledger, judge).Run(initial);
+                       Judge& judge, const BudgetPlan* plan) {
+  return Phase1(config, ledger, judge, plan).Run(initial);
 }
 
 }  // namespace dca

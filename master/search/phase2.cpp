@@ -7,9 +7,31 @@
 namespace dca {
 
 TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1Result& phase1,
-                     TestLedger& ledger, Judge& judge) {
-  TestRecord first = ledger.Evaluate(2, phase1.best.design, config.reevaluate_games,
-                                     "re-evaluation of test " + std::to_string(phase1.best.index));
+                     TestLedger& ledger, Judge& judge, const BudgetPlan* plan) {
+  const int64_t games_before = ledger.games_played();
+  const int64_t phase_games = plan ? plan->search_games() - games_before : 0;
+  if (plan) {
+    judge.SetPrecision(plan->Phase2(phase_games));
+  }
+  const double t_last = config.t_start - (config.tests - 1) * config.t_step;
+  // The temperature of the phase's k-th move: by the games spent with a budget, else by k.
+  auto temperature = [&](int k) {
+    if (!plan) {
+      return config.t_start - k * config.t_step;
+    }
+    const double spent = static_cast<double>(ledger.games_played() - games_before) /
+                         static_cast<double>(std::max<int64_t>(phase_games, 1));
+    return config.t_start - (config.t_start - t_last) * std::min(spent, 1.0);
+  };
+  const int test_games = plan ? plan->TestCap() : config.games;
+
+  TestRecord first;
+  try {
+    first = ledger.Evaluate(2, phase1.best.design, plan ? test_games : config.reevaluate_games,
+                            "re-evaluation of test " + std::to_string(phase1.best.index));
+  } catch (const BudgetSpent&) {
+    return phase1.best;
+  }
   first.mark = "*";
   ledger.Publish(first);
   int current = first.index;
@@ -17,8 +39,8 @@ TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1
 
   const int n = static_cast<int>(first.design.size());
   const int shift_at_start = config.max_shift_at_start > 0 ? config.max_shift_at_start : n - 1;
-  for (int k = 0; k < config.tests; ++k) {
-    const double t = config.t_start - k * config.t_step;
+  for (int k = 0; plan || k < config.tests; ++k) {
+    const double t = temperature(k);
     const int index = ledger.next_index();
     Rng rng(HashSeed(Stream::kProposal, {run_seed, static_cast<uint64_t>(index)}));
     const std::optional<Move> move = Propose(
@@ -33,12 +55,16 @@ TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1
 
     // The decisions come before the candidate is published, so a fixed-sample test is stored
     // once, complete; a sequential one may have played further stages by then.
-    ledger.Evaluate(2, move->result, config.games, move->Describe());
-    if (judge.sequential() && k + 1 < config.tests) {
+    try {
+      ledger.Evaluate(2, move->result, test_games, move->Describe());
+    } catch (const BudgetSpent&) {
+      break;
+    }
+    if (judge.sequential() && (plan || k + 1 < config.tests)) {
       // While the judge decides, the likeliest next candidate: the next proposal from X, should
       // this one be rejected, as the next round will draw it.
       Rng next_rng(HashSeed(Stream::kProposal, {run_seed, static_cast<uint64_t>(index + 1)}));
-      const double next_t = config.t_start - (k + 1) * config.t_step;
+      const double next_t = plan ? t : config.t_start - (k + 1) * config.t_step;
       const std::optional<Move> next = Propose(
           ledger.Test(current).design, phase1.constraints,
           MaxShift(shift_at_start, next_t, config.t_start),

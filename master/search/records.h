@@ -13,7 +13,12 @@
 namespace dca {
 
 // Phase 1 is hill climbing (test 0 is the initial design point); phase 2 is annealing
-// (its first test is the re-evaluation of the phase-1 best).
+// (its first test is the re-evaluation of the phase-1 best); phase 3, in a sequential search,
+// is the confirmation of the answer against test 0.
+inline constexpr int kConfirmationPhase = 3;
+// The one-sided error rate of the confirmation: P(confirmed | no better than test 0).
+inline constexpr double kConfirmationAlpha = 0.01;
+
 struct TestRecord {
   int index = 0;
   int phase = 1;
@@ -33,8 +38,9 @@ struct TestRecord {
 // test of the latest phase (phase 2 re-evaluates with more games, so a phase-1 number is never
 // compared with a phase-2 one). In a phase of fixed-sample tests that is the highest fitness; in
 // a sequential phase, whose means rest on unequal game counts, it is the last test its
-// decisions settled as a new best, marked "*" (or the phase's first test). nullptr when there
-// are no tests.
+// decisions settled as a new best, marked "*" (or the phase's first test). The confirmation
+// phase's test is the answer when it is marked "*", else test 0 is. nullptr when there are no
+// tests.
 inline const TestRecord* BestOfLatestPhase(const std::vector<TestRecord>& tests) {
   if (tests.empty()) {
     return nullptr;
@@ -49,6 +55,9 @@ inline const TestRecord* BestOfLatestPhase(const std::vector<TestRecord>& tests)
     sequential = sequential || (test.phase == phase && !test.stopped.empty());
   }
   const TestRecord* best = nullptr;
+  if (phase == kConfirmationPhase && tests.back().mark != "*") {
+    return &tests.front();
+  }
   for (const TestRecord& test : tests) {
     if (test.phase != phase) {
       continue;
@@ -70,12 +79,27 @@ struct InducedConstraint {
   bool added = true;        // false if the set already had it (or its reverse)
 };
 
+// One question a sequential search settled: is the mean of the paired differences
+// x_g(a) - x_g(b) above `threshold`? For analysis (the search benchmark); not stored.
+struct DecisionRecord {
+  std::string kind;  // "compare", "beats", "differ", "accepts", "confirms"
+  int a = 0;
+  int b = 0;
+  double threshold = 0.0;
+  bool above = false;
+  bool settled = false;  // by the sequential test, not by reaching the games' cap
+  int pairs = 0;         // game indices the answer rests on
+  double mean = 0.0;     // of the paired differences
+  int64_t games = 0;     // games the decision played, both tests, every opponent
+};
+
 // Receives the search's records as they happen.
 class SearchObserver {
  public:
   virtual ~SearchObserver() = default;
   virtual void OnTest(const TestRecord& test) = 0;
   virtual void OnConstraint(const InducedConstraint& constraint) = 0;
+  virtual void OnDecision(const DecisionRecord& decision) { (void)decision; }
   virtual void OnFinished(const TestRecord& best) = 0;
 };
 
