@@ -240,9 +240,10 @@ json DrawCouplings(Family family, const std::vector<Element>& elements, const js
 // The generator of landscape `index` of a family: kMixed keeps the stream it had before
 // there were families, so its landscapes (and every table made of them) stay what they were.
 Rng LandscapeRng(uint64_t seed, int index, Family family) {
-  const uint64_t base = family == Family::kMixed
-                            ? Mix64(seed)
-                            : Mix64(seed ^ Mix64(0x66616d696c79ULL + static_cast<uint64_t>(family)));
+  const uint64_t base =
+      family == Family::kMixed
+          ? Mix64(seed)
+          : Mix64(seed ^ Mix64(0x66616d696c79ULL + static_cast<uint64_t>(family)));
   return Rng(Mix64(base + static_cast<uint64_t>(index)));
 }
 
@@ -277,7 +278,8 @@ const std::vector<FamilyInfo>& Families() {
       {Family::kMixed, "mixed", "couplings of either sign at one of four scales, 1-3 opponents"},
       {Family::kNeighbours, "neighbours",
        "strong couplings between neighbouring roles of a 4-3-3 formation, 1-3 opponents"},
-      {Family::kGroups, "groups", "couplings of one sign inside groups of 3-4 roles, 2-3 opponents"},
+      {Family::kGroups, "groups",
+       "couplings of one sign inside groups of 3-4 roles, 2-3 opponents"},
       {Family::kDeceptive, "deceptive",
        "the strongest roles crowd each other out: sorting by role weight is wrong, 1-3 opponents"},
       {Family::kOneOpponent, "one-opponent", "the mixed couplings, one opponent"},
@@ -352,7 +354,7 @@ Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& option
     const json document = {
         {"run",
          {{"name", (options.family == Family::kMixed ? std::string("landscape")
-                                                      : std::string(KeyOf(options.family))) +
+                                                     : std::string(KeyOf(options.family))) +
                        std::to_string(index)},
           {"seed", run_seed}}},
         {"design", {{"elements", elements}, {"initial", Shuffled(elements, rng)}}},

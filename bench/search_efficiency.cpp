@@ -43,25 +43,20 @@ struct Algorithm {
   std::string label;  // in the tables
 };
 
-const std::vector<Algorithm> kAlgorithms = {{"paper", "paper DCA"},
-                                            {"exact", "exact DCA"},
-                                            {"efficient", "efficient DCA"},
-                                            {"budgeted", "budgeted DCA"},
-                                            {"hill", "hill climbing"},
-                                            {"annealing", "annealing"},
-                                            {"random", "random search"}};
+const std::vector<Algorithm> kAlgorithms = {
+    {"paper", "paper DCA"},       {"exact", "exact DCA"},    {"efficient", "efficient DCA"},
+    {"budgeted", "budgeted DCA"}, {"hill", "hill climbing"}, {"annealing", "annealing"},
+    {"random", "random search"}};
 
-// The efficient DCA's search section, merged over the paper's: sequential stopping, and
-// `tests` phase-2 tests (the schedule stretched to them) so it can spend a larger budget.
+// The efficient DCA's search section, merged over the paper's: sequential decisions with their
+// defaults (stages of 30, alpha = beta = 0.05, indifference 0.15, 30 phase-2 tests), or
+// `tests` phase-2 tests with the schedule stretched to them.
 json EfficientSearch(int tests) {
-  return {{"sequential",
-           {{"enabled", true},
-            {"first_stage", 30},
-            {"stage", 30},
-            {"alpha", 0.05},
-            {"beta", 0.05},
-            {"indifference", 0.15}}},
-          {"phase2", {{"tests", tests}, {"t_step", 0.1 / tests}}}};
+  json search = {{"sequential", {{"enabled", true}}}};
+  if (tests != 30) {
+    search["phase2"] = {{"tests", tests}, {"t_step", 0.1 / tests}};
+  }
+  return search;
 }
 
 // Doubles in the CSV and JSON: every digit, so the files hold exactly what was computed.
@@ -177,8 +172,7 @@ LandscapeResult RunLandscape(const Plan& plan, int index) {
                   : RunAlgorithm(plan, key, landscape, configs, budget));
     }
   }
-  if (std::find(plan.algorithms.begin(), plan.algorithms.end(), "paper") ==
-      plan.algorithms.end()) {
+  if (std::find(plan.algorithms.begin(), plan.algorithms.end(), "paper") == plan.algorithms.end()) {
     add_row("paper", 1.0, paper.games, paper);  // every table's reference, asked for or not
   }
   result.seconds = Seconds(Clock::now() - start);
@@ -260,8 +254,8 @@ std::vector<double> ParseFractions(const std::string& text) {
   std::stringstream in(text);
   for (std::string item; std::getline(in, item, ',');) {
     const double f = std::stod(item);
-    if (!(f > 0.0 && f <= 100.0)) {
-      throw std::invalid_argument("--budgets: fractions must lie in (0, 100], got " + item);
+    if (!(f > 0.0 && f <= 10.0)) {
+      throw std::invalid_argument("--budgets: fractions must lie in (0, 10], got " + item);
     }
     fractions.push_back(f);
   }
@@ -288,7 +282,6 @@ std::vector<std::string> ChooseAlgorithms(const std::string& text) {
       }
       chosen.push_back(item);
     }
-
   }
   return chosen;
 }
@@ -314,8 +307,8 @@ Table DecisionRows(const Plan& plan, const std::vector<LandscapeResult>& results
         table.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction), d.kind,
                    std::to_string(d.a), std::to_string(d.b), std::to_string(a.phase),
                    Exact(d.threshold), d.above ? "1" : "0", d.settled ? "1" : "0",
-                   std::to_string(d.pairs), Exact(d.mean), std::to_string(d.games),
-                   Exact(excess), right ? "1" : "0", Exact(right ? 0.0 : std::abs(excess))});
+                   std::to_string(d.pairs), Exact(d.mean), std::to_string(d.games), Exact(excess),
+                   right ? "1" : "0", Exact(right ? 0.0 : std::abs(excess))});
       }
     }
   }
@@ -338,6 +331,64 @@ Table TestRows(const Plan& plan, const std::vector<LandscapeResult>& results) {
     }
   }
   return table;
+}
+
+std::string Verdict(bool holds) {
+  return holds ? "holds" : "missed";
+}
+
+// docs/benchmarks.md "The game budget": what a budget buys, against paper DCA at B and exact
+// DCA, and how often the answer is worse than the start.
+std::vector<std::string> BudgetTargets(const Cells& cells,
+                                       const std::vector<LandscapeResult>& results,
+                                       double paper_median) {
+  std::vector<std::string> lines;
+  if (cells.contains({"budgeted", 0.2})) {
+    const double median = Quantile(cells.at({"budgeted", 0.2}).shares, 0.5);
+    lines.push_back("target " + Verdict(median >= paper_median) +
+                    ": budgeted DCA at 0.2 B has at least paper DCA's median share at B (" +
+                    Fixed(median, 3) + " vs " + Fixed(paper_median, 3) + ")");
+  }
+  if (cells.contains({"budgeted", 1.0})) {
+    const Cell& cell = cells.at({"budgeted", 1.0});
+    const double median = Quantile(cell.shares, 0.5);
+    const double q1 = Quantile(cell.shares, 0.25);
+    lines.push_back("target " + Verdict(median >= 0.95) +
+                    ": budgeted DCA at B has a median share of at least 0.95 (" + Fixed(median, 3) +
+                    ")");
+    if (cells.contains({"exact", 1.0})) {
+      const double exact = Quantile(cells.at({"exact", 1.0}).shares, 0.5);
+      lines.push_back("target " + Verdict(median >= 0.97 * exact) +
+                      ": budgeted DCA at B has at least 0.97 of exact DCA's median share (" +
+                      Fixed(median, 3) + " vs 0.97 x " + Fixed(exact, 3) + ")");
+    }
+    lines.push_back("target " + Verdict(q1 >= 0.85) +
+                    ": budgeted DCA at B has a lower quartile of at least 0.85 (" + Fixed(q1, 3) +
+                    ")");
+  }
+  int runs = 0, worse = 0;
+  double worst = 0.0;  // the largest loss of true fitness against the start
+  for (const LandscapeResult& r : results) {
+    for (const Row& row : r.rows) {
+      if (row.algorithm != "budgeted") {
+        continue;
+      }
+      ++runs;
+      const double loss = r.truth_initial - row.truth;
+      if (loss > 0.0) {
+        ++worse;
+        worst = std::max(worst, loss);
+      }
+    }
+  }
+  if (runs > 0) {
+    const bool holds = worse <= 0.01 * runs && worst <= 0.05;
+    lines.push_back("target " + Verdict(holds) + ": budgeted DCA ends worse than its start in " +
+                    std::to_string(worse) + " of " + std::to_string(runs) +
+                    " runs (at most 1%), by at most " + Fixed(worst, 4) +
+                    " goals per game (at most 0.05)");
+  }
+  return lines;
 }
 
 int Main(int argc, char** argv) {
@@ -408,14 +459,20 @@ int Main(int argc, char** argv) {
   for (const LandscapeResult& r : results) {
     paper_budgets.push_back(static_cast<double>(r.paper_games));
   }
+  // Exact DCA's median share: the ceiling of the search's moves, every median's yardstick.
+  // 0 when exact DCA was not run.
+  const double exact_median =
+      cells.contains({"exact", 1.0}) ? Quantile(cells.at({"exact", 1.0}).shares, 0.5) : 0.0;
   Table summary({"algorithm", "budget", "games_median", "share_q1", "share_median", "share_q3",
-                 "optimum_found"});
+                 "of_exact", "optimum_found"});
   for (const std::string& key : plan.algorithms) {
     for (double fraction : plan.fractions) {
       const Cell& cell = cells.at({key, fraction});
+      const double median = Quantile(cell.shares, 0.5);
       summary.Add({LabelOf(key), Fixed(fraction, 2), Fixed(Quantile(cell.games, 0.5), 0),
-                   Fixed(Quantile(cell.shares, 0.25), 3), Fixed(Quantile(cell.shares, 0.5), 3),
+                   Fixed(Quantile(cell.shares, 0.25), 3), Fixed(median, 3),
                    Fixed(Quantile(cell.shares, 0.75), 3),
+                   exact_median > 0.0 ? Fixed(median / exact_median, 3) : "",
                    std::to_string(cell.optimal) + "/" + std::to_string(landscapes)});
     }
   }
@@ -448,17 +505,26 @@ int Main(int argc, char** argv) {
             << summary.Text() << "\nSmallest budget reaching paper DCA's median share ("
             << Fixed(reference, 3) << "):\n"
             << reach.Text() << "\n";
-  std::string target;
+  std::vector<std::string> targets;
   if (cells.contains({"efficient", 1.0})) {
     const bool cheap = smallest.contains("efficient") && smallest["efficient"] <= 0.2 + 1e-12;
     const double at_paper = Quantile(cells.at({"efficient", 1.0}).shares, 0.5);
     const bool better = at_paper > reference;
-    target = std::string("target ") + (cheap && better ? "holds" : "missed") +
-             ": efficient DCA reaches paper DCA's median share with <= 20% of its games: " +
-             (cheap ? "yes" : "no") + "; at the paper budget a higher median share (" +
-             Fixed(at_paper, 3) + " vs " + Fixed(reference, 3) + "): " + (better ? "yes" : "no");
-  } else {
-    target = "target not measured: efficient DCA was not run";
+    targets.push_back(
+        std::string("target ") + (cheap && better ? "holds" : "missed") +
+        ": efficient DCA reaches paper DCA's median share with <= 20% of its games: " +
+        (cheap ? "yes" : "no") + "; at the paper budget a higher median share (" +
+        Fixed(at_paper, 3) + " vs " + Fixed(reference, 3) + "): " + (better ? "yes" : "no"));
+  }
+  for (const std::string& line : BudgetTargets(cells, results, reference)) {
+    targets.push_back(line);
+  }
+  if (targets.empty()) {
+    targets.push_back("targets not measured: neither efficient nor budgeted DCA at B was run");
+  }
+  std::string target;
+  for (const std::string& line : targets) {
+    target += (target.empty() ? "" : "\n") + line;
   }
   std::cout << target << "\n";
 
@@ -468,14 +534,14 @@ int Main(int argc, char** argv) {
               "additive_share", "share_phase1"});
   for (const LandscapeResult& r : results) {
     for (const Row& row : r.rows) {
-      rows.Add(
-          {std::to_string(r.index), row.algorithm, Exact(row.fraction), std::to_string(row.budget),
-           std::to_string(row.outcome.games), std::to_string(row.outcome.tests),
-           row.outcome.exhausted ? "1" : "0", row.outcome.found.ToString(), Exact(row.truth),
-           Exact(r.truth_initial), Exact(r.truth_optimum), Exact(row.share),
-           row.optimal ? "1" : "0", std::to_string(r.paper_games), std::to_string(r.opponents),
-           std::to_string(r.interactions), Exact(r.max_coupling_ratio), Exact(r.additive_share),
-           Exact(row.share_phase1)});
+      rows.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction),
+                std::to_string(row.budget), std::to_string(row.outcome.games),
+                std::to_string(row.outcome.tests), row.outcome.exhausted ? "1" : "0",
+                row.outcome.found.ToString(), Exact(row.truth), Exact(r.truth_initial),
+                Exact(r.truth_optimum), Exact(row.share), row.optimal ? "1" : "0",
+                std::to_string(r.paper_games), std::to_string(r.opponents),
+                std::to_string(r.interactions), Exact(r.max_coupling_ratio),
+                Exact(r.additive_share), Exact(row.share_phase1)});
     }
   }
   if (!csv.empty()) {

@@ -5,9 +5,6 @@
 #include <set>
 #include <stdexcept>
 #include <vector>
-#include <cstdlib>
-#include <sstream>
-#include "master/search/judge.h"
 
 #include "bench/budget.h"
 #include "common/constraint.h"
@@ -64,18 +61,9 @@ int64_t RequireBudget(int64_t budget, const char* search) {
 }  // namespace
 
 SearchOutcome RunDca(const Config& config, const SurrogateModel& model, int64_t budget) {
-  ExperimentOracle oracle;
-  if (const char* kinds = std::getenv("DCA_ORACLE")) {
-    oracle.truth = [&](const DesignPoint& d) { return model.TrueFitness(d); };
-    std::stringstream in(kinds);
-    for (std::string k; std::getline(in, k, ',');) oracle.kinds.insert(k);
-    if (config.budget.games > 0) g_oracle = &oracle;
-  }
-  auto result = Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
+  return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
     RunDcaSearch(config, evaluator, collector);
   });
-  g_oracle = nullptr;
-  return result;
 }
 
 namespace {

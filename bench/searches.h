@@ -15,9 +15,9 @@ namespace dca::bench {
 struct SearchOutcome {
   DesignPoint found;
   DesignPoint phase1_found;  // the answer of phase 1 alone
-  int64_t games = 0;       // games played, counted at the runner
-  int tests = 0;           // tests published
-  bool exhausted = false;  // stopped by the budget rather than by its own end
+  int64_t games = 0;         // games played, counted at the runner
+  int tests = 0;             // tests published
+  bool exhausted = false;    // stopped by the budget rather than by its own end
   // What it did, for --decisions: its tests (by index) and its sequential decisions.
   std::vector<TestRecord> records;
   std::vector<DecisionRecord> decisions;

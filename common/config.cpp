@@ -588,7 +588,11 @@ int ParseMaxShift(const Section& phase2, int n) {
   return shift == 0 ? largest : shift;
 }
 
-Phase2Config ParsePhase2(const json& value, int n) {
+// A sequential search's decisions are cheap, so by default its annealing runs three times the
+// paper's tests over the same temperatures (the search benchmark's best, docs/benchmarks.md).
+constexpr int kSequentialPhase2Tests = 30;
+
+Phase2Config ParsePhase2(const json& value, int n, bool sequential) {
   const Section phase2(
       value, "search.phase2",
       {"enabled", "reevaluate_games", "games", "tests", "t_start", "t_step", "max_shift_at_start"});
@@ -596,9 +600,11 @@ Phase2Config ParsePhase2(const json& value, int n) {
   out.enabled = phase2.BoolOr("enabled", true);
   out.reevaluate_games = phase2.IntOr("reevaluate_games", 16000, 2);
   out.games = phase2.IntOr("games", 16000, 2);
-  out.tests = phase2.IntOr("tests", 10, 0);
+  const bool stretched = sequential && !phase2.Find("tests") && !phase2.Find("t_step");
+  out.tests = phase2.IntOr("tests", stretched ? kSequentialPhase2Tests : 10, 0);
   out.t_start = phase2.NumberOr("t_start", 0.10, Sign::kPositive);
-  out.t_step = phase2.NumberOr("t_step", 0.01, Sign::kPositive);
+  out.t_step =
+      phase2.NumberOr("t_step", stretched ? out.t_start / out.tests : 0.01, Sign::kPositive);
   out.max_shift_at_start = ParseMaxShift(phase2, n);
   CheckLastTemperature(out, phase2.PathOf("t_step"));
   return out;
@@ -628,24 +634,10 @@ SequentialConfig ParseSequential(const json& value) {
 }
 
 BudgetConfig ParseBudget(const json& value) {
-  const Section budget(value, "search.budget",
-                       {"games", "phase1_share", "confirm_share", "phase2_tests", "cap_factor",
-                        "effort", "stage_growth", "beats_factor", "beats_stay", "beats_peak", "beats_best", "effort2", "cap_factor2"});
+  const Section budget(value, "search.budget", {"games"});
   BudgetConfig out;
   out.games = ReadInteger(budget.Get("games", "the most games the run may play"),
                           budget.PathOf("games"), 1, int64_t{1} << 50);
-  out.phase1_share = budget.NumberOr("phase1_share", out.phase1_share, Sign::kPositive);
-  out.confirm_share = budget.NumberOr("confirm_share", out.confirm_share, Sign::kPositive);
-  out.phase2_tests = budget.IntOr("phase2_tests", out.phase2_tests, 1);
-  out.cap_factor = budget.NumberOr("cap_factor", out.cap_factor, Sign::kPositive);
-  out.effort = budget.NumberOr("effort", out.effort, Sign::kPositive);
-  out.stage_growth = budget.NumberOr("stage_growth", out.stage_growth, Sign::kNonNegative);
-  out.beats_factor = budget.NumberOr("beats_factor", out.beats_factor, Sign::kPositive);
-  out.beats_stay = budget.BoolOr("beats_stay", out.beats_stay);
-  out.beats_peak = budget.BoolOr("beats_peak", out.beats_peak);
-  out.beats_best = budget.BoolOr("beats_best", out.beats_best);
-  out.effort2 = budget.NumberOr("effort2", out.effort2, Sign::kPositive);
-  out.cap_factor2 = budget.NumberOr("cap_factor2", out.cap_factor2, Sign::kPositive);
   return out;
 }
 
@@ -656,8 +648,9 @@ void ParseSearch(const json& value, Config* config) {
   const json* phase2 = search.Find("phase2");
   const json* sequential = search.Find("sequential");
   config->phase1 = ParsePhase1(phase1 ? *phase1 : empty);
-  config->phase2 = ParsePhase2(phase2 ? *phase2 : empty, static_cast<int>(config->elements.size()));
   config->sequential = ParseSequential(sequential ? *sequential : empty);
+  config->phase2 = ParsePhase2(phase2 ? *phase2 : empty, static_cast<int>(config->elements.size()),
+                               config->sequential.enabled);
   if (const json* budget = search.Find("budget")) {
     config->budget = ParseBudget(*budget);
     if (!config->sequential.enabled) {
@@ -1209,19 +1202,7 @@ json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2,
                          {"indifference", sequential.test.indifference}};
   }
   if (budget.games > 0) {  // likewise: only budgeted runs have it
-    out["budget"] = {{"games", budget.games},
-                     {"phase1_share", budget.phase1_share},
-                     {"confirm_share", budget.confirm_share},
-                     {"phase2_tests", budget.phase2_tests},
-                     {"cap_factor", budget.cap_factor},
-                     {"effort", budget.effort},
-                     {"stage_growth", budget.stage_growth},
-                     {"beats_factor", budget.beats_factor},
-                     {"beats_stay", budget.beats_stay},
-                     {"beats_peak", budget.beats_peak},
-                     {"beats_best", budget.beats_best},
-                     {"effort2", budget.effort2},
-                     {"cap_factor2", budget.cap_factor2}};
+    out["budget"] = {{"games", budget.games}};
   }
   return out;
 }
@@ -1234,19 +1215,20 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
   if (!config.common_random_numbers) {  // likewise: only the non-default is written
     evaluation["common_random_numbers"] = false;
   }
-  json out = {{"run", {{"name", config.name}, {"seed", config.seed}}},
-              {"design", {{"elements", config.elements}, {"initial", config.initial.order()}}},
-              {"opponents", OpponentsJson(config.opponents)},
-              {"evaluation", evaluation},
-              {"surrogate", SurrogateJson(config.surrogate)},
-              {"search", SearchJson(config.phase1, config.phase2, config.sequential, config.budget)},
-              {"transport",
-               {{"heartbeat_ms", config.transport.heartbeat_ms},
-                {"liveness", config.transport.liveness},
-                {"max_attempts", config.transport.max_attempts},
-                {"allow_failed_games", config.transport.allow_failed_games}}},
-              {"store", {{"synchronous", config.store.synchronous}}},
-              {"logging", {{"level", config.log_level}}}};
+  json out = {
+      {"run", {{"name", config.name}, {"seed", config.seed}}},
+      {"design", {{"elements", config.elements}, {"initial", config.initial.order()}}},
+      {"opponents", OpponentsJson(config.opponents)},
+      {"evaluation", evaluation},
+      {"surrogate", SurrogateJson(config.surrogate)},
+      {"search", SearchJson(config.phase1, config.phase2, config.sequential, config.budget)},
+      {"transport",
+       {{"heartbeat_ms", config.transport.heartbeat_ms},
+        {"liveness", config.transport.liveness},
+        {"max_attempts", config.transport.max_attempts},
+        {"allow_failed_games", config.transport.allow_failed_games}}},
+      {"store", {{"synchronous", config.store.synchronous}}},
+      {"logging", {{"level", config.log_level}}}};
   // Only real-game runs have the section, so the effective config (and the hash) of every
   // other run stays what it was before rcss existed.
   if (config.evaluation_kind == "rcss") {

@@ -77,8 +77,8 @@ struct Phase1Config {
 // plays its phase's game count, as in the paper.
 struct SequentialConfig {
   bool enabled = false;
-  int first_stage = 100;  // games per opponent of a test's first look
-  int stage = 100;        // games per opponent added before each further look
+  int first_stage = 30;  // games per opponent of a test's first look
+  int stage = 30;        // games per opponent added before each further look
   SequentialTestConfig test;
 };
 
@@ -87,19 +87,6 @@ struct SequentialConfig {
 // it. No budget (games 0): every test is capped by its phase's game count, as before.
 struct BudgetConfig {
   int64_t games = 0;
-  // Tuning (experimental).
-  double phase1_share = 0.4;
-  double confirm_share = 0.05;
-  int phase2_tests = 20;
-  double cap_factor = 3.0;
-  double effort = 0.4;
-  double stage_growth = 0.0;
-  double beats_factor = 1.0;
-  bool beats_stay = false;
-  bool beats_peak = false;
-  bool beats_best = false;
-  double effort2 = 1.0;
-  double cap_factor2 = 2.0;
 };
 
 struct Phase2Config {

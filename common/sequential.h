@@ -13,7 +13,7 @@ namespace dca {
 struct SequentialTestConfig {
   double alpha = 0.05;         // P(answer "above" | mean = threshold - indifference)
   double beta = 0.05;          // P(answer "below" | mean = threshold + indifference)
-  double indifference = 0.05;  // delta > 0, in goals per game: closer than this, either answer
+  double indifference = 0.15;  // delta > 0, in goals per game: closer than this, either answer
 };
 
 enum class Verdict { kUndecided, kAbove, kBelow };

@@ -11,6 +11,7 @@
 #include "master/evaluation/distributed_evaluator.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/evaluation/table_evaluator.h"
+#include "master/query/text.h"
 #include "master/search/dca_search.h"
 #include "master/workers.h"
 
@@ -53,8 +54,12 @@ class ReplayingEvaluator : public Evaluator {
 // the latest stage of a staged test) and logs a line per test with the best so far.
 class StoringObserver : public SearchObserver {
  public:
-  StoringObserver(RunStore& store, size_t stored_tests, size_t stored_constraints)
-      : store_(store), stored_tests_(stored_tests), stored_constraints_(stored_constraints) {}
+  // `budget`: the run's search.budget.games, 0 without a budget.
+  StoringObserver(RunStore& store, size_t stored_tests, size_t stored_constraints, int64_t budget)
+      : store_(store),
+        stored_tests_(stored_tests),
+        stored_constraints_(stored_constraints),
+        budget_(budget) {}
 
   void OnTest(const TestRecord& test) override {
     const bool replayed = static_cast<size_t>(test.index) < stored_tests_;
@@ -62,7 +67,11 @@ class StoringObserver : public SearchObserver {
     if (static_cast<size_t>(test.index) >= tests_.size()) {
       tests_.resize(static_cast<size_t>(test.index) + 1);
     }
-    games_ += test.fitness.games - tests_[test.index].fitness.games;
+    const int64_t added = test.fitness.games - tests_[test.index].fitness.games;
+    games_ += added;
+    if (!replayed) {
+      games_this_run_ += added;  // the rate: a resume's replayed games were played before
+    }
     tests_[test.index] = test;
     best_ = *BestOfLatestPhase(tests_);
     const double seconds =
@@ -70,7 +79,7 @@ class StoringObserver : public SearchObserver {
     spdlog::log(
         replayed ? spdlog::level::debug : spdlog::level::info,
         "test {:>3} phase {} [{}] {:+.5f} ± {:.5f} ({} games){}{} | best {:+.5f} (test "
-        "{}) | {} games, {:.0f} games/s",
+        "{}) | {} games{}, {:.0f} games/s",
         test.index, test.phase, test.design.ToString(), test.fitness.goal_diff,
         test.fitness.std_error, test.fitness.games,
         test.temperature
@@ -78,8 +87,8 @@ class StoringObserver : public SearchObserver {
             : "",
         test.mark.empty() ? ""
                           : " " + test.mark + (test.stopped.empty() ? "" : " | " + test.stopped),
-        best_->fitness.goal_diff, best_->index, games_,
-        static_cast<double>(games_) / std::max(seconds, 1e-9));
+        best_->fitness.goal_diff, best_->index, games_, BudgetNote(),
+        static_cast<double>(games_this_run_) / std::max(seconds, 1e-9));
   }
 
   void OnConstraint(const InducedConstraint& c) override {
@@ -93,8 +102,11 @@ class StoringObserver : public SearchObserver {
     }
   }
 
+  // The best so far, and the budget's use with a budget, for the evaluator's progress line.
   std::string BestSoFar() const {
-    return best_ ? fmt::format("{:+.5f} (test {})", best_->fitness.goal_diff, best_->index) : "-";
+    const std::string best =
+        best_ ? fmt::format("{:+.5f} (test {})", best_->fitness.goal_diff, best_->index) : "-";
+    return best + (budget_ > 0 ? " | games" + BudgetNote() : "");
   }
 
   void OnFinished(const TestRecord& best) override {
@@ -109,7 +121,27 @@ class StoringObserver : public SearchObserver {
   size_t constraints_seen_ = 0;
   std::vector<TestRecord> tests_;  // by index, as last reported
   int64_t games_ = 0;
+  // " of B (P%), the rest in about H": the budget's use and its end at this run's game rate.
+  std::string BudgetNote() const {
+    if (budget_ <= 0) {
+      return "";
+    }
+    std::string note =
+        fmt::format(" of {} ({:.1f}%)", budget_,
+                    100.0 * static_cast<double>(games_) / static_cast<double>(budget_));
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (games_this_run_ > 0 && seconds > 0.0) {
+      const double left = static_cast<double>(std::max<int64_t>(budget_ - games_, 0));
+      note += ", the rest in about " + HumanDuration(std::chrono::duration<double>(
+                                           left * seconds / static_cast<double>(games_this_run_)));
+    }
+    return note;
+  }
+
+  int64_t budget_;
   std::optional<TestRecord> best_;
+  int64_t games_this_run_ = 0;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
@@ -226,7 +258,8 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
   if (!stored_tests.empty()) {
     spdlog::info("resuming: replaying {} stored tests", stored_tests.size());
   }
-  StoringObserver observer(store, stored_tests.size(), stored_constraints.size());
+  StoringObserver observer(store, stored_tests.size(), stored_constraints.size(),
+                           config.budget.games);
 
   auto search = [&](Evaluator& live) {
     if (config.sequential.enabled) {

@@ -10,6 +10,7 @@ add_executable(dca_unit_tests
   unit/query_test.cpp
   unit/sequential_test.cpp
   unit/sequential_search_test.cpp
+  unit/budget_search_test.cpp
   unit/statistics_test.cpp
   unit/store_test.cpp
   unit/surrogate_test.cpp

@@ -16,7 +16,7 @@ namespace dca {
 
 class DistributedEvaluator : public Evaluator {
  public:
-  // `best_so_far` describes the search's best test for the progress line.
+  // `best_so_far` describes the search's best test (and its budget's use) for the progress line.
   DistributedEvaluator(const Config& config, RunStore& store, Broker& broker,
                        const std::atomic<bool>& stop, std::function<std::string()> best_so_far)
       : config_(config),

@@ -280,6 +280,18 @@ std::string StatusTable(const RunStatus& s) {
                       std::to_string(kRateWindowsMin[1]) + " min to time them by");
     }
   }
+  if (s.budget) {
+    const BudgetUse& b = *s.budget;
+    std::string text =
+        std::to_string(b.used) + " of " + std::to_string(b.games) + " games (" +
+        Fixed(100.0 * static_cast<double>(b.used) / static_cast<double>(b.games), 1) + "%)";
+    if (b.seconds_left) {
+      text += "; the rest in about " +
+              HumanDuration(std::chrono::duration<double>(*b.seconds_left)) + " at " +
+              Rate(s.games_per_s[1]) + " games/s";
+    }
+    line("budget", text);
+  }
   if (s.broker && s.broker->is_object()) {
     const nlohmann::json& b = *s.broker;
     const int64_t slots = Counter(b, "slots"), busy = Counter(b, "busy");
@@ -408,6 +420,13 @@ std::string StatusJson(const RunStatus& s) {
   } else {
     o["eta"] = nullptr;
   }
+  if (s.budget) {
+    o["budget"] = {{"games", s.budget->games},
+                   {"used", s.budget->used},
+                   {"seconds_left", OptionalNumber(s.budget->seconds_left)}};
+  } else {
+    o["budget"] = nullptr;
+  }
   if (s.broker) {
     o["broker"] = Json::parse(s.broker->dump());
     if (s.broker->is_object()) {
@@ -457,6 +476,35 @@ std::optional<PhaseEstimate> EstimatePhase(const nlohmann::json& config,
   }
   return estimate;
 }
+
+namespace {
+
+// The games the tests played (the current one's too, before it is stored) against the budget.
+std::optional<BudgetUse> ReadBudgetUse(const nlohmann::json& config,
+                                       const std::vector<TestRecord>& tests, const RunStatus& s) {
+  const nlohmann::json* games = nullptr;
+  if (config.contains("search") && config["search"].contains("budget")) {
+    games = &config["search"]["budget"]["games"];
+  }
+  if (!games || !games->is_number_integer()) {
+    return std::nullopt;
+  }
+  BudgetUse use;
+  use.games = games->get<int64_t>();
+  for (const TestRecord& test : tests) {
+    use.used += test.fitness.games;
+  }
+  if (s.current && !s.current->stored) {
+    use.used += s.current->games_done;
+  }
+  if (s.state != "finished" && s.games_in_window[1] > 0) {
+    use.seconds_left = static_cast<double>(std::max<int64_t>(use.games - use.used, 0)) *
+                       s.window_s[1] / static_cast<double>(s.games_in_window[1]);
+  }
+  return use;
+}
+
+}  // namespace
 
 RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
   RunStatus s;
@@ -529,6 +577,7 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
                          static_cast<double>(s.games_in_window[1]);
       }
     }
+    s.budget = ReadBudgetUse(config, tests, s);
     // Info gives a discarded value for text that is not JSON; a half-written key is no status.
     if (std::optional<nlohmann::json> broker = store.Info("broker");
         broker && !broker->is_discarded()) {

@@ -44,6 +44,14 @@ struct PhaseEstimate {
   std::optional<double> seconds;  // games at the 5-minute rate; absent without a rate
 };
 
+// A budgeted search's games (search.budget.games): what its tests have played of it, and how
+// long the rest takes at the 5-minute rate (absent without a rate, or once the run ended).
+struct BudgetUse {
+  int64_t games = 0;
+  int64_t used = 0;
+  std::optional<double> seconds_left;
+};
+
 // The windows of the games/s rates, in minutes.
 inline constexpr std::array<int, 3> kRateWindowsMin = {1, 5, 15};
 // Workers that took a lease within this many minutes count as active.
@@ -68,6 +76,7 @@ struct RunStatus {
   std::array<double, 3> window_s{};
   std::array<double, 3> games_per_s{};   // games_in_window / window_s
   std::optional<PhaseEstimate> eta;      // while running
+  std::optional<BudgetUse> budget;       // a search with a game budget
   std::optional<nlohmann::json> broker;  // info "broker" as the master wrote it
   std::optional<TestRecord> best;        // the search's answer so far: BestOfLatestPhase
 };

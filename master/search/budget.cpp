@@ -5,40 +5,57 @@
 
 namespace dca {
 
+namespace {
+
+// The shares and factors below are the search benchmark's best (docs/benchmarks.md "The game
+// budget"); each was varied alone on the mixed family and kept where the median share peaked.
+
+// The confirmation's reserve: enough pairs to confirm a real improvement at alpha 0.01.
+constexpr double kConfirmationShare = 0.05;
+// Phase 1 decides the constraints and nearly all of the answer; phase 2 polishes it.
+constexpr double kPhase1Share = 0.8;
+// Phase 2 plans for this many candidates; its temperature falls with the games spent.
+constexpr int kPhase2Tests = 20;
+// What a test plays per tie_pairs before the scans have measured it (they measure it at once).
+constexpr double kPhase1Effort = 0.4;
+constexpr double kPhase2Effort = 1.0;
+// A decision may play this many times tie_pairs: beyond, the sign of the paired mean decides.
+// More lets a few close decisions eat the phase.
+constexpr double kPhase1CapFactor = 1.5;
+constexpr double kPhase2CapFactor = 2.0;
+constexpr double kConfirmationCapFactor = 1.5;
+// Below this many pairs the plug-in variance is too rough for the sequential test.
+constexpr double kFewestPairs = 10.0;
+
+Precision FromPairs(double pairs_per_test, double effort, double cap_factor) {
+  const double tie = std::clamp(pairs_per_test / effort, kFewestPairs, 1e9);
+  return {static_cast<int>(tie), static_cast<int>(std::min(tie * cap_factor, 1e9))};
+}
+
+}  // namespace
+
 BudgetPlan::BudgetPlan(const BudgetConfig& config, int opponents, int elements)
     : config_(config), opponents_(std::max(opponents, 1)), elements_(std::max(elements, 1)) {}
 
 int64_t BudgetPlan::reserve() const {
-  return static_cast<int64_t>(std::llround(config_.confirm_share * static_cast<double>(total())));
+  return static_cast<int64_t>(std::llround(kConfirmationShare * static_cast<double>(total())));
 }
 
 int64_t BudgetPlan::phase1_games() const {
-  return static_cast<int64_t>(
-      std::llround(config_.phase1_share * static_cast<double>(search_games())));
-}
-
-Precision BudgetPlan::FromPairs(double pairs_per_test, double effort, double cap_factor) const {
-  const double tie = std::max(10.0, pairs_per_test / (effort > 0.0 ? effort : config_.effort));
-  Precision precision;
-  precision.tie_pairs = static_cast<int>(std::min(tie, 1e9));
-  precision.cap_pairs =
-      static_cast<int>(std::min(std::max(tie * cap_factor, 10.0), 1e9));
-  precision.stage_growth = config_.stage_growth;
-  precision.beats_factor = config_.beats_factor;
-  precision.beats_stay = config_.beats_stay;
-  return precision;
+  return static_cast<int64_t>(std::llround(kPhase1Share * static_cast<double>(search_games())));
 }
 
 Precision BudgetPlan::Phase1(int64_t used, int elements_left, double effort) const {
   // A scan plays about (n + 1) / 2 new tests: the ranks up to the peak and one past it.
   const double tests_left = std::max(elements_left, 1) * (elements_ + 1) / 2.0;
   const double games_left = static_cast<double>(std::max<int64_t>(phase1_games() - used, 0));
-  return FromPairs(games_left / (opponents_ * tests_left), effort, config_.cap_factor);
+  return FromPairs(games_left / (opponents_ * tests_left), effort > 0.0 ? effort : kPhase1Effort,
+                   kPhase1CapFactor);
 }
 
 Precision BudgetPlan::Phase2(int64_t games) const {
-  return FromPairs(static_cast<double>(games) / (opponents_ * config_.phase2_tests),
-                   config_.effort2, config_.cap_factor2);
+  return FromPairs(static_cast<double>(games) / (opponents_ * kPhase2Tests), kPhase2Effort,
+                   kPhase2CapFactor);
 }
 
 Precision BudgetPlan::Confirmation(int64_t games) const {
@@ -47,14 +64,12 @@ Precision BudgetPlan::Confirmation(int64_t games) const {
   Precision precision;
   precision.cap_pairs = static_cast<int>(std::clamp(pairs, 1.0, 1e9));
   precision.tie_pairs =
-      static_cast<int>(std::max(10.0, precision.cap_pairs / config_.cap_factor));
-  precision.stage_growth = config_.stage_growth;
+      static_cast<int>(std::max(kFewestPairs, precision.cap_pairs / kConfirmationCapFactor));
   return precision;
 }
 
 int BudgetPlan::TestCap() const {
-  return static_cast<int>(
-      std::clamp(static_cast<double>(total()) / opponents_, 2.0, 1e9));
+  return static_cast<int>(std::clamp(static_cast<double>(total()) / opponents_, 2.0, 1e9));
 }
 
 }  // namespace dca

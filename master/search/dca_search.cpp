@@ -35,32 +35,32 @@ TestRecord Confirm(const TestRecord& answer, const Config& config, const BudgetP
   }
   TestRecord confirmation;
   try {
-    confirmation = ledger.Evaluate(kConfirmationPhase, answer.design, cap,
-                                   "confirmation of test " + std::to_string(answer.index) +
-                                       " against test 0");
+    confirmation =
+        ledger.Evaluate(kConfirmationPhase, answer.design, cap,
+                        "confirmation of test " + std::to_string(answer.index) + " against test 0");
   } catch (const BudgetSpent&) {
-    spdlog::warn("no game is left to confirm test {} against the initial design point; the "
-                 "answer stands unconfirmed",
-                 answer.index);
+    spdlog::warn(
+        "no game is left to confirm test {} against the initial design point; the "
+        "answer stands unconfirmed",
+        answer.index);
     return answer;
   }
   ledger.RaiseCap(initial.index, cap);
-  bool settled = false;
-  const bool better =
-      judge.Confirms(confirmation.index, initial.index, kConfirmationAlpha, &settled);
+  const Judge::Confirmation verdict =
+      judge.Confirms(confirmation.index, initial.index, kConfirmationAlpha);
   // Published once decided, as a phase-2 candidate is: until then the answer stays the
   // search's best.
   confirmation = ledger.Test(confirmation.index);
-  confirmation.mark = better ? "*" : "r";
+  confirmation.mark = verdict.better ? "*" : "r";
   ledger.Publish(confirmation);
-  if (!settled) {
-    spdlog::warn("test {} could not be confirmed against the initial design point within {} games "
-                 "each (paired mean {:+.4f}); the answer is {} by the evidence",
-                 answer.index, ledger.GamesOf(confirmation.index),
-                 confirmation.fitness.goal_diff - initial.fitness.goal_diff,
-                 better ? "the search's" : "the initial design point");
+  if (!verdict.confirmed) {
+    spdlog::warn(
+        "test {} could not be confirmed against the initial design point at alpha {} "
+        "within {} paired games (paired mean {:+.4f}); the answer is {} by the evidence",
+        answer.index, kConfirmationAlpha, verdict.pairs, verdict.mean,
+        verdict.better ? "the search's" : "the initial design point");
   }
-  return better ? confirmation : ledger.Test(initial.index);
+  return verdict.better ? confirmation : ledger.Test(initial.index);
 }
 
 }  // namespace
@@ -82,9 +82,10 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
   const Phase1Result phase1 = RunPhase1(config.phase1, config.initial, ledger, judge, budget);
   TestRecord best = phase1.best;
   if (phase1.budget_spent) {
-    spdlog::warn("the game budget ran out in phase 1, after {} games; the answer is the best "
-                 "design point so far",
-                 ledger.games_played());
+    spdlog::warn(
+        "the game budget ran out in phase 1, after {} games; the answer is the best "
+        "design point so far",
+        ledger.games_played());
   } else if (config.phase2.enabled) {
     best = RunPhase2(config.phase2, config.seed, phase1, ledger, judge, budget);
   }

@@ -62,10 +62,9 @@ std::optional<Judge::Difference> Judge::Differ(int a, int b) {
 bool Judge::Accepts(int candidate, int current, double t, double u, double* probability) {
   if (sequential_.enabled) {
     // u < exp((f(candidate) - f(current)) / T)  <=>  f(candidate) - f(current) > T ln u.
-    const Answer answer =
-        Settle({"accepts", candidate, current, t * std::log(u), 0,
-                "accepted over " + std::to_string(current),
-                "rejected against " + std::to_string(current), true});
+    const Answer answer = Settle({"accepts", candidate, current, t * std::log(u), 0,
+                                  "accepted over " + std::to_string(current),
+                                  "rejected against " + std::to_string(current), true});
     *probability = AcceptanceProbability(0.0, answer.mean, t);
     return answer.above;
   }
@@ -74,34 +73,26 @@ bool Judge::Accepts(int candidate, int current, double t, double u, double* prob
   return u < *probability;
 }
 
-bool Judge::Confirms(int answer, int initial, double alpha, bool* settled) {
-  const Answer result = Settle({"confirms", answer, initial, 0.0, 1,
-                                 "confirmed over " + std::to_string(initial),
-                                 "not confirmed over " + std::to_string(initial), false},
-                                alpha);
-  *settled = result.settled;
-  // Unsettled, the evidence decides: the better of the two by the paired mean.
-  return result.settled ? result.above : result.mean > 0.0;
+Judge::Confirmation Judge::Confirms(int answer, int initial, double alpha) {
+  const Answer result =
+      Settle({"confirms", answer, initial, 0.0, 1, "confirmed over " + std::to_string(initial),
+              "not confirmed over " + std::to_string(initial), false},
+             alpha);
+  const RunningStats differences =
+      PairedDifferences(ledger_.Scores(answer), ledger_.Scores(initial));
+  // Unsettled, the evidence decides: the answer only if its paired mean is at least one
+  // standard error above the start's, since a mean inside the noise is no evidence of better.
+  const double standard_error =
+      differences.count() > 1 ? differences.stddev() / std::sqrt(differences.count()) : 0.0;
+  const bool better =
+      result.settled ? result.above : result.mean > 0.0 && result.mean >= standard_error;
+  return {better, result.settled, result.mean, static_cast<int>(differences.count())};
 }
 
-thread_local ExperimentOracle* g_oracle = nullptr;  // EXPERIMENT ONLY
-
 Judge::Answer Judge::Settle(const Question& q, std::optional<double> alpha) {
-  if (g_oracle && g_oracle->kinds.count(q.kind)) {
-    const double truth = g_oracle->truth(ledger_.Test(q.a).design) -
-                         g_oracle->truth(ledger_.Test(q.b).design);
-    Answer answer;
-    answer.settled = true;
-    answer.threshold = q.threshold;
-    answer.above = truth > q.threshold;
-    answer.mean = truth;
-    return answer;
-  }
   int cap = std::min(ledger_.CapOf(q.a), ledger_.CapOf(q.b));
-  const bool beats = std::string(q.kind) == "beats";
-  const double factor = precision_ && beats ? precision_->beats_factor : 1.0;
   if (precision_) {
-    cap = std::min(cap, static_cast<int>(precision_->cap_pairs * factor));
+    cap = std::min(cap, precision_->cap_pairs);
   }
   const int64_t games_before = ledger_.games_played();
   bool played_a = false, played_b = false;
@@ -115,7 +106,7 @@ Judge::Answer Judge::Settle(const Question& q, std::optional<double> alpha) {
       // The indifference at which this sample's SPRT plays tie_pairs pairs on equal tests: its
       // boundary, a s^2 / (2 delta) in summed differences, is s sqrt(tie_pairs).
       test.indifference = std::log((1.0 - test.beta) / test.alpha) * differences.stddev() /
-                          (2.0 * std::sqrt(static_cast<double>(precision_->tie_pairs) * factor));
+                          (2.0 * std::sqrt(static_cast<double>(precision_->tie_pairs)));
     }
     const double threshold = q.threshold + q.indifferences * test.indifference;
     Verdict verdict = SprtVerdict(test, differences, threshold);
@@ -128,8 +119,7 @@ Judge::Answer Judge::Settle(const Question& q, std::optional<double> alpha) {
       Answer answer;
       answer.settled = verdict != Verdict::kUndecided;
       answer.above = verdict == Verdict::kAbove ||
-                     (verdict == Verdict::kUndecided && differences.mean() > threshold &&
-                      !(beats && precision_ && precision_->beats_stay));
+                     (verdict == Verdict::kUndecided && differences.mean() > threshold);
       answer.mean = differences.mean();
       answer.threshold = threshold;
       const std::string how = answer.settled ? " (sprt)"
@@ -150,10 +140,7 @@ Judge::Answer Judge::Settle(const Question& q, std::optional<double> alpha) {
       ledger_.Anticipate({});  // this decision needs no more games
       return answer;
     }
-    int stage = sequential_.stage;
-    if (precision_) {
-      stage = std::max(stage, static_cast<int>(precision_->stage_growth * pairs));
-    }
+    const int stage = sequential_.stage;
     const int target = std::min(cap, pairs + stage);
     // Should this look not settle it, the next one plays on both tests.
     const int after = std::min(cap, target + stage);

@@ -11,16 +11,7 @@
 #include "master/search/budget.h"
 #include "master/search/ledger.h"
 
-#include <functional>
-#include <set>
-
 namespace dca {
-
-struct ExperimentOracle {  // EXPERIMENT ONLY
-  std::function<double(const DesignPoint&)> truth;
-  std::set<std::string> kinds;
-};
-extern thread_local ExperimentOracle* g_oracle;
 
 // P = 1 if delta <= 0, else exp(-delta / T), with delta = f(current) - f(candidate).
 double AcceptanceProbability(double current_value, double candidate_value, double temperature);
@@ -60,9 +51,15 @@ class Judge {
 
   // Sequential only: whether test `answer` is better than test `initial` at the one-sided
   // error rate `alpha` (an SPRT of "no better" against "better by twice the indifference",
-  // which stops early only to confirm). Sets *settled to whether it confirmed; if not, the
-  // games ran out and the sign of the paired mean decides.
-  bool Confirms(int answer, int initial, double alpha, bool* settled);
+  // which stops early only to confirm). Unconfirmed when the games ran out: then the answer is
+  // better only if its paired mean is at least one standard error above 0.
+  struct Confirmation {
+    bool better = false;
+    bool confirmed = false;  // by the SPRT
+    double mean = 0.0;       // of the paired differences answer - initial
+    int pairs = 0;
+  };
+  Confirmation Confirms(int answer, int initial, double alpha);
 
  private:
   // Is the mean of x_a(g) - x_b(g) above threshold + indifferences * the indifference?

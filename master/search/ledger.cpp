@@ -40,8 +40,7 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
     throw BudgetSpent();
   }
   new_test_.reset();  // this is the next new test, guessed right or not
-  const int second = static_cast<int>(
-      std::min<int64_t>(games - first, IndicesLeft() - first));
+  const int second = static_cast<int>(std::min<int64_t>(games - first, IndicesLeft() - first));
   if (staging_ && second > 0) {
     // Whatever decision comes next will most likely want its second stage.
     evaluator_.Anticipate(

@@ -35,10 +35,9 @@ class Phase1 {
         const int tests_before = ledger_.next_index();
         Precision precision;
         if (plan_) {
-          const double effort =
-              tie_pair_tests > 0.0 ? static_cast<double>(ledger_.games_played()) /
-                                         (plan_->opponents() * tie_pair_tests)
-                                   : 0.0;
+          const double effort = tie_pair_tests > 0.0 ? static_cast<double>(ledger_.games_played()) /
+                                                           (plan_->opponents() * tie_pair_tests)
+                                                     : 0.0;
           precision = plan_->Phase1(ledger_.games_played(), n - i, effort);
           judge_.SetPrecision(precision);
         }
@@ -84,17 +83,7 @@ class Phase1 {
              })->rank;
     }
 
-    const int best_rank =
-        std::max_element(path.begin(), path.end(), [&](const ScanStep& a, const ScanStep& b) {
-          return Value(a) < Value(b);
-        })->rank;
     for (const ScanStep& step : path) {
-      if (plan_ && plan_->config().beats_peak && step.rank != *peak) {
-        continue;
-      }
-      if (plan_ && plan_->config().beats_best && step.rank != best_rank) {
-        continue;
-      }
       if (step.test != current_ && judge_.Beats(step.test, current_)) {
         current_ = step.test;
         NewBest(current_);

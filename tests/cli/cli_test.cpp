@@ -208,6 +208,19 @@ TEST(Cli, ConfigErrorsExitWithCode2AndWriteNothing) {
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("search.phase2.t_step"), std::string::npos) << run.err;
   EXPECT_FALSE(std::filesystem::exists(db));
+  // A budget of the wrong type, and one out of range.
+  for (const char* games : {"\"lots\"", "0"}) {
+    WriteFile(config,
+              std::string(R"({"run": {"name": "x"}, "design": {"initial": [2,3,4,5,6,7,8,9,10,11]},
+    "opponents": [{"name": "A", "surrogate": {"goals_for": [0, 1], "goals_against": [5, 1]}}],
+    "evaluation": {"kind": "surrogate"},
+    "search": {"sequential": {"enabled": true}, "budget": {"games": )") +
+                  games + "}}}");
+    const CommandResult budget = Master("run --config " + config + " --db " + db);
+    EXPECT_EQ(budget.exit_code, 2) << games;
+    EXPECT_NE(budget.err.find("search.budget.games"), std::string::npos) << budget.err;
+    EXPECT_FALSE(std::filesystem::exists(db));
+  }
 }
 
 TEST(Cli, UnknownFormatIsAUsageError) {

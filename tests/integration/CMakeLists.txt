@@ -3,6 +3,7 @@ add_executable(dca_integration_tests
   disk_full_test.cpp
   distributed_test.cpp
   resume_test.cpp
+  budget_test.cpp
   run_checks.cpp
   ../support/process.cpp)
 target_link_libraries(dca_integration_tests PRIVATE dca_master_lib GTest::gtest_main)

@@ -749,6 +749,48 @@ TEST(ConfigTest, SequentialSection) {
               "unknown key");
 }
 
+// Sequential decisions alone get the search benchmark's best settings.
+TEST(ConfigTest, SequentialDefaultsAreTheBenchmarksBest) {
+  const Config config =
+      ParseConfig(With(Minimal(), "/search/sequential", json{{"enabled", true}}), {});
+  EXPECT_EQ(config.sequential.first_stage, 30);
+  EXPECT_EQ(config.sequential.stage, 30);
+  EXPECT_EQ(config.sequential.test.alpha, 0.05);
+  EXPECT_EQ(config.sequential.test.beta, 0.05);
+  EXPECT_EQ(config.sequential.test.indifference, 0.15);
+  EXPECT_EQ(config.phase2.tests, 30);
+  EXPECT_DOUBLE_EQ(config.phase2.t_step, 0.1 / 30);
+  // A schedule the config spells out stays as written, and the paper's stays the paper's.
+  const Config paper = ParseConfig(Minimal(), {});
+  EXPECT_EQ(paper.phase2.tests, 10);
+  EXPECT_EQ(paper.phase2.t_step, 0.01);
+  json spelled = With(Minimal(), "/search/sequential", json{{"enabled", true}});
+  spelled["search"]["phase2"] = {{"tests", 8}};
+  EXPECT_EQ(ParseConfig(spelled, {}).phase2.tests, 8);
+  EXPECT_EQ(ParseConfig(spelled, {}).phase2.t_step, 0.01);
+}
+
+TEST(ConfigTest, BudgetSection) {
+  const Config plain = ParseConfig(Minimal(), {});
+  EXPECT_EQ(plain.budget.games, 0);
+  EXPECT_FALSE(plain.effective["search"].contains("budget"));
+
+  json budgeted = With(Minimal(), "/search/sequential", json{{"enabled", true}});
+  budgeted["search"]["budget"] = {{"games", 250000}};
+  const Config config = ParseConfig(budgeted, {});
+  EXPECT_EQ(config.budget.games, 250000);
+  EXPECT_EQ(config.effective["search"]["budget"], json({{"games", 250000}}));
+
+  for (const json& bad : {json(0), json(-5), json(1.5), json("many"), json(int64_t{1} << 51)}) {
+    SCOPED_TRACE(bad.dump());
+    ExpectError(With(budgeted, "/search/budget/games", bad), "search.budget.games", "");
+  }
+  ExpectError(With(budgeted, "/search/budget", json::object()), "search.budget.games", "missing");
+  ExpectError(With(budgeted, "/search/budget/share", 0.5), "search.budget.share", "unknown key");
+  ExpectError(With(Minimal(), "/search/budget", json{{"games", 1000}}), "search.budget.games",
+              "needs search.sequential.enabled");
+}
+
 TEST(ConfigTest, CommonRandomNumbersAreOnUnlessTurnedOff) {
   EXPECT_TRUE(ParseConfig(Minimal(), {}).common_random_numbers);
   EXPECT_FALSE(

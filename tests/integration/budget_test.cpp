@@ -1,0 +1,130 @@
+// A search with a game budget on real workers: with speculation on, and through a kill -9 of
+// the master and a resume, the games its tests own (the jobs the database counts for them)
+// never pass the budget, and the run is the in-process run of the same seed and budget.
+#include <signal.h>
+
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/integration/run_checks.h"
+#include "tests/support/process.h"
+
+namespace dca {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::ChildProcess;
+using testing::CommandResult;
+using testing::ReadFile;
+using testing::RunCommand;
+using testing::TempDir;
+using testing::WaitFor;
+
+constexpr int64_t kBudget = 6000;
+
+std::string WriteBudgetedConfig(const TempDir& dir) {
+  const std::string path = integration::WriteSmallSequentialConfig(dir, 0.002);
+  std::ifstream in(path);
+  nlohmann::json config = nlohmann::json::parse(in);
+  config["search"]["budget"] = {{"games", kBudget}};
+  testing::WriteFile(path, config.dump(2));
+  return path;
+}
+
+// Games the tests own: per test, its jobs below its game count per opponent (a staged test's
+// speculative jobs above it, played or cancelled, are not its own).
+int64_t OwnGames(const std::string& path) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  const char* sql =
+      "SELECT COUNT(*) FROM jobs WHERE test >= 0 AND state = 'done' AND game < "
+      "(SELECT t.games FROM tests t WHERE t.test = jobs.test) / "
+      "(SELECT MAX(1, COUNT(DISTINCT opponent)) FROM jobs)";
+  sqlite3_stmt* statement = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql, -1, &statement, nullptr), SQLITE_OK);
+  int64_t games = -1;
+  if (sqlite3_step(statement) == SQLITE_ROW) {
+    games = sqlite3_column_int64(statement, 0);
+  }
+  sqlite3_finalize(statement);
+  sqlite3_close(db);
+  return games;
+}
+
+nlohmann::json StatusJson(const std::string& db) {
+  const CommandResult status =
+      RunCommand(integration::kMaster + " status --db " + db + " --format json");
+  EXPECT_EQ(status.exit_code, 0) << status.err;
+  return nlohmann::json::parse(status.out);
+}
+
+TEST(Budget, WorkersWithSpeculationStayWithinItAndPlayTheInProcessRun) {
+  TempDir dir;
+  const std::string config = WriteBudgetedConfig(dir);
+  const std::string reference = integration::ReferenceCsv(dir, config);
+  ASSERT_NE(reference.find("confirmation of test"), std::string::npos) << reference;
+  EXPECT_LE(OwnGames(dir.File("reference.db")), kBudget);
+  // The same seed and budget in process again: the same run.
+  const std::string again = dir.File("again.db");
+  ASSERT_EQ(
+      RunCommand(integration::kMaster + " run --in-process --config " + config + " --db " + again)
+          .exit_code,
+      0);
+  EXPECT_EQ(integration::TestsCsv(again), reference);
+
+  const std::string db = dir.File("workers.db");
+  const CommandResult run = RunCommand(integration::kMaster + " run --config " + config + " --db " +
+                                       db + " --local-workers 1 --worker-slots 16");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(integration::TestsCsv(db), reference);
+  integration::ExpectEveryTestHasExactlyItsGames(db);
+  const int64_t own = OwnGames(db);
+  EXPECT_LE(own, kBudget);
+  EXPECT_GE(own, kBudget * 8 / 10) << "a budget is there to be used";
+  const nlohmann::json status = StatusJson(db);
+  EXPECT_GT(status["broker"]["speculative"].get<int64_t>(), 0) << status.dump();
+  ASSERT_TRUE(status["budget"].is_object()) << status.dump();
+  EXPECT_EQ(status["budget"]["games"].get<int64_t>(), kBudget);
+  EXPECT_EQ(status["budget"]["used"].get<int64_t>(), own);
+  const CommandResult text = RunCommand(integration::kMaster + " status --db " + db);
+  EXPECT_NE(text.out.find("budget"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("of " + std::to_string(kBudget) + " games"), std::string::npos)
+      << text.out;
+}
+
+TEST(Budget, AKillMinus9AndAResumeStayWithinIt) {
+  TempDir dir;
+  const std::string config = WriteBudgetedConfig(dir);
+  const std::string reference = integration::ReferenceCsv(dir, config);
+  const std::string db = dir.File("run.db");
+  int kills = 0;
+  for (const char* after : {"test   4 phase 1", "test  15 phase 1"}) {
+    const std::string log = dir.File("master-" + std::to_string(kills) + ".log");
+    ChildProcess master({integration::kMaster, "run", "--config", config, "--db", db,
+                         "--local-workers", "1", "--worker-slots", "8"},
+                        log);
+    if (!WaitFor([&] { return ReadFile(log).find(after) != std::string::npos; }, 60s)) {
+      EXPECT_EQ(master.Wait(60s), 0) << ReadFile(log);
+      continue;
+    }
+    std::this_thread::sleep_for(100ms);
+    master.Signal(SIGKILL);
+    master.Wait(10s);
+    ++kills;
+    EXPECT_LE(OwnGames(db), kBudget);
+  }
+  EXPECT_GE(kills, 1) << "the run was too short to be killed";
+  const CommandResult last = RunCommand(integration::kMaster + " run --config " + config +
+                                        " --db " + db + " --local-workers 1");
+  ASSERT_EQ(last.exit_code, 0) << last.err;
+  EXPECT_EQ(integration::TestsCsv(db), reference);
+  integration::ExpectEveryTestHasExactlyItsGames(db);
+  EXPECT_LE(OwnGames(db), kBudget);
+}
+
+}  // namespace
+}  // namespace dca
