@@ -49,14 +49,12 @@ const std::vector<Algorithm> kAlgorithms = {
     {"random", "random search"}};
 
 // The efficient DCA's search section, merged over the paper's: sequential decisions with their
-// defaults (stages of 30, alpha = beta = 0.05, indifference 0.15, 30 phase-2 tests), or
-// `tests` phase-2 tests with the schedule stretched to them.
+// defaults (stages of 30, alpha = beta = 0.05, indifference 0.15), and `tests` phase-2 tests
+// with the schedule stretched to them (the paper's section spells out its 10, so the
+// sequential default of 30 has to be spelled out here too).
 json EfficientSearch(int tests) {
-  json search = {{"sequential", {{"enabled", true}}}};
-  if (tests != 30) {
-    search["phase2"] = {{"tests", tests}, {"t_step", 0.1 / tests}};
-  }
-  return search;
+  return {{"sequential", {{"enabled", true}}},
+          {"phase2", {{"tests", tests}, {"t_step", 0.1 / tests}}}};
 }
 
 // Doubles in the CSV and JSON: every digit, so the files hold exactly what was computed.

@@ -80,12 +80,9 @@ Judge::Confirmation Judge::Confirms(int answer, int initial, double alpha) {
              alpha);
   const RunningStats differences =
       PairedDifferences(ledger_.Scores(answer), ledger_.Scores(initial));
-  // Unsettled, the evidence decides: the answer only if its paired mean is at least one
-  // standard error above the start's, since a mean inside the noise is no evidence of better.
-  const double standard_error =
-      differences.count() > 1 ? differences.stddev() / std::sqrt(differences.count()) : 0.0;
-  const bool better =
-      result.settled ? result.above : result.mean > 0.0 && result.mean >= standard_error;
+  // Unsettled, the evidence decides: the better of the two by the paired mean, the start on a
+  // tie.
+  const bool better = result.settled ? result.above : result.mean > 0.0;
   return {better, result.settled, result.mean, static_cast<int>(differences.count())};
 }
 

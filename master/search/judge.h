@@ -51,8 +51,8 @@ class Judge {
 
   // Sequential only: whether test `answer` is better than test `initial` at the one-sided
   // error rate `alpha` (an SPRT of "no better" against "better by twice the indifference",
-  // which stops early only to confirm). Unconfirmed when the games ran out: then the answer is
-  // better only if its paired mean is at least one standard error above 0.
+  // which stops early only to confirm). Unconfirmed when the games ran out: then the sign of
+  // the paired mean decides, the start on a tie.
   struct Confirmation {
     bool better = false;
     bool confirmed = false;  // by the SPRT

@@ -122,7 +122,7 @@ TEST(BudgetSearch, ABudgetTooSmallForPhase1EndsWithTheBestSoFar) {
 
 // The initial design point is the optimum: every move is a step down, and a small budget makes
 // the search take some of them by chance. The confirmation must hand back the start, or a
-// design point the games cannot tell from it.
+// design point the games cannot tell from it (within the benchmark's bound of 0.05 goals).
 TEST(Confirmation, AnAnswerWorseThanTheStartIsNotReturned) {
   int steered = 0;
   for (const uint64_t seed : {1, 2, 3, 4, 5, 6}) {
@@ -137,8 +137,9 @@ TEST(Confirmation, AnAnswerWorseThanTheStartIsNotReturned) {
     if (confirmation.phase == kConfirmationPhase) {
       ++steered;  // the search ended elsewhere and had to be checked
       if (confirmation.mark == "*") {
-        EXPECT_LT(loss, 0.02) << "a confirmed answer is no worse than the start: "
-                              << outcome.best.design.ToString();
+        // Confirmed, or better by the paired mean when the games ran out: never worse than the
+        // games of the confirmation can resolve (docs/statistics.md "The confirmation").
+        EXPECT_LT(loss, 0.05) << outcome.best.design.ToString();
       } else {
         EXPECT_EQ(outcome.best.design, config.initial);
         EXPECT_EQ(outcome.best.index, 0);
