@@ -36,8 +36,18 @@ SearchOutcome Budgeted(const Config& config, const SurrogateModel& model, int64_
   const std::vector<TestRecord> tests = collector.tests();
   const TestRecord* best = BestOfLatestPhase(tests);
   outcome.found = best ? best->design : config.initial;
+  std::vector<TestRecord> phase1;
+  for (const TestRecord& test : tests) {
+    if (test.phase == 1) {
+      phase1.push_back(test);
+    }
+  }
+  const TestRecord* phase1_best = BestOfLatestPhase(phase1);
+  outcome.phase1_found = phase1_best ? phase1_best->design : config.initial;
   outcome.games = runner.games();
   outcome.tests = static_cast<int>(tests.size());
+  outcome.records = tests;
+  outcome.decisions = collector.decisions();
   return outcome;
 }
 
@@ -54,6 +64,36 @@ SearchOutcome RunDca(const Config& config, const SurrogateModel& model, int64_t 
   return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
     RunDcaSearch(config, evaluator, collector);
   });
+}
+
+namespace {
+
+// Every test's fitness is the design point's truth: no game, no error.
+class ExactEvaluator : public Evaluator {
+ public:
+  explicit ExactEvaluator(const SurrogateModel& model) : model_(model) {}
+  Evaluation Evaluate(const EvaluationRequest& request) override {
+    Evaluation evaluation;
+    evaluation.fitness.goal_diff = model_.TrueFitness(request.design);
+    return evaluation;
+  }
+
+ private:
+  const SurrogateModel& model_;
+};
+
+}  // namespace
+
+SearchOutcome RunExactDca(const Config& config, const SurrogateModel& model) {
+  Config exact = config;
+  exact.sequential.enabled = false;
+  ExactEvaluator evaluator(model);
+  TestCollector collector;
+  const TestRecord best = RunDcaSearch(exact, evaluator, collector);
+  SearchOutcome outcome;
+  outcome.found = best.design;
+  outcome.tests = static_cast<int>(collector.tests().size());
+  return outcome;
 }
 
 int GamesPerTest(int games, int min_tests, int64_t budget, int opponents) {

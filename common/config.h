@@ -77,9 +77,16 @@ struct Phase1Config {
 // plays its phase's game count, as in the paper.
 struct SequentialConfig {
   bool enabled = false;
-  int first_stage = 100;  // games per opponent of a test's first look
-  int stage = 100;        // games per opponent added before each further look
+  int first_stage = 30;  // games per opponent of a test's first look
+  int stage = 30;        // games per opponent added before each further look
   SequentialTestConfig test;
+};
+
+// A game budget (docs/statistics.md "The game budget"): the most games the whole run may play,
+// every phase and the confirmation included. The sequential search plans its precision to use
+// it. No budget (games 0): every test is capped by its phase's game count, as before.
+struct BudgetConfig {
+  int64_t games = 0;
 };
 
 struct Phase2Config {
@@ -190,6 +197,7 @@ struct Config {
   Phase1Config phase1;
   Phase2Config phase2;
   SequentialConfig sequential;
+  BudgetConfig budget;
   // Game g against opponent o has the same seed (player types) for every candidate, so
   // comparisons cancel the luck of the draw. Off, every test draws its own seeds.
   bool common_random_numbers = true;

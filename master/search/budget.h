@@ -1,0 +1,52 @@
+// How a sequential search with a game budget spends it (docs/statistics.md "The game budget"):
+// a reserve for the confirmation, most of the rest for phase 1, whose decisions build the
+// constraints and the answer's shape, the remainder for phase 2; and for each phase the
+// precision of its decisions, planned so that its games go where decisions are close.
+#pragma once
+
+#include <cstdint>
+
+#include "common/config.h"
+
+namespace dca {
+
+// The precision of a decision, in paired game indices ("pairs"): how many it plays before it
+// calls two equal tests equal (the sequential test's scale), and the most it plays at all
+// (then the sign of the paired mean decides).
+struct Precision {
+  int tie_pairs = 0;
+  int cap_pairs = 0;
+};
+
+class BudgetPlan {
+ public:
+  BudgetPlan(const BudgetConfig& config, int opponents, int elements);
+
+  int64_t total() const { return config_.games; }
+  int opponents() const { return opponents_; }
+  // Games kept for the confirmation until phases 1 and 2 are done.
+  int64_t reserve() const;
+  // The games phases 1 and 2 may play together.
+  int64_t search_games() const { return total() - reserve(); }
+  // Phase 1's share of search_games().
+  int64_t phase1_games() const;
+
+  // Phase 1's precision for the scan of the next element, with `used` games played and
+  // `elements_left` scans to go (this one included): what is left, spread over them. `effort`,
+  // once known, is what the scans so far played per new test, in units of tie_pairs.
+  Precision Phase1(int64_t used, int elements_left, double effort = 0.0) const;
+  // Phase 2's precision for a phase of `games` games.
+  Precision Phase2(int64_t games) const;
+  // The confirmation's precision with `games` games left.
+  Precision Confirmation(int64_t games) const;
+
+  // Pairs a test may play at most: what the whole budget would buy it.
+  int TestCap() const;
+
+ private:
+  BudgetConfig config_;
+  int opponents_;
+  int elements_;
+};
+
+}  // namespace dca
