@@ -106,7 +106,7 @@ class StoringObserver : public SearchObserver {
   std::string BestSoFar() const {
     const std::string best =
         best_ ? fmt::format("{:+.5f} (test {})", best_->fitness.goal_diff, best_->index) : "-";
-    return best + (budget_ > 0 ? " | games" + BudgetNote() : "");
+    return best + (budget_ > 0 ? " | " + std::to_string(games_) + " games" + BudgetNote() : "");
   }
 
   void OnFinished(const TestRecord& best) override {

@@ -171,6 +171,8 @@ std::string PhaseName(int phase) {
       return "1 (hill climbing)";
     case 2:
       return "2 (annealing)";
+    case kConfirmationPhase:
+      return "3 (confirmation)";
     default:
       return "not started";
   }

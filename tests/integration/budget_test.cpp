@@ -80,6 +80,9 @@ TEST(Budget, WorkersWithSpeculationStayWithinItAndPlayTheInProcessRun) {
   const CommandResult run = RunCommand(integration::kMaster + " run --config " + config + " --db " +
                                        db + " --local-workers 1 --worker-slots 16");
   ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find(" games of " + std::to_string(kBudget) + " ("), std::string::npos)
+      << "the progress lines show the budget's use: " << run.err;
+  EXPECT_NE(run.err.find("the rest in about"), std::string::npos) << run.err;
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
   const int64_t own = OwnGames(db);
@@ -94,6 +97,7 @@ TEST(Budget, WorkersWithSpeculationStayWithinItAndPlayTheInProcessRun) {
   EXPECT_NE(text.out.find("budget"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("of " + std::to_string(kBudget) + " games"), std::string::npos)
       << text.out;
+  EXPECT_NE(text.out.find("3 (confirmation)"), std::string::npos) << text.out;
 }
 
 TEST(Budget, AKillMinus9AndAResumeStayWithinIt) {
