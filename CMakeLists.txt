@@ -26,6 +26,9 @@ find_package(SQLite3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# cpp-httplib (libcpp-httplib-dev) for dca-master serve; its pkg-config file carries the
+# defines the compiled library was built with, which its header must see too.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # GLPK (libglpk-dev) ships neither a pkg-config file nor a CMake package: found by hand.
 find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)
 find_library(GLPK_LIBRARY glpk REQUIRED)

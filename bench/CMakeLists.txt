@@ -18,7 +18,7 @@ endif()
 
 add_executable(dca-bench-timed-exec timed_exec.cpp)
 
-foreach(name throughput scale worker_overhead utilisation)
+foreach(name throughput scale worker_overhead utilisation serve)
   string(REPLACE "_" "-" binary "dca-bench-${name}")
   add_executable(${binary} ${name}.cpp)
   target_link_libraries(${binary} PRIVATE dca_bench_support CLI11::CLI11)

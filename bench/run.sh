@@ -5,6 +5,7 @@
 #
 #   bench/run.sh [OUT]            all five: throughput, scale, worker overhead, search, utilisation
 #   BENCH_ONLY=scale bench/run.sh  one of them (throughput, scale, worker, search, utilisation)
+#   BENCH_ONLY=serve bench/run.sh  status and serve on the demo's database (BENCH_DEMO_DB)
 #   BENCH_BUILD=DIR                the build directory (default build/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,4 +34,9 @@ fi
 if [ -z "$only" ] || [ "$only" = utilisation ]; then
   "$build/bench/dca-bench-utilisation" --slots 100 --game-ms 20 \
     --csv "$out/utilisation.csv" --json "$out/utilisation.json" | tee "$out/utilisation.txt"
+fi
+# Needs the demo's database (./scripts/demo.sh, or BENCH_DEMO_DB), so it runs only when asked.
+if [ "$only" = serve ]; then
+  "$build/bench/dca-bench-serve" --db "${BENCH_DEMO_DB:-runs/demo.db}" --rounds 5 \
+    --csv "$out/serve.csv" --json "$out/serve.json" | tee "$out/serve.txt"
 fi

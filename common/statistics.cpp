@@ -13,6 +13,24 @@ void RunningStats::Add(double x) {
   m2_ += delta * (x - mean_);
 }
 
+RunningStats RunningStats::FromIntegerSums(int64_t count, int64_t sum, int64_t sum_of_squares) {
+  RunningStats stats;
+  if (count <= 0) {
+    return stats;
+  }
+  stats.count_ = count;
+  stats.mean_ = static_cast<double>(sum) / static_cast<double>(count);
+  // m2 = sum((x - mean)^2) = (n * sum(x^2) - sum(x)^2) / n, whose numerator is an exact integer.
+  int64_t n_squares = 0, sum_squared = 0;
+  if (!__builtin_mul_overflow(count, sum_of_squares, &n_squares) &&
+      !__builtin_mul_overflow(sum, sum, &sum_squared)) {
+    stats.m2_ = static_cast<double>(n_squares - sum_squared) / static_cast<double>(count);
+  } else {
+    stats.m2_ = static_cast<double>(sum_of_squares) - static_cast<double>(sum) * stats.mean_;
+  }
+  return stats;
+}
+
 void RunningStats::Merge(const RunningStats& other) {
   if (other.count_ == 0) {
     return;
@@ -64,6 +82,19 @@ void OpponentResult::Merge(const OpponentResult& other) {
   wins += other.wins;
   draws += other.draws;
   losses += other.losses;
+}
+
+OpponentResult OpponentResult::FromTotals(int64_t wins, int64_t draws, int64_t losses,
+                                          int64_t goal_diff_sum, int64_t goal_diff_squares) {
+  OpponentResult result;
+  const int64_t games = wins + draws + losses;
+  result.goal_diff = RunningStats::FromIntegerSums(games, goal_diff_sum, goal_diff_squares);
+  // Points are 3, 1 or 0: their sum is 3w + d, the sum of their squares 9w + d.
+  result.points = RunningStats::FromIntegerSums(games, 3 * wins + draws, 9 * wins + draws);
+  result.wins = wins;
+  result.draws = draws;
+  result.losses = losses;
+  return result;
 }
 
 Fitness PoolFitness(const std::vector<OpponentResult>& results,

@@ -11,6 +11,9 @@ namespace dca {
 class RunningStats {
  public:
   void Add(double x);
+  // The moments of `count` integers with this sum and sum of squares, as running totals keep
+  // them (the run store's summaries): exact as long as count * sum_of_squares fits 64 bits.
+  static RunningStats FromIntegerSums(int64_t count, int64_t sum, int64_t sum_of_squares);
   // Combines two independent samples (Chan et al.), so shards can be aggregated in any order.
   void Merge(const RunningStats& other);
 
@@ -41,6 +44,9 @@ struct OpponentResult {
 
   void AddGame(int goals_for, int goals_against);
   void Merge(const OpponentResult& other);
+  // The result of games with these counts and goal differences summed and summed squared.
+  static OpponentResult FromTotals(int64_t wins, int64_t draws, int64_t losses,
+                                   int64_t goal_diff_sum, int64_t goal_diff_squares);
   int64_t games() const { return goal_diff.count(); }
 };
 

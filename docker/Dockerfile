@@ -20,7 +20,7 @@ ARG DEBIAN_IMAGE=debian:bookworm-slim
 ARG WORKER_BASE=debian:bookworm-slim
 # Runtime libraries, one list per binary (the packages of the sonames `readelf -d` lists;
 # libc6, libgcc-s1 and libstdc++6 are in every Debian base image).
-ARG MASTER_PACKAGES="libzmq5 libsqlite3-0 libspdlog1.10 libfmt9 libglpk40"
+ARG MASTER_PACKAGES="libzmq5 libsqlite3-0 libspdlog1.10 libfmt9 libglpk40 libcpp-httplib0.11"
 ARG WORKER_PACKAGES="libzmq5 libspdlog1.10 libfmt9 zlib1g"
 
 # ---------------------------------------------------------------------------------------------
@@ -31,7 +31,7 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       cmake g++ make pkg-config \
       libzmq3-dev cppzmq-dev nlohmann-json3-dev libsqlite3-dev libspdlog-dev libcli11-dev \
-      libgtest-dev sqlite3 zlib1g-dev libglpk-dev \
+      libgtest-dev sqlite3 zlib1g-dev libglpk-dev libcpp-httplib-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .

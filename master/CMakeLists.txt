@@ -9,6 +9,7 @@ add_library(dca_master_lib
   cli/commands.cpp
   cli/query_commands.cpp
   cli/report_command.cpp
+  cli/serve_command.cpp
   evaluation/distributed_evaluator.cpp
   evaluation/local_evaluator.cpp
   evaluation/table_evaluator.cpp
@@ -18,11 +19,13 @@ add_library(dca_master_lib
   query/matches.cpp
   query/status.cpp
   query/text.cpp
+  query/workers.cpp
   report/graphviz.cpp
   report/html.cpp
   report/opponents.cpp
   report/plot.cpp
   report/report.cpp
+  report/sections.cpp
   run.cpp
   search/dca_search.cpp
   search/judge.cpp
@@ -30,13 +33,20 @@ add_library(dca_master_lib
   search/phase1.cpp
   search/phase2.cpp
   search/propose.cpp
+  serve/api.cpp
+  serve/assets.cpp
+  serve/catalog.cpp
+  serve/pages.cpp
+  serve/server.cpp
+  serve/snapshot.cpp
   store/run_store.cpp
   tournament/format.cpp
   tournament/nash.cpp
   tournament/results.cpp
   tournament/tournament.cpp
 )
-target_link_libraries(dca_master_lib PUBLIC dca_common SQLite::SQLite3 CLI11::CLI11 GLPK::GLPK)
+target_link_libraries(dca_master_lib PUBLIC dca_common SQLite::SQLite3 CLI11::CLI11 GLPK::GLPK
+                                             PkgConfig::HTTPLIB)
 
 add_executable(dca-master main.cpp)
 target_link_libraries(dca-master PRIVATE dca_master_lib)

@@ -193,6 +193,9 @@ void CheckSameRun(const Config& config, RunStore& store, const std::string& kind
   if (!allowed.empty()) {
     spdlog::info("resuming with changed operational settings:{}", allowed);
   }
+  if (store.State() == "stopped") {
+    store.SetState("running");  // resumed
+  }
 }
 
 nlohmann::json RunnerSpec(const Config& config) {

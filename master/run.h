@@ -43,7 +43,8 @@ bool IsOperationalPath(const std::string& path);
 
 // Stores the config in a new store (marking a batch run's kind in meta info.kind); in one
 // holding a run, throws unless it is the same kind of run ("search", "evaluate",
-// "tournament") of the same config (only operational paths may differ).
+// "tournament") of the same config (only operational paths may differ). A stopped run is marked
+// running again.
 void CheckSameRun(const Config& config, RunStore& store, const std::string& kind = "search");
 
 // The runner spec workers get in their welcome: kind, cores per game and the effective config.

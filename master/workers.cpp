@@ -6,6 +6,20 @@
 
 namespace dca {
 
+namespace {
+
+// What `status` and `serve` show of a run whose master is gone. Best effort: a master failing
+// because the database cannot be written cannot write this either.
+void MarkStopped(RunStore& store) {
+  try {
+    store.SetState("stopped");
+  } catch (const std::exception& e) {
+    spdlog::warn("could not mark the run stopped: {}", e.what());
+  }
+}
+
+}  // namespace
+
 void WithWorkers(const Config& config, RunStore& store, const RunOptions& options,
                  const nlohmann::json& runner, const std::string& finished,
                  const std::function<void(Broker&)>& play) {
@@ -45,10 +59,12 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
   } catch (const Interrupted&) {
     broker.StopWorkers("the master was asked to stop", grace);
     workers.StopAndWait(grace);
+    MarkStopped(store);
     throw;
   } catch (const std::exception& e) {
     broker.StopWorkers("the master failed: " + std::string(e.what()), grace);
     workers.StopAndWait(grace);
+    MarkStopped(store);
     throw;
   }
   broker.StopWorkers(finished, grace);

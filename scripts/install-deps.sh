@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   cmake g++ make pkg-config
   libzmq3-dev cppzmq-dev nlohmann-json3-dev libsqlite3-dev libspdlog-dev libcli11-dev
-  libgtest-dev sqlite3 zlib1g-dev libglpk-dev
+  libgtest-dev sqlite3 zlib1g-dev libglpk-dev libcpp-httplib-dev
 )
 # The report test renders the HTML page in headless Chromium; Graphviz draws its constraint
 # graph.

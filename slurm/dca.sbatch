@@ -3,6 +3,7 @@
 #
 #   sbatch slurm/dca.sbatch                         submit (from the directory the paths are relative to)
 #   DCA_CONFIG=exp.json DCA_DB=runs/exp.db sbatch slurm/dca.sbatch     the same, other run
+#   DCA_SERVE=8080 sbatch slurm/dca.sbatch          and a live dashboard (prints the ssh tunnel)
 #
 # The master runs on the first node of the allocation (where this script runs); srun starts one
 # dca-worker on every node, the master's too. Before the time limit Slurm sends USR1
@@ -51,6 +52,7 @@ set -euo pipefail
 : "${DCA_BIN:=}"                       # dca-master and dca-worker: a directory holding both, or a build tree; empty: PATH, then ./build
 : "${DCA_MAX_JOBS:=100}"               # a chain stops after this many jobs (a guard against a loop)
 : "${DCA_WORKER_GRACE:=30}"            # seconds the workers get to end after the master stopped
+: "${DCA_SERVE:=}"                      # a port: dca-master serve on 127.0.0.1:PORT of the master's node
 # ---------------------------------------------------------------------------------------------
 
 log() { echo "[dca.sbatch $(date +%H:%M:%S)] $*"; }
@@ -71,6 +73,10 @@ esac
 case "$DCA_INSECURE" in
   yes | no) ;;
   *) die "DCA_INSECURE must be yes or no, not '$DCA_INSECURE'" ;;
+esac
+case "$DCA_SERVE" in
+  "") ;;
+  *[!0-9]*) die "DCA_SERVE must be a port number (or empty for no dashboard), not '$DCA_SERVE'" ;;
 esac
 
 workdir=$PWD
@@ -95,10 +101,11 @@ master_started=no
 master_pid=""
 worker_pid=""
 tail_pid=""
+serve_pid=""
 run_db=""
 # shellcheck disable=SC2317  # called by the trap
 cleanup() {
-  for pid in "$master_pid" "$worker_pid" "$tail_pid"; do
+  for pid in "$master_pid" "$worker_pid" "$tail_pid" "$serve_pid"; do
     if [ -n "$pid" ]; then kill -TERM "$pid" 2>/dev/null || true; fi
   done
   if [ "$master_started" = no ]; then
@@ -260,6 +267,21 @@ else
   log "watch: $master_bin status --db $db"
 fi
 
+# --- the dashboard (DCA_SERVE): read-only, on loopback, so it is reached through ssh.
+if [ -n "$DCA_SERVE" ]; then
+  "$master_bin" serve --db "$run_db" --listen "127.0.0.1:$DCA_SERVE" >"$scratch/serve.out" 2>&1 &
+  serve_pid=$!
+  sleep 1
+  if kill -0 "$serve_pid" 2>/dev/null; then
+    log "dashboard: http://127.0.0.1:$DCA_SERVE/ on $master_node; from a laptop:" \
+      "ssh -N -J ${USER:-you}@${SLURM_SUBMIT_HOST:-LOGIN-NODE} -L $DCA_SERVE:127.0.0.1:$DCA_SERVE" \
+      "${USER:-you}@$master_node, then open http://localhost:$DCA_SERVE/"
+  else
+    log "the dashboard did not start (the run goes on without it): $(tail -n 1 "$scratch/serve.out")"
+    serve_pid=""
+  fi
+fi
+
 # --- one worker per node, all nodes. Workers wait and reconnect until the master is up; they
 # leave when the master says stop. --on-term abandon: a SIGTERM reaches them only when the
 # master is gone (or the job is ending), and then a game not yet started has no one to go to.
@@ -301,6 +323,11 @@ wait "$master_pid" || master_rc=$?
 wait "$tail_pid" 2>/dev/null || true
 master_pid=""
 tail_pid=""
+if [ -n "$serve_pid" ]; then
+  kill -TERM "$serve_pid" 2>/dev/null || true
+  wait "$serve_pid" 2>/dev/null || true
+  serve_pid=""
+fi
 
 # The workers: those that got the master's stop are leaving; the rest (started after the
 # master had gone, e.g. on a finished run) get SIGTERM, and after DCA_WORKER_GRACE seconds the

@@ -23,7 +23,7 @@ gtest_discover_tests(dca_unit_tests DISCOVERY_TIMEOUT 60)
 
 add_subdirectory(cli)
 add_subdirectory(integration)
-foreach(dir security worker fuzz query report fakes rcss slurm batch)
+foreach(dir security worker fuzz query report serve fakes rcss slurm batch)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

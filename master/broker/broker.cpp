@@ -242,6 +242,9 @@ void Broker::OnHello(const std::string& peer, const wire::Hello& hello) {
 }
 
 void Broker::OnReady(Session& session, const wire::Ready& ready) {
+  if (ready.slots != session.slots) {
+    pending_.offers.push_back({session.name, ready.slots});  // the workers' page shows them
+  }
   stats_.slots -= session.counted_slots();
   session.slots = ready.slots;
   stats_.slots += session.counted_slots();

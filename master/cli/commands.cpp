@@ -18,6 +18,7 @@
 #include "master/cli/batch_commands.h"
 #include "master/cli/query_commands.h"
 #include "master/cli/report_command.h"
+#include "master/cli/serve_command.h"
 #include "master/cli/usage.h"
 #include "master/query/formats.h"
 #include "master/run.h"
@@ -214,6 +215,7 @@ int MasterMain(int argc, char** argv) {
 
   AddQueryCommands(app, action);
   AddReportCommand(app, action);
+  AddServeCommand(app, action, {&g_stop_requested, InstallStopHandlers, &std::cout, &std::cerr});
   AddBatchCommands(
       app, action,
       {&g_stop_requested, InstallStopHandlers, CommandLine(argc, argv), &std::cout, &std::cerr});

@@ -13,6 +13,7 @@
 #include "master/query/formats.h"
 #include "master/query/matches.h"
 #include "master/query/status.h"
+#include "master/query/workers.h"
 #include "master/store/run_store.h"
 
 namespace dca {
@@ -114,9 +115,17 @@ int Matches(const Options& o, const QueryContext& context) {
 
 int Status(const Options& o, const QueryContext& context) {
   const Format format = FormatOrThrow(o.format, StatusFormats());
-  const RunStore store = RunStore::Open(o.db, RunStore::Mode::kReadOnly);
+  const RunStore store =
+      RunStore::Open(o.db, RunStore::Mode::kReadOnly, {}, RunStore::Check::kStatusTables);
   const auto now = context.now ? context.now() : std::chrono::system_clock::now();
   *context.out << FormatStatus(ReadStatus(store, now), format);
+  return 0;
+}
+
+int Workers(const Options& o, const QueryContext& context) {
+  const Format format = FormatOrThrow(o.format, WorkerFormats());
+  const RunStore store = RunStore::Open(o.db, RunStore::Mode::kReadOnly);
+  *context.out << FormatWorkers(ReadWorkers(store), format);
   return 0;
 }
 
@@ -164,6 +173,14 @@ void AddQueryCommands(CLI::App& app, std::function<int()>& action, QueryContext 
   status->add_option("--format", o->format, "table or json");
   status->callback([o, context, &action] {
     action = [o, context] { return Guarded([&] { return Status(*o, context); }, *context.err); };
+  });
+
+  CLI::App* workers = app.add_subcommand(
+      "workers", "print every worker of a run: slots, leases, games, failures, last seen");
+  workers->add_option("--db", o->db, "run database")->required();
+  workers->add_option("--format", o->format, "table, csv or json");
+  workers->callback([o, context, &action] {
+    action = [o, context] { return Guarded([&] { return Workers(*o, context); }, *context.err); };
   });
 
   CLI::App* exporter = app.add_subcommand(

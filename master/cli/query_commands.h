@@ -1,5 +1,6 @@
 // The query subcommands of dca-master that follow a run while it goes on: matches (one line
-// per game), status (where the run stands) and export (every table as CSV). They open the
+// per game), status (where the run stands), workers (every worker's totals) and export (every
+// table as CSV). They open the
 // database read-only and never change it. docs/queries.md documents them.
 #pragma once
 

@@ -68,19 +68,13 @@ Json JsonObject(const JobRecord& job, const std::vector<std::string>& names) {
   return object;
 }
 
-// "2019-07-02T08:15:30.125Z" to the second: "2019-07-02T08:15:30Z".
-std::string ToTheSecond(const std::string& timestamp) {
-  if (timestamp.size() == 24 && timestamp[19] == '.') {
-    return timestamp.substr(0, 19) + "Z";
-  }
-  return timestamp;
-}
-
 std::string Signed(int value) {
   return value > 0 ? "+" + std::to_string(value) : std::to_string(value);
 }
 
-const std::vector<Column>& PeopleColumns() {
+}  // namespace
+
+const std::vector<Column>& MatchColumns() {
   static const std::vector<Column> kColumns = {
       {"job", true},        {"test", true},         {"opponent", false},    {"game", true},
       {"seed", true},       {"side", false},        {"worker", false},      {"attempts", true},
@@ -89,7 +83,7 @@ const std::vector<Column>& PeopleColumns() {
   return kColumns;
 }
 
-std::vector<std::string> PeopleCells(const JobRecord& job, const std::vector<std::string>& names) {
+std::vector<std::string> MatchCells(const JobRecord& job, const std::vector<std::string>& names) {
   const bool done = job.outcome.has_value();
   return {std::to_string(job.id),
           std::to_string(job.match.test),
@@ -107,8 +101,6 @@ std::vector<std::string> PeopleCells(const JobRecord& job, const std::vector<std
           done ? ToTheSecond(job.finished_at) : "",
           job.last_failure ? OneLine(FailureReason(*job.last_failure)) : ""};
 }
-
-}  // namespace
 
 std::vector<Format> MatchFormats() {
   return {Format::kTable, Format::kCsv, Format::kJson, Format::kMarkdown};
@@ -154,21 +146,21 @@ void WriteMatches(const JobSource& source, const std::vector<std::string>& oppon
       return;
     }
     case Format::kTable: {
-      AlignedColumns table(PeopleColumns());
-      source([&](const JobRecord& job) { table.Measure(PeopleCells(job, opponents)); });
+      AlignedColumns table(MatchColumns());
+      source([&](const JobRecord& job) { table.Measure(MatchCells(job, opponents)); });
       out << table.Header();
-      source([&](const JobRecord& job) { out << table.Line(PeopleCells(job, opponents)); });
+      source([&](const JobRecord& job) { out << table.Line(MatchCells(job, opponents)); });
       return;
     }
     case Format::kMarkdown: {
       std::vector<std::string> headers;
       std::string rule = "|";
-      for (const Column& column : PeopleColumns()) {
+      for (const Column& column : MatchColumns()) {
         headers.push_back(column.header);
         rule += column.right_aligned ? "---:|" : ":---|";
       }
       out << MarkdownLine(headers) << rule << "\n";
-      source([&](const JobRecord& job) { out << MarkdownLine(PeopleCells(job, opponents)); });
+      source([&](const JobRecord& job) { out << MarkdownLine(MatchCells(job, opponents)); });
       return;
     }
     case Format::kDot:

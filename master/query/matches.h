@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "master/query/formats.h"
+#include "master/query/text.h"
 #include "master/store/run_store.h"
 
 namespace dca {
@@ -33,6 +34,12 @@ using JobSource = std::function<void(const std::function<void(const JobRecord&)>
 // Throws std::invalid_argument for kDot.
 void WriteMatches(const JobSource& source, const std::vector<std::string>& opponents, Format format,
                   std::ostream& out);
+
+// The columns of the table and markdown formats, and one job's cells in them: the goals as
+// "for against diff", the duration to 0.1 s, the time to the second, the failure as one reason.
+const std::vector<Column>& MatchColumns();
+std::vector<std::string> MatchCells(const JobRecord& job,
+                                    const std::vector<std::string>& opponents);
 
 // The opponent names of a stored config (opponents[i].name), in index order.
 std::vector<std::string> OpponentNames(const nlohmann::json& config);

@@ -165,27 +165,11 @@ std::optional<PhaseEstimate> EstimatePhase2(const nlohmann::json& config,
   return estimate;
 }
 
-std::string PhaseName(int phase) {
-  switch (phase) {
-    case 1:
-      return "1 (hill climbing)";
-    case 2:
-      return "2 (annealing)";
-    default:
-      return "not started";
-  }
-}
-
 std::string SignedFixed(double value, int decimals) {
   return (value >= 0 ? "+" : "") + Fixed(value, decimals);
 }
 
 // Three significant digits or so, without an exponent: 1234, 56.7, 8.90, 0.017.
-std::string Rate(double games_per_s) {
-  const int decimals = games_per_s >= 100 ? 0 : games_per_s >= 10 ? 1 : games_per_s >= 1 ? 2 : 3;
-  return Fixed(games_per_s, decimals);
-}
-
 // Busy slot-seconds over available slot-seconds of info "broker"; nullopt before any slot
 // was available (or from a master older than the counters).
 std::optional<double> SlotUtilisation(const nlohmann::json& broker) {
@@ -220,7 +204,10 @@ std::string StatusTable(const RunStatus& s) {
   auto line = [&lines](std::string label, std::string text) {
     lines.emplace_back(std::move(label), std::move(text));
   };
-  line("run", (s.name.empty() ? "(no config stored yet)" : s.name) + ": " + s.state);
+  const std::string kind = s.kind == "search"     ? ""
+                           : s.kind == "evaluate" ? " (batch evaluation)"
+                                                  : " (" + s.kind + ")";
+  line("run", (s.name.empty() ? "(no config stored yet)" : s.name) + kind + ": " + s.state);
   line("phase", PhaseName(s.phase));
   line("tests", std::to_string(s.tests) + " stored (" + std::to_string(s.phase1_tests) +
                     " in phase 1, " + std::to_string(s.phase2_tests) + " in phase 2)");
@@ -255,7 +242,7 @@ std::string StatusTable(const RunStatus& s) {
   for (size_t i = 0; i < kRateWindowsMin.size(); ++i) {
     // A window longer than the run so far is the run so far.
     const bool full = s.window_s[i] >= kRateWindowsMin[i] * 60.0;
-    rates += (i == 0 ? "" : ", ") + Rate(s.games_per_s[i]) + " (" +
+    rates += (i == 0 ? "" : ", ") + FormatRate(s.games_per_s[i]) + " (" +
              (full ? std::to_string(kRateWindowsMin[i]) + " min"
                    : HumanDuration(std::chrono::duration<double>(s.window_s[i]))) +
              ")";
@@ -274,7 +261,7 @@ std::string StatusTable(const RunStatus& s) {
     } else if (e.seconds) {
       line("eta", phase + " ends in " + (e.at_most ? "at most " : "about ") +
                       HumanDuration(std::chrono::duration<double>(*e.seconds)) + " (" + work +
-                      " at " + Rate(s.games_per_s[1]) + " games/s)");
+                      " at " + FormatRate(s.games_per_s[1]) + " games/s)");
     } else {
       line("eta", phase + ": " + work + " left; no game finished in the last " +
                       std::to_string(kRateWindowsMin[1]) + " min to time them by");
@@ -352,10 +339,13 @@ Json OptionalNumber(const std::optional<double>& value) {
   return value ? Json(*value) : Json(nullptr);
 }
 
-std::string StatusJson(const RunStatus& s) {
+}  // namespace
+
+nlohmann::ordered_json StatusToJson(const RunStatus& s) {
   Json o;
   o["now"] = s.now;
   o["run"] = s.name;
+  o["kind"] = s.kind;
   o["state"] = s.state;
   o["created_at"] = s.created_at;
   o["updated_at"] = s.updated_at;
@@ -377,7 +367,8 @@ std::string StatusJson(const RunStatus& s) {
   o["games"] = {{"asked", s.games.total},
                 {"done", s.games.done},
                 {"failed", s.games.failed},
-                {"queued", s.games.queued()}};
+                {"queued", s.games.queued()},
+                {"budget", s.budget ? Json(*s.budget) : Json(nullptr)}};
   o["failures"] = Json::object();
   for (const auto& [result, count] : s.failures) {
     o["failures"][result] = count;
@@ -431,10 +422,32 @@ std::string StatusJson(const RunStatus& s) {
   } else {
     o["best"] = nullptr;
   }
-  return o.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
+  return o;
+}
+
+namespace {
+
+std::string StatusJson(const RunStatus& s) {
+  return StatusToJson(s).dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
 }  // namespace
+
+std::string PhaseName(int phase) {
+  switch (phase) {
+    case 1:
+      return "1 (hill climbing)";
+    case 2:
+      return "2 (annealing)";
+    default:
+      return "not started";
+  }
+}
+
+std::string FormatRate(double games_per_s) {
+  const int decimals = games_per_s >= 100 ? 0 : games_per_s >= 10 ? 1 : games_per_s >= 1 ? 2 : 3;
+  return Fixed(games_per_s, decimals);
+}
 
 std::vector<Format> StatusFormats() {
   return {Format::kTable, Format::kJson};
@@ -468,6 +481,9 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
       s.name = config["run"]["name"].get<std::string>();
     }
     s.state = store.State();
+    if (const std::optional<nlohmann::json> kind = store.Info("kind"); kind && kind->is_string()) {
+      s.kind = kind->get<std::string>();
+    }
     s.created_at = store.CreatedAt();
     s.updated_at = store.UpdatedAt();
     if (const auto updated = ParseTimestamp(s.updated_at)) {
@@ -502,16 +518,19 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
 
     s.games = store.CountJobsByState();
     s.failures = store.CountFailedAttempts();
-    s.workers = store.WorkersActiveSince(
-        FormatTimestamp(now - std::chrono::minutes(kActiveWorkerWindowMin)));
+    // Windows start on a whole second, which the store counts recent games by.
+    auto window_start = [now](int minutes) {
+      return std::chrono::floor<std::chrono::seconds>(now - std::chrono::minutes(minutes));
+    };
+    s.workers = store.WorkersActiveSince(FormatTimestamp(window_start(kActiveWorkerWindowMin)));
     std::vector<std::string> since;
     for (int minutes : kRateWindowsMin) {
-      since.push_back(FormatTimestamp(now - std::chrono::minutes(minutes)));
+      since.push_back(FormatTimestamp(window_start(minutes)));
     }
     const std::vector<int64_t> counts = store.CountGamesFinishedSince(since);
     const std::optional<system_clock::time_point> created = ParseTimestamp(s.created_at);
     for (size_t i = 0; i < kRateWindowsMin.size(); ++i) {
-      system_clock::time_point start = now - std::chrono::minutes(kRateWindowsMin[i]);
+      system_clock::time_point start = window_start(kRateWindowsMin[i]);
       if (created && *created > start) {
         start = *created;
       }
@@ -520,8 +539,8 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
       s.games_in_window[i] = counts[i];
       s.games_per_s[i] = static_cast<double>(counts[i]) / s.window_s[i];
     }
-    // A batch evaluation or tournament (info.kind) has no search phases to estimate.
-    if (s.state != "finished" && !store.Info("kind")) {
+    // A batch evaluation or tournament has no search phases to estimate.
+    if (s.state != "finished" && s.kind == "search") {
       s.eta = EstimatePhase(config, tests, s.current, s.phase);
       // games / (count / window) as games * window / count: exact when it can be.
       if (s.eta && s.games_in_window[1] > 0) {

@@ -22,6 +22,11 @@ namespace dca {
 // table, json.
 std::vector<Format> StatusFormats();
 
+// "1 (hill climbing)", "2 (annealing)", or "not started" for phase 0.
+std::string PhaseName(int phase);
+// Games per second for people: "0.017", "4.25", "12.5", "1234".
+std::string FormatRate(double games_per_s);
+
 // The test the master is playing (or played last), from info "progress".
 struct CurrentTest {
   int64_t test = 0;
@@ -50,9 +55,10 @@ inline constexpr std::array<int, 3> kRateWindowsMin = {1, 5, 15};
 inline constexpr int kActiveWorkerWindowMin = 5;
 
 struct RunStatus {
-  std::string now;    // the time the status was computed for
-  std::string name;   // the config's run.name; empty before the config is stored
-  std::string state;  // running or finished
+  std::string now;              // the time the status was computed for
+  std::string name;             // the config's run.name; empty before the config is stored
+  std::string kind = "search";  // or "evaluate", "tournament" (info.kind)
+  std::string state;            // running, stopped or finished
   std::string created_at;
   std::string updated_at;
   std::optional<double> seconds_since_update;
@@ -60,6 +66,8 @@ struct RunStatus {
   std::optional<CurrentTest> current;
   int tests = 0, phase1_tests = 0, phase2_tests = 0;  // stored
   JobCounts games;
+  // The games the run may play in all, where its config sets a budget (none does yet).
+  std::optional<int64_t> budget;
   std::map<std::string, int64_t> failures;   // failed attempts by result
   std::vector<WorkerActivity> workers;       // active in the last kActiveWorkerWindowMin
   std::array<int64_t, 3> games_in_window{};  // games finished in each kRateWindowsMin
@@ -84,5 +92,7 @@ std::optional<PhaseEstimate> EstimatePhase(const nlohmann::json& config,
 // table: labelled lines for people; json: one object, numbers exact. Throws
 // std::invalid_argument for other formats.
 std::string FormatStatus(const RunStatus& status, Format format);
+// The object `--format json` prints (docs/queries.md).
+nlohmann::ordered_json StatusToJson(const RunStatus& status);
 
 }  // namespace dca

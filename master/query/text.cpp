@@ -51,6 +51,13 @@ std::string HumanDuration(std::chrono::duration<double> duration) {
   return text;
 }
 
+std::string ToTheSecond(const std::string& timestamp) {
+  if (timestamp.size() == 24 && timestamp[19] == '.') {
+    return timestamp.substr(0, 19) + "Z";
+  }
+  return timestamp;
+}
+
 std::string OneLine(std::string_view text) {
   std::string line(text);
   std::replace_if(

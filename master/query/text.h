@@ -25,6 +25,10 @@ std::string Fixed(const std::optional<double>& value, int decimals);  // "" when
 // A duration for people: "45s", "12m 05s", "3h 07m", "2d 04h"; "0s" for anything below 1 s.
 std::string HumanDuration(std::chrono::duration<double> duration);
 
+// A stored timestamp to the second for people: "2019-07-02T08:15:30.125Z" becomes
+// "2019-07-02T08:15:30Z"; anything else stays as it is.
+std::string ToTheSecond(const std::string& timestamp);
+
 // Line breaks and tabs as spaces: a cell of an aligned table or a Markdown table is one line.
 std::string OneLine(std::string_view text);
 

@@ -327,4 +327,108 @@ std::string GoalDiffPlotSvg(const std::vector<TestRecord>& tests) {
   return svg + "</svg>";
 }
 
+std::string AnnealingPlotSvg(const std::vector<TestRecord>& tests) {
+  std::vector<const TestRecord*> annealing;
+  double t_hi = 0.0;
+  for (const TestRecord& test : tests) {
+    if (test.temperature) {
+      annealing.push_back(&test);
+      t_hi = std::max(t_hi, *test.temperature);
+    }
+  }
+  if (annealing.empty()) {
+    return "";
+  }
+  constexpr double kAnnealHeight = 300;
+  const double plot_bottom = kAnnealHeight - kBottom;
+  const double right = kWidth - kLeft;  // room for the right axis as for the left one
+  const int x_lo = annealing.front()->index, x_hi = annealing.back()->index;
+  const Ticks x_ticks = NiceTicks(x_lo, std::max(x_hi, x_lo + 1), 24, /*integral=*/true);
+  const Ticks t_ticks = NiceTicks(0.0, std::max(t_hi, 1e-6), 6, /*integral=*/false);
+  const Scale x(x_lo - 0.8, x_hi + 0.8, kLeft, right);
+  const Scale t(t_ticks.lo, t_ticks.hi, plot_bottom, kTop);
+  const Scale p(0.0, 1.0, plot_bottom, kTop);
+
+  std::string svg = fmt::format(
+      R"(<svg class="plot annealing" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {} {}" role="img" aria-labelledby="annealing-title" font-family="system-ui, -apple-system, 'Segoe UI', Roboto, 'DejaVu Sans', sans-serif">)",
+      Num(kWidth), Num(kAnnealHeight));
+  svg +=
+      R"(<title id="annealing-title">Temperature and acceptance probability per annealing test</title>)";
+  svg += fmt::format(R"(<rect x="0" y="0" width="{}" height="{}" fill="#ffffff"/>)", Num(kWidth),
+                     Num(kAnnealHeight));
+  svg += R"(<g font-size="12" fill="#333">)";
+  for (const double value : t_ticks.values) {
+    svg += fmt::format(R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#e3e3e3"/>)", Num(kLeft),
+                       Num(t(value)), Num(right), Num(t(value)));
+    svg += fmt::format(
+        R"(<text class="tick" x="{}" y="{}" text-anchor="end" dominant-baseline="middle" fill="{}">{}</text>)",
+        Num(kLeft - 8), Num(t(value)), kPhase2Colour, TickLabel(value, t_ticks.decimals));
+  }
+  for (const double value : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    svg += fmt::format(R"(<text class="tick" x="{}" y="{}" dominant-baseline="middle">{}</text>)",
+                       Num(right + 8), Num(p(value)), html::Fixed(value, 2));
+  }
+  svg += fmt::format(R"(<line x1="{0}" y1="{1}" x2="{0}" y2="{2}" stroke="#333"/>)", Num(kLeft),
+                     Num(kTop), Num(plot_bottom));
+  svg += fmt::format(R"(<line x1="{0}" y1="{1}" x2="{0}" y2="{2}" stroke="#333"/>)", Num(right),
+                     Num(kTop), Num(plot_bottom));
+  svg += fmt::format(R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#333"/>)", Num(kLeft),
+                     Num(plot_bottom), Num(right), Num(plot_bottom));
+  for (double value = std::ceil(x_lo / x_ticks.step) * x_ticks.step; value <= x_hi + 1e-9;
+       value += x_ticks.step) {
+    svg += fmt::format(R"(<text class="tick" x="{}" y="{}" text-anchor="middle">{}</text>)",
+                       Num(x(value)), Num(plot_bottom + 19), html::Fixed(value, 0));
+  }
+  const double middle = (kTop + plot_bottom) / 2;
+  svg += fmt::format(
+      R"svg(<text x="18" y="{0}" font-size="13" text-anchor="middle" fill="{1}" transform="rotate(-90 18 {0})">Temperature T</text>)svg",
+      Num(middle), kPhase2Colour);
+  svg += fmt::format(
+      R"svg(<text x="{0}" y="{1}" font-size="13" text-anchor="middle" transform="rotate(90 {0} {1})">Acceptance probability P</text>)svg",
+      Num(kWidth - 18), Num(middle));
+  svg += fmt::format(R"(<text x="{}" y="{}" font-size="13" text-anchor="middle">Test</text>)",
+                     Num((kLeft + right) / 2), Num(kAnnealHeight - 12));
+  svg += "</g>";
+
+  std::string line;
+  for (const TestRecord* test : annealing) {
+    line += fmt::format("{}{} {} ", line.empty() ? "M" : "L", Num(x(test->index)),
+                        Num(t(*test->temperature)));
+  }
+  svg +=
+      fmt::format(R"(<path class="temperature" d="{}" fill="none" stroke="{}" stroke-width="2"/>)",
+                  line, kPhase2Colour);
+  svg += R"(<g class="tests">)";
+  for (const TestRecord* test : annealing) {
+    const double px = x(test->index);
+    svg += fmt::format(R"(<g class="anneal" data-test="{}"><title>{}</title>)", test->index,
+                       Tooltip(*test));
+    if (test->acceptance) {
+      const char* colour = test->mark.empty() ? "#444" : MarkColour(test->mark);
+      svg += fmt::format(
+          R"(<circle cx="{}" cy="{}" r="4" fill="{}" stroke="{}" stroke-width="1.5"/>)", Num(px),
+          Num(p(*test->acceptance)), test->mark == "r" ? "#ffffff" : colour, colour);
+    }
+    svg += "</g>";
+  }
+  svg += "</g>";
+  // The legend: the line, then the points by mark.
+  svg += R"(<g class="legend" font-size="13">)";
+  svg += fmt::format(
+      R"(<line x1="{0}" y1="20" x2="{1}" y2="20" stroke="{2}" stroke-width="2"/><text x="{3}" y="20" dominant-baseline="middle">temperature</text>)",
+      Num(kLeft), Num(kLeft + 18), kPhase2Colour, Num(kLeft + 24));
+  double lx = kLeft + 130;
+  for (const auto& [mark, meaning] : {std::pair{"*", "P, accepted and better"},
+                                      {"a", "P, accepted though worse"},
+                                      {"r", "P, rejected"}}) {
+    const char* colour = MarkColour(mark);
+    svg += fmt::format(
+        R"(<circle cx="{}" cy="20" r="4" fill="{}" stroke="{}" stroke-width="1.5"/><text x="{}" y="20" dominant-baseline="middle">{}</text>)",
+        Num(lx), std::string(mark) == "r" ? "#ffffff" : colour, colour, Num(lx + 10), meaning);
+    lx += 10 + 6.6 * static_cast<double>(std::string_view(meaning).size()) + 26;
+  }
+  svg += "</g>";
+  return svg + "</svg>";
+}
+
 }  // namespace dca::report

@@ -34,4 +34,10 @@ std::vector<size_t> BestSoFar(const std::vector<TestRecord>& tests);
 // page (and its tests) can count them. `tests` must not be empty.
 std::string GoalDiffPlotSvg(const std::vector<TestRecord>& tests);
 
+// Phase 2's schedule as it went: the temperature T of every annealing test (a line, left axis)
+// and the probability P of accepting its candidate (a point per test coloured by its mark,
+// right axis, 0 to 1). Each test is a <g class="anneal"> with a <title>. Tests without a
+// temperature are left out; nullopt-free `tests` without any gives an empty string.
+std::string AnnealingPlotSvg(const std::vector<TestRecord>& tests);
+
 }  // namespace dca::report

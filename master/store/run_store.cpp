@@ -310,13 +310,23 @@ static int64_t PragmaInt(Connection& connection, const char* pragma) {
 // Refuses a damaged file before anything is written to it: a master writing into it would
 // spread the damage, and a query would print wrong numbers. quick_check reads every page but
 // skips the index-content checks of integrity_check, so it costs one read of the file.
-static void RefuseIfCorrupt(Connection& connection) {
+// `tables` empty: the whole file; else only those tables and their indexes.
+static void RefuseIfCorrupt(Connection& connection, const std::vector<std::string>& tables) {
   std::string problems;
   try {
-    Statement check(connection, "PRAGMA quick_check(5)");
-    while (check.Step()) {
-      if (const std::string line = check.Text(0); line != "ok") {
-        problems += "\n  " + line;
+    std::vector<std::string> checks;
+    for (const std::string& table : tables) {
+      checks.push_back("PRAGMA quick_check(" + table + ")");
+    }
+    if (checks.empty()) {
+      checks.push_back("PRAGMA quick_check(5)");
+    }
+    for (const std::string& sql : checks) {
+      Statement check(connection, sql.c_str());
+      while (check.Step()) {
+        if (const std::string line = check.Text(0); line != "ok") {
+          problems += "\n  " + line;
+        }
       }
     }
   } catch (const StoreError& e) {
@@ -344,7 +354,9 @@ using sqlite::Transaction;
 
 constexpr int kBusyTimeoutMs = 5000;
 
-// The schema of version 1; docs/schema.md explains every column.
+// The tables of version 2 (version 1 lacked tests.stopped); UpgradeSchema brings a new file
+// on to the current version like any older one. docs/schema.md explains every column.
+constexpr int kCreatedVersion = 2;
 constexpr const char* kCreateSchema = R"sql(
 CREATE TABLE meta (
   key TEXT PRIMARY KEY,
@@ -485,19 +497,227 @@ void CreateSchemaIfMissing(Connection& db) {
     insert.Reset();
   }
   db.Exec(("PRAGMA application_id = " + std::to_string(RunStore::kApplicationId)).c_str());
-  db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
+  db.Exec(("PRAGMA user_version = " + std::to_string(kCreatedVersion)).c_str());
   transaction.Commit();
 }
 
-// Brings a file of an older schema up to this one, in one transaction.
+// Version 3: summaries of the jobs and attempts, kept by the master in the transactions that
+// change those (SummaryChanges), so that `status` and `serve` read a number of rows that does
+// not grow with the games. docs/schema.md explains every column.
+constexpr const char* kCreateSummaries = R"sql(
+CREATE TABLE job_totals (
+  test INTEGER NOT NULL,
+  opponent INTEGER NOT NULL,
+  jobs INTEGER NOT NULL,
+  done INTEGER NOT NULL,
+  failed INTEGER NOT NULL,
+  wins INTEGER NOT NULL,
+  draws INTEGER NOT NULL,
+  losses INTEGER NOT NULL,
+  goal_diff_sum INTEGER NOT NULL,
+  goal_diff_squares INTEGER NOT NULL,
+  PRIMARY KEY (test, opponent)
+) WITHOUT ROWID;
+CREATE TABLE worker_totals (
+  worker TEXT PRIMARY KEY,
+  slots INTEGER,
+  leases INTEGER NOT NULL,
+  games INTEGER NOT NULL,
+  first_leased_at TEXT,
+  last_leased_at TEXT,
+  last_seen TEXT NOT NULL
+) WITHOUT ROWID;
+CREATE TABLE recent_activity (
+  second TEXT NOT NULL,
+  worker TEXT NOT NULL,
+  leases INTEGER NOT NULL,
+  games INTEGER NOT NULL,
+  PRIMARY KEY (second, worker)
+) WITHOUT ROWID;
+CREATE INDEX attempts_unsuccessful ON attempts(ended_at, result, worker)
+  WHERE result IS NOT NULL AND result <> 'ok';
+)sql";
+
+// The rows of job_totals computed from the jobs themselves: how version 3 fills the table for
+// an older file, and what a read-only store of an older file reads instead of it.
+constexpr const char* kOutcomeTotalsFromJobs =
+    "SELECT test, opponent, COUNT(*), SUM(state = 'done'), SUM(state = 'failed'), "
+    "SUM(state = 'done' AND goals_for > goals_against), "
+    "SUM(state = 'done' AND goals_for = goals_against), "
+    "SUM(state = 'done' AND goals_for < goals_against), "
+    "SUM(CASE WHEN state = 'done' THEN goals_for - goals_against ELSE 0 END), "
+    "SUM(CASE WHEN state = 'done' THEN (goals_for - goals_against) * (goals_for - goals_against) "
+    "ELSE 0 END) FROM jobs GROUP BY test, opponent";
+
+// Likewise for worker_totals (the slots a worker offered were not stored before version 3).
+// A lease that was lost or cancelled was the master's doing, not a sign of its worker.
+constexpr const char* kWorkerTotalsFromRows =
+    "SELECT a.worker, NULL, a.leases, COALESCE(g.games, 0), a.first_leased_at, "
+    "a.last_leased_at, MAX(a.last_seen, COALESCE(g.last_result, '')) FROM "
+    "(SELECT worker, COUNT(*) AS leases, MIN(leased_at) AS first_leased_at, "
+    "MAX(leased_at) AS last_leased_at, "
+    "MAX(CASE WHEN result IS NULL OR result IN ('lost', 'cancelled') THEN leased_at "
+    "ELSE ended_at END) AS last_seen FROM attempts GROUP BY worker) a "
+    "LEFT JOIN (SELECT worker, COUNT(*) AS games, MAX(finished_at) AS last_result FROM jobs "
+    "WHERE state = 'done' GROUP BY worker) g ON g.worker = a.worker";
+
+// The second of a timestamp, "2019-07-02T08:15:30": the key of recent_activity.
+std::string_view SecondOf(std::string_view timestamp) {
+  return timestamp.substr(0, 19);
+}
+
+// recent_activity holds a minute more than the longest window read from it.
+std::string RecentActivityCutoff(std::string_view now) {
+  const auto time = ParseTimestamp(now);
+  const auto cutoff = time.value_or(std::chrono::system_clock::time_point()) -
+                      std::chrono::minutes(RunStore::kRecentMinutes + 1);
+  return std::string(SecondOf(FormatTimestamp(cutoff)));
+}
+
+void AddSummaries(Connection& db) {
+  db.Exec(kCreateSummaries);
+  db.Exec((std::string("INSERT INTO job_totals ") + kOutcomeTotalsFromJobs).c_str());
+  db.Exec((std::string("INSERT INTO worker_totals ") + kWorkerTotalsFromRows).c_str());
+  Statement recent(db,
+                   "INSERT INTO recent_activity(second, worker, leases, games) "
+                   "SELECT second, worker, SUM(leases), SUM(games) FROM ("
+                   "SELECT substr(leased_at, 1, 19) AS second, worker, 1 AS leases, 0 AS games "
+                   "FROM attempts WHERE leased_at >= ?1 UNION ALL "
+                   "SELECT substr(finished_at, 1, 19), worker, 0, 1 FROM jobs "
+                   "WHERE state = 'done' AND finished_at >= ?1) GROUP BY second, worker");
+  recent.Bind(1, RecentActivityCutoff(db.Now())).Run();
+}
+
+// Brings a file of an older schema up to this one, in one transaction, one version at a time.
 void UpgradeSchema(Connection& db) {
   Transaction transaction(db);
-  if (sqlite::PragmaInt(db, "PRAGMA user_version") == 1) {
-    db.Exec("ALTER TABLE tests ADD COLUMN stopped TEXT NOT NULL DEFAULT ''");
-    db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
-    transaction.Commit();
+  int64_t version = sqlite::PragmaInt(db, "PRAGMA user_version");
+  if (version == RunStore::kSchemaVersion) {
+    return;
   }
+  if (version == 1) {
+    db.Exec("ALTER TABLE tests ADD COLUMN stopped TEXT NOT NULL DEFAULT ''");
+    version = 2;
+  }
+  if (version == 2) {
+    AddSummaries(db);
+    version = 3;
+  }
+  db.Exec(("PRAGMA user_version = " + std::to_string(version)).c_str());
+  transaction.Commit();
 }
+
+// Changes to the summaries within one transaction, added up and written at its end: a batch of
+// games touches a few rows of them, so each row is written once per batch, not once per game.
+class SummaryChanges {
+ public:
+  void AddJobs(int64_t test, int opponent, int64_t jobs) { jobs_[{test, opponent}].jobs += jobs; }
+  // `sign` -1 takes a job's state out again (a parked job leaves its test).
+  void AddDone(int64_t test, int opponent, int goals_for, int goals_against, int sign = 1) {
+    JobDelta& d = jobs_[{test, opponent}];
+    const int64_t diff = goals_for - goals_against;
+    d.done += sign;
+    (diff > 0 ? d.wins : diff == 0 ? d.draws : d.losses) += sign;
+    d.goal_diff_sum += sign * diff;
+    d.goal_diff_squares += sign * diff * diff;
+  }
+  void AddFailed(int64_t test, int opponent, int sign = 1) {
+    jobs_[{test, opponent}].failed += sign;
+  }
+  void AddLease(const std::string& worker) {
+    WorkerDelta& w = Worker(worker);
+    ++w.leases;
+    w.leased = true;
+  }
+  void AddGame(const std::string& worker) { ++Worker(worker).games; }
+  void Seen(const std::string& worker) { Worker(worker); }
+  void Offered(const std::string& worker, int slots) { Worker(worker).slots = slots; }
+
+  void Write(Connection& db, const std::string& now) const {
+    if (!jobs_.empty()) {
+      Statement jobs(db,
+                     "INSERT INTO job_totals(test, opponent, jobs, done, failed, wins, draws, "
+                     "losses, goal_diff_sum, goal_diff_squares) "
+                     "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10) "
+                     "ON CONFLICT(test, opponent) DO UPDATE SET jobs = jobs + excluded.jobs, "
+                     "done = done + excluded.done, failed = failed + excluded.failed, "
+                     "wins = wins + excluded.wins, draws = draws + excluded.draws, "
+                     "losses = losses + excluded.losses, "
+                     "goal_diff_sum = goal_diff_sum + excluded.goal_diff_sum, "
+                     "goal_diff_squares = goal_diff_squares + excluded.goal_diff_squares",
+                     sqlite::Cached{});
+      for (const auto& [key, d] : jobs_) {
+        jobs.Bind(1, key.first)
+            .Bind(2, key.second)
+            .Bind(3, d.jobs)
+            .Bind(4, d.done)
+            .Bind(5, d.failed)
+            .Bind(6, d.wins)
+            .Bind(7, d.draws)
+            .Bind(8, d.losses)
+            .Bind(9, d.goal_diff_sum)
+            .Bind(10, d.goal_diff_squares)
+            .Run();
+        jobs.Rewind();
+      }
+    }
+    if (workers_.empty()) {
+      return;
+    }
+    Statement workers(db,
+                      "INSERT INTO worker_totals(worker, slots, leases, games, first_leased_at, "
+                      "last_leased_at, last_seen) VALUES (?1, ?2, ?3, ?4, ?5, ?5, ?6) "
+                      "ON CONFLICT(worker) DO UPDATE SET slots = COALESCE(excluded.slots, slots), "
+                      "leases = leases + excluded.leases, games = games + excluded.games, "
+                      "first_leased_at = COALESCE(first_leased_at, excluded.first_leased_at), "
+                      "last_leased_at = COALESCE(excluded.last_leased_at, last_leased_at), "
+                      "last_seen = MAX(last_seen, excluded.last_seen)",
+                      sqlite::Cached{});
+    Statement recent(db,
+                     "INSERT INTO recent_activity(second, worker, leases, games) "
+                     "VALUES (?1, ?2, ?3, ?4) ON CONFLICT(second, worker) DO UPDATE SET "
+                     "leases = leases + excluded.leases, games = games + excluded.games",
+                     sqlite::Cached{});
+    const std::string_view second = SecondOf(now);
+    for (const auto& [worker, w] : workers_) {
+      workers.BindStatic(1, worker);
+      if (w.slots) {
+        workers.Bind(2, *w.slots);
+      } else {
+        sqlite3_bind_null(workers.handle(), 2);
+      }
+      workers.Bind(3, w.leases).Bind(4, w.games);
+      if (w.leased) {
+        workers.BindStatic(5, now);
+      } else {
+        sqlite3_bind_null(workers.handle(), 5);
+      }
+      workers.BindStatic(6, now).Run();
+      workers.Rewind();
+      if (w.leases > 0 || w.games > 0) {
+        recent.BindStatic(1, second).BindStatic(2, worker).Bind(3, w.leases).Bind(4, w.games).Run();
+        recent.Rewind();
+      }
+    }
+    Statement prune(db, "DELETE FROM recent_activity WHERE second < ?1", sqlite::Cached{});
+    prune.Bind(1, RecentActivityCutoff(now)).Run();
+  }
+
+ private:
+  struct JobDelta {
+    int64_t jobs = 0, done = 0, failed = 0, wins = 0, draws = 0, losses = 0;
+    int64_t goal_diff_sum = 0, goal_diff_squares = 0;
+  };
+  struct WorkerDelta {
+    int64_t leases = 0, games = 0;
+    bool leased = false;
+    std::optional<int> slots;
+  };
+  WorkerDelta& Worker(const std::string& name) { return workers_[name]; }
+
+  std::map<std::pair<int64_t, int>, JobDelta> jobs_;
+  std::map<std::string, WorkerDelta> workers_;
+};
 
 std::optional<std::string> GetMeta(Connection& db, const char* key) {
   Statement select(db, "SELECT value FROM meta WHERE key = ?1");
@@ -678,6 +898,9 @@ void BindJobFilter(Statement& statement, const JobFilter& filter) {
   if (filter.worker) {
     statement.Bind(4, *filter.worker);
   }
+  if (filter.limit) {
+    statement.Bind(5, *filter.limit).Bind(6, filter.offset);
+  }
 }
 
 // Ends a read transaction on destruction, also when the reads throw.
@@ -796,7 +1019,16 @@ const std::vector<std::string>& RunStore::TableNames() {
   return kNames;
 }
 
-RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock) {
+bool RunStore::IsRunDatabase(const std::filesystem::path& path) {
+  try {
+    return !InspectFile(path).empty;
+  } catch (const StoreError&) {
+    return false;  // not a regular file, unreadable, not SQLite, not dca's
+  }
+}
+
+RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock,
+                        Check check) {
   const bool read_only = mode == Mode::kReadOnly;
   const FileHeader header = InspectFile(path);
   if (read_only && !header.exists) {
@@ -814,7 +1046,11 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
     db->Fail("cannot set busy_timeout");
   }
   if (!header.empty) {
-    sqlite::RefuseIfCorrupt(*db);
+    std::vector<std::string> tables;
+    if (check == Check::kStatusTables && sqlite::PragmaInt(*db, "PRAGMA user_version") >= 3) {
+      tables = {"meta", "tests", "constraints", "job_totals", "worker_totals", "recent_activity"};
+    }
+    sqlite::RefuseIfCorrupt(*db, tables);
   }
 
   // The header on disk may be older than the one in the WAL; ask SQLite for the current one.
@@ -987,8 +1223,9 @@ void RunStore::SaveConstraint(const InducedConstraint& constraint) {
 }
 
 void RunStore::SetState(const std::string& state) {
-  if (state != "running" && state != "finished") {
-    throw std::invalid_argument("run state: expected 'running' or 'finished', got '" + state + "'");
+  if (state != "running" && state != "stopped" && state != "finished") {
+    throw std::invalid_argument("run state: expected 'running', 'stopped' or 'finished', got '" +
+                                state + "'");
   }
   RequireWritable("set the state");
   Transaction transaction(*db_);
@@ -1091,6 +1328,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
   Statement attempts(*db_, kSelectAttemptsOfJob);
   std::vector<JobRecord> records;
   records.reserve(jobs.size());
+  SummaryChanges summaries;
   // A new job is exactly what was inserted and has no attempts yet, so there is nothing to
   // read back (a run's jobs are mostly new; reading each back doubled the cost).
   auto insert_new = [&](const MatchJob& job) {
@@ -1110,6 +1348,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
     record.id = sqlite3_last_insert_rowid(db_->handle());
     record.match = job;
     records.push_back(std::move(record));
+    summaries.AddJobs(job.test, job.opponent, 1);
     return true;
   };
   for (const MatchJob& job : jobs) {
@@ -1137,6 +1376,16 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
       }
       park.Bind(1, record.id).Run();
       park.Reset();
+      // The parked job takes what it counted for to its own (negative) test.
+      for (const auto& [test, sign] : {std::pair{record.match.test, -1}, {-record.id, 1}}) {
+        summaries.AddJobs(test, record.match.opponent, sign);
+        if (record.outcome) {
+          summaries.AddDone(test, record.match.opponent, record.outcome->goals_for,
+                            record.outcome->goals_against, sign);
+        } else if (record.state == "failed") {
+          summaries.AddFailed(test, record.match.opponent, sign);
+        }
+      }
       if (!insert_new(job)) {
         sqlite::Throw(path_, "job of test " + std::to_string(job.test) + " could not be made");
       }
@@ -1145,6 +1394,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
     ReadAttempts(attempts, record);
     records.push_back(std::move(record));
   }
+  summaries.Write(*db_, db_->Now());
   Touch(*db_);
   transaction.Commit();
   return records;
@@ -1162,11 +1412,21 @@ void RunStore::ForEachJob(const JobFilter& filter,
   // side. Both follow the (test, opponent, game) index and the attempts' primary key, so
   // SQLite sorts nothing, and one snapshot keeps the two in step while the master writes.
   const std::string where = JobFilterSql(filter);
-  const std::string jobs_sql = kSelectJobs + where + " ORDER BY j.test, j.opponent, j.game";
-  const std::string attempts_sql =
+  const std::string order = " ORDER BY j.test, j.opponent, j.game";
+  std::string jobs_sql = kSelectJobs + where + order;
+  std::string attempts_sql =
       "SELECT a.job, a.attempt, a.worker, a.result, a.detail FROM jobs j "
       "JOIN attempts a ON a.job = j.job" +
-      where + " ORDER BY j.test, j.opponent, j.game, a.attempt";
+      where + order + ", a.attempt";
+  if (filter.limit) {
+    // A page: the attempts of exactly its jobs, from the same page of them.
+    const std::string page = " LIMIT ?5 OFFSET ?6";
+    attempts_sql =
+        "SELECT a.job, a.attempt, a.worker, a.result, a.detail FROM "
+        "(SELECT j.job, j.test, j.opponent, j.game FROM jobs j" +
+        where + order + page + ") j JOIN attempts a ON a.job = j.job" + order + ", a.attempt";
+    jobs_sql += page;
+  }
   ReadTransaction snapshot(*db_);
   Statement jobs(*db_, jobs_sql.c_str());
   Statement attempts(*db_, attempts_sql.c_str());
@@ -1231,6 +1491,10 @@ void RunStore::Commit(const JobWrites& writes) {
   // rows, since every row binds all its parameters.
   const std::string now = db_->Now();
   Transaction transaction(*db_);
+  SummaryChanges summaries;
+  for (const JobWrites::Offer& offer : writes.offers) {
+    summaries.Offered(offer.worker, offer.slots);
+  }
   auto& lease_rows = db_->lease_rows();
   if (lease_rows.size() > 100000) {
     lease_rows.clear();  // leases that never ended; the map only saves time, so forget them
@@ -1256,6 +1520,7 @@ void RunStore::Commit(const JobWrites& writes) {
     for (int row = 0; row < rows; ++row) {
       const AttemptRecord& a = writes.leased[first + static_cast<size_t>(row)];
       lease_rows[a.job] = {a.attempt, last - (rows - 1 - row)};
+      summaries.AddLease(a.worker);
     }
     first += static_cast<size_t>(rows);
   }
@@ -1269,6 +1534,10 @@ void RunStore::Commit(const JobWrites& writes) {
                       "WHERE rowid = ?6 AND job = ?1 AND attempt = ?2",
                       sqlite::Cached{}, kEndAttempt);
     for (const AttemptRecord& a : writes.ended) {
+      // A lost or cancelled lease is the master's doing; anything else the worker reported.
+      if (!a.worker.empty() && a.result != "lost" && a.result != "cancelled") {
+        summaries.Seen(a.worker);
+      }
       if (auto row = lease_rows.find(a.job); row != lease_rows.end()) {
         const Connection::LeaseRow known = row->second;
         lease_rows.erase(row);
@@ -1296,10 +1565,12 @@ void RunStore::Commit(const JobWrites& writes) {
     }
   }
   {
+    // RETURNING says which test the game counts for, and nothing for a job that was done
+    // already (a duplicate result), which then counts for nothing.
     Statement done(*db_,
                    "UPDATE jobs SET state = 'done', worker = ?2, attempt = ?3, goals_for = ?4, "
                    "goals_against = ?5, duration_s = ?6, finished_at = ?7 "
-                   "WHERE job = ?1 AND state = 'queued'",
+                   "WHERE job = ?1 AND state = 'queued' RETURNING test, opponent",
                    sqlite::Cached{});
     for (const JobWrites::Done& d : writes.done) {
       done.Bind(1, d.job)
@@ -1308,19 +1579,31 @@ void RunStore::Commit(const JobWrites& writes) {
           .Bind(4, d.outcome.goals_for)
           .Bind(5, d.outcome.goals_against)
           .Bind(6, d.outcome.duration_s)
-          .BindStatic(7, now)
-          .Run();
+          .BindStatic(7, now);
+      if (done.Step()) {
+        summaries.AddDone(done.Int(0), static_cast<int>(done.Int(1)), d.outcome.goals_for,
+                          d.outcome.goals_against);
+        summaries.AddGame(d.worker);
+        done.Run();
+      }
       done.Rewind();
     }
   }
   {
-    Statement failed(*db_, "UPDATE jobs SET state = 'failed' WHERE job = ?1 AND state = 'queued'",
+    Statement failed(*db_,
+                     "UPDATE jobs SET state = 'failed' WHERE job = ?1 AND state = 'queued' "
+                     "RETURNING test, opponent",
                      sqlite::Cached{});
     for (int64_t job : writes.failed) {
-      failed.Bind(1, job).Run();
+      failed.Bind(1, job);
+      if (failed.Step()) {
+        summaries.AddFailed(failed.Int(0), static_cast<int>(failed.Int(1)));
+        failed.Run();
+      }
       failed.Rewind();
     }
   }
+  summaries.Write(*db_, now);
   PutMeta(*db_, "updated_at", now);
   transaction.Commit();
 }
@@ -1334,10 +1617,12 @@ int64_t RunStore::CountJobs(const std::string& state) const {
 
 JobCounts RunStore::CountJobsByState(std::optional<int64_t> test) const {
   // TOTAL is 0.0 rather than NULL over no rows; counts fit a double exactly.
-  const std::string sql = std::string(
-                              "SELECT COUNT(*), TOTAL(state = 'done'), TOTAL(state = 'failed') "
-                              "FROM jobs") +
-                          (test ? " WHERE test = ?1" : "");
+  const std::string sql =
+      std::string(schema_version_ >= 3
+                      ? "SELECT TOTAL(jobs), TOTAL(done), TOTAL(failed) FROM job_totals"
+                      : "SELECT COUNT(*), TOTAL(state = 'done'), TOTAL(state = 'failed') "
+                        "FROM jobs") +
+      (test ? " WHERE test = ?1" : "");
   Statement count(*db_, sql.c_str());
   if (test) {
     count.Bind(1, *test);
@@ -1352,7 +1637,10 @@ JobCounts RunStore::CountJobsByState(std::optional<int64_t> test) const {
 }
 
 std::optional<std::pair<int64_t, int64_t>> RunStore::TestsWithJobs() const {
-  Statement range(*db_, "SELECT MIN(test), MAX(test) FROM jobs WHERE test >= 0");
+  Statement range(*db_, schema_version_ >= 3
+                            ? "SELECT MIN(test), MAX(test) FROM job_totals WHERE test >= 0 "
+                              "AND jobs > 0"
+                            : "SELECT MIN(test), MAX(test) FROM jobs WHERE test >= 0");
   if (!range.Step() || range.IsNull(0)) {
     return std::nullopt;
   }
@@ -1364,15 +1652,23 @@ std::vector<int64_t> RunStore::CountGamesFinishedSince(
   if (since.empty()) {
     return {};
   }
+  // Version 3 sums the games per second of recent_activity from the earliest time on.
+  const bool recent = schema_version_ >= 3;
   std::string sql = "SELECT ";
   for (size_t i = 0; i < since.size(); ++i) {
-    sql +=
-        (i == 0 ? "" : ", ") + std::string("TOTAL(finished_at >= ?") + std::to_string(i + 1) + ")";
+    const std::string parameter = "?" + std::to_string(i + 1);
+    sql += (i == 0 ? "" : ", ") + (recent ? "TOTAL(games * (second >= " + parameter + "))"
+                                          : "TOTAL(finished_at >= " + parameter + ")");
   }
-  sql += " FROM jobs WHERE state = 'done'";
+  const auto earliest = std::min_element(since.begin(), since.end());
+  sql += recent ? " FROM recent_activity WHERE second >= ?" + std::to_string(since.size() + 1)
+                : std::string(" FROM jobs WHERE state = 'done'");
   Statement count(*db_, sql.c_str());
   for (size_t i = 0; i < since.size(); ++i) {
-    count.Bind(static_cast<int>(i + 1), since[i]);
+    count.Bind(static_cast<int>(i + 1), recent ? SecondOf(since[i]) : std::string_view(since[i]));
+  }
+  if (recent) {
+    count.Bind(static_cast<int>(since.size() + 1), SecondOf(*earliest));
   }
   std::vector<int64_t> counts(since.size(), 0);
   if (count.Step()) {
@@ -1397,6 +1693,19 @@ std::map<std::string, int64_t> RunStore::CountFailedAttempts() const {
 std::vector<WorkerActivity> RunStore::WorkersActiveSince(const std::string& since) const {
   ReadTransaction snapshot(*db_);
   std::vector<WorkerActivity> workers;
+  if (schema_version_ >= 3) {
+    Statement recent(*db_,
+                     "SELECT r.worker, SUM(r.leases), SUM(r.games), w.games, w.last_leased_at "
+                     "FROM recent_activity r JOIN worker_totals w ON w.worker = r.worker "
+                     "WHERE r.second >= ?1 GROUP BY r.worker HAVING SUM(r.leases) > 0 "
+                     "ORDER BY r.worker");
+    recent.Bind(1, SecondOf(since));
+    while (recent.Step()) {
+      workers.push_back(
+          {recent.Text(0), recent.Int(1), recent.Int(2), recent.Int(3), recent.Text(4)});
+    }
+    return workers;
+  }
   {
     Statement leases(*db_,
                      "SELECT worker, COUNT(*), MAX(leased_at) FROM attempts "
@@ -1428,6 +1737,91 @@ std::vector<WorkerActivity> RunStore::WorkersActiveSince(const std::string& sinc
     }
   }
   return workers;
+}
+
+std::vector<WorkerTotals> RunStore::LoadWorkerTotals() const {
+  ReadTransaction snapshot(*db_);
+  std::vector<WorkerTotals> workers;
+  {
+    const std::string sql =
+        schema_version_ >= 3
+            ? "SELECT worker, slots, leases, games, first_leased_at, last_leased_at, last_seen "
+              "FROM worker_totals ORDER BY worker"
+            : std::string(kWorkerTotalsFromRows) + " ORDER BY a.worker";
+    Statement select(*db_, sql.c_str());
+    while (select.Step()) {
+      WorkerTotals w;
+      w.worker = select.Text(0);
+      if (!select.IsNull(1)) {
+        w.slots = static_cast<int>(select.Int(1));
+      }
+      w.leases = select.Int(2);
+      w.games = select.Int(3);
+      w.first_leased_at = select.Text(4);
+      w.last_leased_at = select.Text(5);
+      w.last_seen = select.Text(6);
+      workers.push_back(std::move(w));
+    }
+  }
+  // Failures are few, and the attempts_unsuccessful index holds just them (from version 3).
+  Statement failures(*db_,
+                     "SELECT worker, COUNT(*) FROM attempts WHERE result IS NOT NULL AND "
+                     "result <> 'ok' AND result <> 'cancelled' GROUP BY worker");
+  while (failures.Step()) {
+    const std::string name = failures.Text(0);
+    const auto it =
+        std::lower_bound(workers.begin(), workers.end(), name,
+                         [](const WorkerTotals& w, const std::string& n) { return w.worker < n; });
+    if (it != workers.end() && it->worker == name) {
+      it->failures = failures.Int(1);
+    }
+  }
+  return workers;
+}
+
+std::vector<OutcomeTotals> RunStore::LoadOutcomeTotals() const {
+  const std::string sql =
+      schema_version_ >= 3
+          ? "SELECT test, opponent, jobs, done, failed, wins, draws, losses, goal_diff_sum, "
+            "goal_diff_squares FROM job_totals WHERE jobs > 0 ORDER BY test, opponent"
+          : std::string(kOutcomeTotalsFromJobs) + " ORDER BY test, opponent";
+  Statement select(*db_, sql.c_str());
+  std::vector<OutcomeTotals> totals;
+  while (select.Step()) {
+    OutcomeTotals t;
+    t.test = select.Int(0);
+    t.opponent = static_cast<int>(select.Int(1));
+    t.jobs = {select.Int(2), select.Int(3), select.Int(4)};
+    t.wins = select.Int(5);
+    t.draws = select.Int(6);
+    t.losses = select.Int(7);
+    t.goal_diff_sum = select.Int(8);
+    t.goal_diff_squares = select.Int(9);
+    totals.push_back(std::move(t));
+  }
+  return totals;
+}
+
+std::vector<FailedAttempt> RunStore::LatestFailures(int limit) const {
+  // The terms of attempts_unsuccessful's WHERE, so that SQLite walks that index backwards.
+  Statement select(*db_,
+                   "SELECT a.job, a.attempt, a.worker, a.result, a.detail, a.ended_at, j.test, "
+                   "j.opponent, j.game FROM attempts a JOIN jobs j ON j.job = a.job "
+                   "WHERE a.result IS NOT NULL AND a.result <> 'ok' AND a.result <> 'cancelled' "
+                   "ORDER BY a.ended_at DESC, a.job DESC, a.attempt DESC LIMIT ?1");
+  select.Bind(1, limit);
+  std::vector<FailedAttempt> failures;
+  while (select.Step()) {
+    FailedAttempt f;
+    f.attempt = {select.Int(0), static_cast<int>(select.Int(1)), select.Text(2), select.Text(3),
+                 select.Text(4)};
+    f.ended_at = select.Text(5);
+    f.test = select.Int(6);
+    f.opponent = static_cast<int>(select.Int(7));
+    f.game = static_cast<int>(select.Int(8));
+    failures.push_back(std::move(f));
+  }
+  return failures;
 }
 
 bool RunStore::HasWorker(const std::string& name) const {

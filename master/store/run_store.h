@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/match.h"
+#include "common/statistics.h"
 #include "master/search/records.h"
 
 namespace dca {
@@ -68,6 +69,9 @@ struct JobFilter {
   std::optional<int> opponent;
   std::optional<std::string> state;   // queued, done or failed
   std::optional<std::string> worker;  // the worker whose result counts
+  // A page of them: skip the first `offset` matching jobs, return at most `limit`.
+  int64_t offset = 0;
+  std::optional<int64_t> limit;
 };
 
 // The broker's writes, committed together in one transaction (its batching unit).
@@ -82,7 +86,15 @@ struct JobWrites {
   std::vector<AttemptRecord> ended;
   std::vector<Done> done;
   std::vector<int64_t> failed;  // jobs that failed for good
-  bool empty() const { return leased.empty() && ended.empty() && done.empty() && failed.empty(); }
+  // Workers that said how many games they run at once (wire `ready`).
+  struct Offer {
+    std::string worker;
+    int slots = 0;
+  };
+  std::vector<Offer> offers;
+  bool empty() const {
+    return leased.empty() && ended.empty() && done.empty() && failed.empty() && offers.empty();
+  }
 };
 
 // One line of the run's event log.
@@ -110,6 +122,42 @@ struct WorkerActivity {
   std::string last_leased_at;
 };
 
+// What the jobs of one test against one opponent come to (a row of the job_totals summary).
+struct OutcomeTotals {
+  int64_t test = 0;
+  int opponent = 0;
+  JobCounts jobs;
+  // Of its done games: the outcomes, and the goal differences summed and summed squared.
+  int64_t wins = 0, draws = 0, losses = 0;
+  int64_t goal_diff_sum = 0, goal_diff_squares = 0;
+  OpponentResult result() const {
+    return OpponentResult::FromTotals(wins, draws, losses, goal_diff_sum, goal_diff_squares);
+  }
+};
+
+// One worker over the whole run (the worker_totals summary and the failed attempts).
+struct WorkerTotals {
+  std::string worker;
+  std::optional<int> slots;  // what it offered last; unknown in files older than schema 3
+  int64_t leases = 0;
+  int64_t games = 0;     // counted results
+  int64_t failures = 0;  // leases that ended without a result, cancelled ones aside
+  std::string first_leased_at;
+  std::string last_leased_at;
+  // The latest lease, result, failure it reported or slot offer: when the master last heard of
+  // it in a way that reached the file (heartbeats do not).
+  std::string last_seen;
+};
+
+// An attempt that ended without a result, and the game it was for.
+struct FailedAttempt {
+  AttemptRecord attempt;
+  int64_t test = 0;
+  int opponent = 0;
+  int game = 0;
+  std::string ended_at;
+};
+
 // One value of a stored row as SQLite holds it: NULL, INTEGER, REAL or TEXT.
 using StoredValue = std::variant<std::monostate, int64_t, double, std::string>;
 
@@ -132,18 +180,36 @@ class RunStore {
     kReadOnly,   // queries: the file must exist and is never created or modified
   };
 
-  // PRAGMA user_version. 2 added tests.stopped; a read-write open upgrades a version-1 file,
-  // a read-only one reads it as it is.
-  static constexpr int kSchemaVersion = 2;
+  // PRAGMA user_version. 2 added tests.stopped, 3 the summaries the master keeps as it commits
+  // (job_totals, worker_totals, recent_activity) and an index of the failed attempts. A
+  // read-write open upgrades an older file; a read-only one reads it as it is, scanning the
+  // jobs and attempts where a newer file has summaries.
+  static constexpr int kSchemaVersion = 3;
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
+  // How long the per-second activity of schema 3 is kept (recent_activity).
+  static constexpr int kRecentMinutes = 15;
+
+  // Whether `path` is a regular file whose header is that of a dca run database (SQLite with
+  // dca's application_id). Reads its first 100 bytes and nothing else; never throws.
+  static bool IsRunDatabase(const std::filesystem::path& path);
 
   // The tables of the schema, in the order docs/schema.md describes them.
   static const std::vector<std::string>& TableNames();
 
+  // What Open checks (PRAGMA quick_check) to refuse a damaged file before anything is read.
+  enum class Check {
+    kWholeFile,  // every page, once: what the master and the queries that read it all do
+    // The tables `status` reads: meta, tests, constraints and the summaries of schema 3, a few
+    // pages however many games the run has. In an older file, whose status reads the jobs and
+    // attempts, the whole file.
+    kStatusTables,
+  };
+
   // Opens (or, in kReadWrite, creates) the store at `path`. Throws StoreError, leaving the file
   // untouched, if it is not a dca database or was written by a newer schema version. Every
   // timestamp the store writes comes from `clock` (default: the system clock).
-  static RunStore Open(const std::filesystem::path& path, Mode mode, StoreClock clock = {});
+  static RunStore Open(const std::filesystem::path& path, Mode mode, StoreClock clock = {},
+                       Check check = Check::kWholeFile);
 
   RunStore(RunStore&&) noexcept;
   RunStore& operator=(RunStore&&) noexcept;
@@ -162,6 +228,8 @@ class RunStore {
   void SetSynchronous(const std::string& mode);
   std::string Synchronous() const;
   Mode mode() const { return mode_; }
+  // The file's schema version, which a read-only open leaves as it is.
+  int schema_version() const { return schema_version_; }
 
   // The effective config saved by SaveConfig, if any.
   std::optional<nlohmann::json> StoredConfig() const;
@@ -179,7 +247,9 @@ class RunStore {
   // Appends an induced constraint; its id is the order of saving.
   void SaveConstraint(const InducedConstraint& constraint);
 
-  // "running" or "finished"; anything else throws std::invalid_argument.
+  // "running" (from the start, and again when a master resumes the run), "stopped" (the master
+  // stopped before the end: a signal, a time limit, a failure; one that was killed leaves
+  // "running") or "finished"; anything else throws std::invalid_argument.
   void SetState(const std::string& state);
   // Free-form run information for `status` (e.g. "progress": the test being played, "broker":
   // the broker's counters), as JSON text under `key`. Not for keys the store itself uses.
@@ -227,11 +297,20 @@ class RunStore {
   // The lowest and highest test that has jobs, if any has.
   std::optional<std::pair<int64_t, int64_t>> TestsWithJobs() const;
   // For each timestamp of `since`, the number of games finished at or after it, in one pass.
+  // From schema 3 on the store counts games per second and keeps those counts for
+  // kRecentMinutes, so a time must be a whole second (".000Z") within that many minutes of now.
   std::vector<int64_t> CountGamesFinishedSince(const std::vector<std::string>& since) const;
   // Attempts that ended without a result, by their result ("lost", "runner_error", ...).
   std::map<std::string, int64_t> CountFailedAttempts() const;
-  // Workers that took a lease at or after `since`, by name.
+  // Workers that took a lease at or after `since` (as for CountGamesFinishedSince), by name.
   std::vector<WorkerActivity> WorkersActiveSince(const std::string& since) const;
+  // Every worker of the run, by name.
+  std::vector<WorkerTotals> LoadWorkerTotals() const;
+  // The jobs of every (test, opponent), ordered by test and opponent; parked jobs under their
+  // own negative test.
+  std::vector<OutcomeTotals> LoadOutcomeTotals() const;
+  // The `limit` latest attempts that ended without a result (cancelled ones aside), newest first.
+  std::vector<FailedAttempt> LatestFailures(int limit) const;
   // Whether any lease or counted result carries this worker name.
   bool HasWorker(const std::string& name) const;
   // Every worker name in the attempts table, sorted.

@@ -65,6 +65,41 @@ TournamentSummary Summarise(const TournamentResults& results, const NashOptions&
   return s;
 }
 
+namespace {
+
+// The teams of a tournament's config, and no games yet.
+TournamentResults NoGames(const nlohmann::json& stored_config) {
+  TournamentResults results;
+  const Config config = ParseConfig(stored_config, ".");
+  results.run = config.name;
+  results.games = config.tournament ? config.tournament->games : 0;
+  for (const OpponentConfig& o : config.opponents) {
+    results.teams.push_back(o.name);
+  }
+  const size_t n = results.teams.size();
+  results.pairs.assign(n, std::vector<OpponentResult>(n));
+  return results;
+}
+
+}  // namespace
+
+TournamentResults TournamentFromTotals(const nlohmann::json& stored_config,
+                                       const std::vector<OutcomeTotals>& totals) {
+  TournamentResults results = NoGames(stored_config);
+  const size_t n = results.teams.size();
+  for (const OutcomeTotals& t : totals) {
+    const size_t a = static_cast<size_t>(t.test), b = static_cast<size_t>(t.opponent);
+    if (t.test < 0 || t.opponent < 0 || a >= n || b >= n || a == b) {
+      continue;
+    }
+    results.pairs[a][b].Merge(t.result());
+    // The same games from b's side: its wins are a's losses, the differences change sign.
+    results.pairs[b][a].Merge(OpponentResult::FromTotals(t.losses, t.draws, t.wins,
+                                                         -t.goal_diff_sum, t.goal_diff_squares));
+  }
+  return results;
+}
+
 TournamentResults ReadTournament(const RunStore& store) {
   TournamentResults results;
   store.ReadConsistently([&] {
@@ -73,14 +108,7 @@ TournamentResults ReadTournament(const RunStore& store) {
     if (!stored || !kind || *kind != "tournament") {
       throw StoreError(store.path().string() + ": holds no tournament (dca-master tournament)");
     }
-    const Config config = ParseConfig(*stored, ".");
-    results.run = config.name;
-    results.games = config.tournament ? config.tournament->games : 0;
-    for (const OpponentConfig& o : config.opponents) {
-      results.teams.push_back(o.name);
-    }
-    const size_t n = results.teams.size();
-    results.pairs.assign(n, std::vector<OpponentResult>(n));
+    results = NoGames(*stored);
     JobFilter done;
     done.state = "done";
     store.ForEachJob(done, [&](const JobRecord& job) {

@@ -49,4 +49,9 @@ TournamentSummary Summarise(const TournamentResults& results, const NashOptions&
 // Throws StoreError when the store holds no tournament.
 TournamentResults ReadTournament(const RunStore& store);
 
+// The same from the store's job totals (RunStore::LoadOutcomeTotals), which `serve` reads
+// without reading every game; `stored_config` is the tournament's effective config.
+TournamentResults TournamentFromTotals(const nlohmann::json& stored_config,
+                                       const std::vector<OutcomeTotals>& totals);
+
 }  // namespace dca

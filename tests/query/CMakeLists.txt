@@ -4,6 +4,8 @@ add_executable(dca_query_tests
   fixture.cpp
   estimate_test.cpp
   query_commands_test.cpp
+  summaries_test.cpp
+  ../support/process.cpp
 )
-target_link_libraries(dca_query_tests PRIVATE dca_master_lib GTest::gtest_main)
+target_link_libraries(dca_query_tests PRIVATE dca_master_lib SQLite::SQLite3 GTest::gtest_main)
 gtest_discover_tests(dca_query_tests DISCOVERY_TIMEOUT 60)

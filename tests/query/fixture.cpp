@@ -80,6 +80,12 @@ void FixtureWriter::Done(int64_t job, int attempt, const std::string& worker, in
   store_.Commit(writes);
 }
 
+void FixtureWriter::Offer(const std::string& worker, int slots) {
+  JobWrites writes;
+  writes.offers.push_back({worker, slots});
+  store_.Commit(writes);
+}
+
 void FixtureWriter::Failed(int64_t job) {
   JobWrites writes;
   writes.failed.push_back(job);
@@ -110,6 +116,7 @@ void WriteRunningFixture(FixtureWriter& w) {
   w.SetTime("08:00:01.000");
   const std::vector<int64_t> t0 = w.Jobs(0, {4, 2, 3}, 2);
   w.SetTime("08:00:02.000");
+  w.Offer("w1", 4);
   for (int64_t job : t0) {
     w.Lease(job, 1, "w1");
   }
@@ -125,6 +132,7 @@ void WriteRunningFixture(FixtureWriter& w) {
   // Test 1: w2 goes silent with three leases, w1 plays them again.
   w.SetTime("08:05:00.000");
   const std::vector<int64_t> t1 = w.Jobs(1, {2, 4, 3}, 2);
+  w.Offer("w2", 4);
   for (size_t i = 0; i < t1.size(); ++i) {
     w.Lease(t1[i], 1, i < 3 ? "w1" : "w2");
   }
@@ -152,6 +160,7 @@ void WriteRunningFixture(FixtureWriter& w) {
   w.SetTime("08:18:00.000");
   const std::vector<int64_t> t2 = w.Jobs(2, {2, 3, 4}, 2);
   const std::string w3 = "w3, rack 2";
+  w.Offer(w3, 2);
   w.Lease(t2[0], 1, "w1");
   w.Lease(t2[1], 1, "w1");
   w.Lease(t2[2], 1, w3);

@@ -35,6 +35,7 @@ class FixtureWriter {
   void Done(int64_t job, int attempt, const std::string& worker, int goals_for, int goals_against,
             double duration_s);
   void Failed(int64_t job);
+  void Offer(const std::string& worker, int slots);
 
  private:
   std::shared_ptr<std::chrono::system_clock::time_point> time_;

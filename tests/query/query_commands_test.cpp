@@ -339,6 +339,51 @@ TEST_F(QueryCommandsTest, StatusTable) {
       "  w3, rack 2       1      1            1  2019-07-02T08:28:00.000Z\n");
 }
 
+TEST_F(QueryCommandsTest, WorkersTable) {
+  const Result r = Query({"workers", "--db", Running()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out,
+            "worker      slots  leases  games  failures  first_leased_at       last_leased_at    "
+            "    last_seen\n"
+            "w1              4      15     14         0  2019-07-02T08:00:02Z  2019-07-02T08:29:50Z"
+            "  2019-07-02T08:29:50Z\n"
+            "w2              4       7      0         7  2019-07-02T08:05:00Z  2019-07-02T08:22:30Z"
+            "  2019-07-02T08:23:00Z\n"
+            "w3, rack 2      2       3      1         1  2019-07-02T08:18:00Z  2019-07-02T08:28:00Z"
+            "  2019-07-02T08:28:00Z\n");
+}
+
+TEST_F(QueryCommandsTest, WorkersCsvAndJson) {
+  const Result csv = Query({"workers", "--db", Running(), "--format", "csv"});
+  EXPECT_EQ(csv.code, 0) << csv.err;
+  EXPECT_EQ(
+      csv.out,
+      "worker,slots,leases,games,failures,first_leased_at,last_leased_at,last_seen\n"
+      "w1,4,15,14,0,2019-07-02T08:00:02.000Z,2019-07-02T08:29:50.000Z,"
+      "2019-07-02T08:29:50.000Z\n"
+      "w2,4,7,0,7,2019-07-02T08:05:00.000Z,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z\n"
+      "\"w3, rack 2\",2,3,1,1,2019-07-02T08:18:00.000Z,2019-07-02T08:28:00.000Z,"
+      "2019-07-02T08:28:00.000Z\n");
+  const Result json = Query({"workers", "--db", Running(), "--format", "json"});
+  EXPECT_EQ(json.code, 0) << json.err;
+  EXPECT_EQ(json.out,
+            "[\n"
+            "  {\"worker\":\"w1\",\"slots\":4,\"leases\":15,\"games\":14,\"failures\":0,"
+            "\"first_leased_at\":\"2019-07-02T08:00:02.000Z\",\"last_leased_at\":"
+            "\"2019-07-02T08:29:50.000Z\",\"last_seen\":\"2019-07-02T08:29:50.000Z\"},\n"
+            "  {\"worker\":\"w2\",\"slots\":4,\"leases\":7,\"games\":0,\"failures\":7,"
+            "\"first_leased_at\":\"2019-07-02T08:05:00.000Z\",\"last_leased_at\":"
+            "\"2019-07-02T08:22:30.000Z\",\"last_seen\":\"2019-07-02T08:23:00.000Z\"},\n"
+            "  {\"worker\":\"w3, rack 2\",\"slots\":2,\"leases\":3,\"games\":1,\"failures\":1,"
+            "\"first_leased_at\":\"2019-07-02T08:18:00.000Z\",\"last_leased_at\":"
+            "\"2019-07-02T08:28:00.000Z\",\"last_seen\":\"2019-07-02T08:28:00.000Z\"}\n"
+            "]\n");
+  EXPECT_EQ(Query({"workers", "--db", Running(), "--format", "markdown"}).code, 2);
+  // A run without games has no workers.
+  const Result none = Query({"workers", "--db", Finished(), "--format", "json"});
+  EXPECT_EQ(none.out, "[]\n");
+}
+
 TEST_F(QueryCommandsTest, StatusJson) {
   const Result r = Query({"status", "--db", Running(), "--format", "json"});
   EXPECT_EQ(r.code, 0) << r.err;
@@ -346,6 +391,7 @@ TEST_F(QueryCommandsTest, StatusJson) {
             "{\n"
             "  \"now\": \"2019-07-02T08:30:00.000Z\",\n"
             "  \"run\": \"fixture\",\n"
+            "  \"kind\": \"search\",\n"
             "  \"state\": \"running\",\n"
             "  \"created_at\": \"2019-07-02T08:00:00.000Z\",\n"
             "  \"updated_at\": \"2019-07-02T08:29:58.000Z\",\n"
@@ -373,7 +419,8 @@ TEST_F(QueryCommandsTest, StatusJson) {
             "    \"asked\": 18,\n"
             "    \"done\": 15,\n"
             "    \"failed\": 1,\n"
-            "    \"queued\": 2\n"
+            "    \"queued\": 2,\n"
+            "    \"budget\": null\n"
             "  },\n"
             "  \"failures\": {\n"
             "    \"abandoned\": 1,\n"
@@ -470,6 +517,7 @@ TEST_F(QueryCommandsTest, StatusOfAFinishedRunJson) {
             "{\n"
             "  \"now\": \"2019-07-02T08:30:00.000Z\",\n"
             "  \"run\": \"fixture\",\n"
+            "  \"kind\": \"search\",\n"
             "  \"state\": \"finished\",\n"
             "  \"created_at\": \"2019-07-02T08:00:00.000Z\",\n"
             "  \"updated_at\": \"2019-07-02T08:05:00.000Z\",\n"
@@ -485,7 +533,8 @@ TEST_F(QueryCommandsTest, StatusOfAFinishedRunJson) {
             "    \"asked\": 0,\n"
             "    \"done\": 0,\n"
             "    \"failed\": 0,\n"
-            "    \"queued\": 0\n"
+            "    \"queued\": 0,\n"
+            "    \"budget\": null\n"
             "  },\n"
             "  \"failures\": {},\n"
             "  \"workers\": [],\n"

@@ -2,6 +2,7 @@
 add_executable(dca_report_tests
   report_test.cpp
   browser_test.cpp
+  ../support/devtools.cpp
   ../support/process.cpp
 )
 target_link_libraries(dca_report_tests PRIVATE dca_master_lib GTest::gtest_main)

@@ -18,12 +18,14 @@
 
 #include "master/report/graphviz.h"
 #include "master/store/run_store.h"
+#include "tests/support/devtools.h"
 #include "tests/support/process.h"
 
 namespace dca {
 namespace {
 
 using testing::CommandResult;
+using testing::FindChromium;
 using testing::ReadFile;
 using testing::RunCommand;
 using testing::TempDir;
@@ -62,23 +64,6 @@ std::string Between(const std::string& text, const std::string& start, const std
   }
   const size_t to = text.find(end, from);
   return text.substr(from, to == std::string::npos ? std::string::npos : to - from);
-}
-
-// Headless Chromium, if installed: $DCA_CHROMIUM if set (a path or a name on PATH), else the
-// Debian package's chromium.
-std::optional<std::string> FindChromium(std::string& looked_for) {
-  if (const char* chosen = std::getenv("DCA_CHROMIUM"); chosen && *chosen) {
-    looked_for = std::string("DCA_CHROMIUM=") + chosen;
-    const auto path = report::FindProgram(chosen);
-    return path ? std::optional(path->string()) : std::nullopt;
-  }
-  looked_for = "chromium on PATH and /usr/bin/chromium";
-  for (const char* name : {"chromium", "chromium-browser", "/usr/bin/chromium"}) {
-    if (const auto path = report::FindProgram(name)) {
-      return path->string();
-    }
-  }
-  return std::nullopt;
 }
 
 // Runs Chromium on a local page without touching the network or the user's profile.

@@ -216,7 +216,7 @@ TEST_F(RunStoreTest, FileCarriesApplicationIdVersionAndWal) {
   RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
   RawDatabase raw(db_path_);
   EXPECT_EQ(raw.Text("PRAGMA application_id"), std::to_string(0x44434131));
-  EXPECT_EQ(raw.Text("PRAGMA user_version"), "2");
+  EXPECT_EQ(raw.Text("PRAGMA user_version"), "3");
   EXPECT_EQ(raw.Text("PRAGMA journal_mode"), "wal");
   const std::regex iso(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z)");
   EXPECT_TRUE(std::regex_match(raw.Text("SELECT value FROM meta WHERE key = 'created_at'"), iso));
@@ -422,10 +422,10 @@ TEST_F(RunStoreTest, RefusesAFileOfANewerSchemaUntouched) {
   }
   {
     RawDatabase raw(db_path_);
-    raw.Exec("PRAGMA user_version = 3");
+    raw.Exec("PRAGMA user_version = 4");
   }
   ExpectRefusedUntouched(db_path_,
-                         "was written by a newer dca (schema 3, this build reads up to 2)");
+                         "was written by a newer dca (schema 4, this build reads up to 3)");
 }
 
 TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
@@ -434,11 +434,11 @@ TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
   RawDatabase raw(db_path_);
   raw.Exec("PRAGMA journal_mode=WAL");
   raw.Exec("PRAGMA wal_autocheckpoint=0");
-  raw.Exec("PRAGMA user_version = 3");
+  raw.Exec("PRAGMA user_version = 4");
   for (Mode mode : {Mode::kReadWrite, Mode::kReadOnly}) {
     EXPECT_THROW(RunStore::Open(db_path_, mode), StoreError);
   }
-  EXPECT_EQ(raw.Text("PRAGMA user_version"), "3");
+  EXPECT_EQ(raw.Text("PRAGMA user_version"), "4");
 }
 
 TEST_F(RunStoreTest, SaveConfigStoresTextAndHashOnce) {
@@ -507,6 +507,9 @@ TEST_F(RunStoreTest, AVersion1FileIsReadAsItIsAndUpgradedByTheMaster) {
   {
     RawDatabase raw(db_path_);
     raw.Exec("ALTER TABLE tests DROP COLUMN stopped");
+    raw.Exec(
+        "DROP TABLE job_totals; DROP TABLE worker_totals; DROP TABLE recent_activity; "
+        "DROP INDEX attempts_unsuccessful");
     raw.Exec("PRAGMA user_version = 1");
   }
   {
@@ -523,7 +526,7 @@ TEST_F(RunStoreTest, AVersion1FileIsReadAsItIsAndUpgradedByTheMaster) {
     store.SaveTest(staged);
     EXPECT_EQ(store.LoadTests()[0].stopped, "first stage");
   }
-  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "2");
+  EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "3");
 }
 
 TEST_F(RunStoreTest, SavingATestAgainIsANoOpUnlessItDiffers) {
@@ -914,7 +917,7 @@ TEST_F(RunStoreTest, CountsForStatus) {
   EXPECT_EQ(store.CountJobsByState(9).total, 0);
   EXPECT_EQ(store.TestsWithJobs(), std::make_pair(int64_t{0}, int64_t{1}));
   EXPECT_EQ(store.CountGamesFinishedSince({"2019-07-02T08:29:00.000Z", "2019-07-02T08:20:00.000Z",
-                                           "2019-07-02T08:29:00.001Z"}),
+                                           "2019-07-02T08:29:01.000Z"}),
             (std::vector<int64_t>{1, 2, 0}));
   EXPECT_EQ(store.CountFailedAttempts(),
             (std::map<std::string, int64_t>{{"lost", 2}, {"runner_error", 1}}));
@@ -928,7 +931,7 @@ TEST_F(RunStoreTest, CountsForStatus) {
   EXPECT_EQ(active[0].last_leased_at, "2019-07-02T08:20:00.000Z");
   EXPECT_EQ(active[1].worker, "w3");
   EXPECT_EQ(active[1].games, 0);
-  EXPECT_EQ(store.WorkersActiveSince("2019-07-02T08:29:00.001Z").size(), 0u);
+  EXPECT_EQ(store.WorkersActiveSince("2019-07-02T08:29:01.000Z").size(), 0u);
 
   EXPECT_TRUE(store.HasWorker("w2"));  // leased, never counted
   EXPECT_FALSE(store.HasWorker("w4"));
