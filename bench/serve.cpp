@@ -3,7 +3,7 @@
 // ratios hold on a shared, noisy machine.
 //
 // Reads: the given run database (the 657,000-game demo, `./scripts/demo.sh`) as it is (schema
-// 3, with the summaries the master keeps) and a copy turned back into schema 2 (the summaries
+// 4, with the summaries the master keeps) and a copy turned back into schema 3 (the summaries
 // dropped: what every database was before). Round after round, alternating the two, it times
 // the `status` command (the real binary, start to end), and the run page and its live update
 // through a real `dca-master serve` (HTTP on loopback).
@@ -44,19 +44,20 @@ struct Options {
   std::string csv, json;
 };
 
-// A schema-2 copy of `from`: the summaries and the index of schema 3 dropped, as an older dca
-// wrote the file.
-void MakeSchema2Copy(const fs::path& from, const fs::path& to) {
+// A schema-3 copy of `from`: the summaries and the index of schema 4 dropped, as the dca before
+// them wrote the file.
+void MakeSchema3Copy(const fs::path& from, const fs::path& to) {
   fs::copy_file(from, to, fs::copy_options::overwrite_existing);
   sqlite3* db = nullptr;
   if (sqlite3_open(to.c_str(), &db) != SQLITE_OK ||
       sqlite3_exec(db,
-                   "DROP TABLE job_totals; DROP TABLE worker_totals; DROP TABLE recent_activity; "
-                   "DROP INDEX attempts_unsuccessful; PRAGMA user_version = 2; VACUUM;",
+                   "DROP TABLE job_totals; DROP TABLE worker_outcomes; DROP TABLE worker_totals; "
+                   "DROP TABLE recent_activity; DROP INDEX attempts_unsuccessful; "
+                   "PRAGMA user_version = 3; VACUUM;",
                    nullptr, nullptr, nullptr) != SQLITE_OK) {
     const std::string message = db ? sqlite3_errmsg(db) : "cannot open";
     sqlite3_close(db);
-    throw std::runtime_error("cannot make a schema-2 copy " + to.string() + ": " + message);
+    throw std::runtime_error("cannot make a schema-3 copy " + to.string() + ": " + message);
   }
   sqlite3_close(db);
 }
@@ -109,15 +110,15 @@ struct Server {
 };
 
 void Reads(const Options& o, const fs::path& scratch, Table& table) {
-  const fs::path v3 = scratch / "demo3.db", v2 = scratch / "demo2.db";
-  fs::copy_file(o.db, v3, fs::copy_options::overwrite_existing);
-  MakeSchema2Copy(o.db, v2);
-  Server server({v2, v3}, scratch / "serve-reads.log");
+  const fs::path v4 = scratch / "demo4.db", v3 = scratch / "demo3.db";
+  fs::copy_file(o.db, v4, fs::copy_options::overwrite_existing);
+  MakeSchema3Copy(o.db, v3);
+  Server server({v3, v4}, scratch / "serve-reads.log");
   httplib::Client client("127.0.0.1", server.port);
   client.set_read_timeout(60);
   std::map<std::string, std::vector<double>> times;
   for (int round = 0; round < o.rounds; ++round) {
-    for (const auto& [schema, db] : {std::pair{"2", v2}, {"3", v3}}) {
+    for (const auto& [schema, db] : {std::pair{"3", v3}, {"4", v4}}) {
       const std::string name = db.stem().string();
       times["status " + std::string(schema)].push_back(
           TimeCommand({DCA_MASTER_BINARY, "status", "--db", db.string()}, scratch / "status.log"));
@@ -130,8 +131,8 @@ void Reads(const Options& o, const fs::path& scratch, Table& table) {
                                     {"page", "GET /runs/NAME (run page)"},
                                     {"live", "GET /runs/NAME/live (each refresh)"},
                                     {"api", "GET /api/runs/NAME (status JSON)"}}) {
-    const double before = Quantile(times[std::string(what) + " 2"], 0.5);
-    const double after = Quantile(times[std::string(what) + " 3"], 0.5);
+    const double before = Quantile(times[std::string(what) + " 3"], 0.5);
+    const double after = Quantile(times[std::string(what) + " 4"], 0.5);
     table.Add(
         {label, Fixed(before * 1000, 1), Fixed(after * 1000, 1), Fixed(before / after, 1) + "x"});
   }
@@ -170,8 +171,10 @@ void CommitPhase(RunStore& store, const Options& o, const std::vector<int64_t>& 
     JobWrites writes;
     for (int i = 0; i < o.batch; ++i) {
       const int64_t job = jobs[next + static_cast<size_t>(i)];
-      writes.leased.push_back({job, 1, "bench-worker", "", ""});
-      writes.ended.push_back({job, 1, "bench-worker", "ok", ""});
+      // A lease token of the broker's length (32 hex digits).
+      writes.leased.push_back(
+          {job, 1, "bench-worker", "", "", "0123456789abcdef0123456789abcdef", false});
+      writes.ended.push_back({job, 1, "bench-worker", "ok", "", "", false});
       writes.done.push_back({job, 1, "bench-worker", {i % 3, i % 2, 600.0}});
     }
     next += static_cast<size_t>(o.batch);
@@ -245,7 +248,7 @@ int Run(int argc, char** argv) {
   const fs::path scratch = NewScratchDir();
   std::cout << "machine " << MachineFacts().dump() << "\n";
 
-  Table reads({"what", "schema 2 ms (median)", "schema 3 ms (median)", "speed-up"});
+  Table reads({"what", "schema 3 ms (median)", "schema 4 ms (median)", "speed-up"});
   Reads(o, scratch, reads);
   std::cout << "\nreads of " << o.db << ", " << o.rounds << " rounds\n" << reads.Text();
 

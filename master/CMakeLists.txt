@@ -5,6 +5,7 @@ add_library(dca_master_lib
   batch/table.cpp
   workers.cpp
   broker/broker.cpp
+  broker/outliers.cpp
   cli/batch_commands.cpp
   cli/commands.cpp
   cli/query_commands.cpp
@@ -39,6 +40,7 @@ add_library(dca_master_lib
   serve/pages.cpp
   serve/server.cpp
   serve/snapshot.cpp
+  store/run_lock.cpp
   store/run_store.cpp
   tournament/format.cpp
   tournament/nash.cpp

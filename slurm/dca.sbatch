@@ -50,8 +50,18 @@ set -euo pipefail
 # workers started outside this job (dca-worker --connect tcp://NODE:PORT --keys DCA_KEYS).
 : "${DCA_LINK:=auto}"
 : "${DCA_BIN:=}"                       # dca-master and dca-worker: a directory holding both, or a build tree; empty: PATH, then ./build
+# Run dca-master and dca-worker inside a container image instead (then DCA_BIN is not used): a
+# command that runs a program in the image, ending in the image, e.g. "podman run IMAGE" or
+# "apptainer exec dca-worker.sif". The directories the job uses are bound in (below).
+: "${DCA_CONTAINER:=}"
 : "${DCA_MAX_JOBS:=100}"               # a chain stops after this many jobs (a guard against a loop)
 : "${DCA_WORKER_GRACE:=30}"            # seconds the workers get to end after the master stopped
+# Seconds the master lets games in progress end after the time-limit signal, leasing nothing
+# more, before it stops (0: abandon them at once). Empty: half of the --signal margin above.
+: "${DCA_DRAIN_S:=}"
+# Seconds a master waits for the lock of a predecessor on the same database that is still
+# stopping (a requeued or resubmitted job that starts early); past it the job fails.
+: "${DCA_LOCK_WAIT_S:=120}"
 : "${DCA_SERVE:=}"                      # a port: dca-master serve on 127.0.0.1:PORT of the master's node
 # ---------------------------------------------------------------------------------------------
 
@@ -77,6 +87,22 @@ esac
 case "$DCA_SERVE" in
   "") ;;
   *[!0-9]*) die "DCA_SERVE must be a port number (or empty for no dashboard), not '$DCA_SERVE'" ;;
+esac
+container=()
+if [ -n "$DCA_CONTAINER" ]; then
+  read -ra container <<<"$DCA_CONTAINER"
+  case "$(basename -- "${container[0]}")" in
+    podman | docker | apptainer | singularity) ;;
+    *) die "DCA_CONTAINER must start with podman, docker, apptainer or singularity, not '${container[0]}'" ;;
+  esac
+  [ ${#container[@]} -ge 3 ] ||
+    die "DCA_CONTAINER must end in the image, e.g. \"podman run IMAGE\" or \"apptainer exec dca.sif\", not '$DCA_CONTAINER'"
+fi
+case "$DCA_DRAIN_S" in
+  *[!0-9]*) die "DCA_DRAIN_S must be whole seconds, not '$DCA_DRAIN_S'" ;;
+esac
+case "$DCA_LOCK_WAIT_S" in
+  "" | *[!0-9]*) die "DCA_LOCK_WAIT_S must be whole seconds, not '$DCA_LOCK_WAIT_S'" ;;
 esac
 
 workdir=$PWD
@@ -135,8 +161,48 @@ find_binary() {
     die "cannot find $name: set DCA_BIN, put it on PATH or build dca into build/"
   fi
 }
-master_bin=$(find_binary dca-master master)
-worker_bin=$(find_binary dca-worker worker)
+if [ ${#container[@]} -eq 0 ]; then
+  master_bin=$(find_binary dca-master master)
+  worker_bin=$(find_binary dca-worker worker)
+fi
+
+# Sets the array `cmd` to the command that runs $1 (dca-master or dca-worker): the binary found
+# above, or the one in the DCA_CONTAINER image. There the submit directory (the working
+# directory) and the directories $2... are bound at their own paths, so that every path means
+# what it means outside. podman and docker also get the host's network (the workers reach the
+# master as without a container), the job's user (files in the bound directories stay yours)
+# and no entry point (the image's would run before the command).
+dca_cmd() {
+  local name=$1 engine options=() seen=" " dir
+  shift
+  if [ ${#container[@]} -eq 0 ]; then
+    if [ "$name" = dca-master ]; then cmd=("$master_bin"); else cmd=("$worker_bin"); fi
+    return 0
+  fi
+  engine=$(basename -- "${container[0]}")
+  case "$engine" in
+    podman | docker)
+      options=(--rm --entrypoint= --workdir "$workdir")
+      # Unless DCA_CONTAINER names a network itself (podman refuses two).
+      if [[ " ${container[*]} " != *" --net"* ]]; then options+=(--network=host); fi
+      if [ "$engine" = podman ] && [ "$(id -u)" -ne 0 ]; then
+        options+=(--userns=keep-id) # rootless podman: your uid inside is your uid outside
+      else
+        options+=(--user "$(id -u):$(id -g)")
+      fi
+      ;;
+    *) options=(--pwd "$workdir") ;;
+  esac
+  for dir in "$workdir" "$@"; do
+    if [[ "$seen" == *" $dir "* ]]; then continue; fi
+    seen+="$dir "
+    case "$engine" in
+      podman | docker) options+=(--volume "$dir:$dir") ;;
+      *) options+=(--bind "$dir") ;;
+    esac
+  done
+  cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" "$name")
+}
 
 [ -f "$DCA_CONFIG" ] || die "config $DCA_CONFIG not found (relative to $workdir)"
 config=$(realpath "$DCA_CONFIG")
@@ -220,7 +286,8 @@ else
   else
     if [ ! -d "$DCA_KEYS" ]; then
       mkdir -p -- "$(dirname -- "$DCA_KEYS")"
-      "$master_bin" keygen --out "$DCA_KEYS" >/dev/null
+      dca_cmd dca-master "$(dirname -- "$DCA_KEYS")"
+      "${cmd[@]}" keygen --out "$DCA_KEYS" >/dev/null
       log "made CURVE keys in $DCA_KEYS"
     fi
     [ "$(stat -c %a "$DCA_KEYS")" = 700 ] ||
@@ -230,6 +297,15 @@ else
 fi
 slot_args=()
 if [ -n "$DCA_SLOTS" ]; then slot_args=(--slots "$DCA_SLOTS"); fi
+
+# --- stopping. The margin of the time-limit signal is read from this script's own #SBATCH
+# line (Slurm runs a copy of it as $0); the drain takes half of it by default, the rest is for
+# stopping the workers and copying the database back.
+if [ -z "$DCA_DRAIN_S" ]; then
+  margin=$(sed -nE 's/^#SBATCH[[:space:]]+--signal=[^@]*@([0-9]+).*/\1/p' "$0" | head -n 1)
+  DCA_DRAIN_S=$((${margin:-300} / 2))
+fi
+stop_args=(--drain-s "$DCA_DRAIN_S" --lock-wait-s "$DCA_LOCK_WAIT_S")
 
 # --- signals. Bash runs a trap only when its foreground command returns, so the master and
 # the workers run in the background and this shell waits for them; `wait` returns at once when
@@ -254,22 +330,26 @@ trap 'on_signal INT' INT
 make_scratch
 master_out="$scratch/master.out"
 : >"$master_out"
-log "master: $master_bin run --config $config --db $run_db --bind $bind ${key_args[*]}"
-"$master_bin" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" >"$master_out" &
+# The directories the master uses (and a worker, of those: the keys), for a container.
+key_dirs=()
+if [ "${key_args[0]:-}" = --keys ]; then key_dirs=("$DCA_KEYS"); fi
+dca_cmd dca-master "$(dirname -- "$config")" "$(dirname -- "$db")" "$scratch" "${key_dirs[@]}"
+log "master: ${cmd[*]} run --config $config --db $run_db --bind $bind ${key_args[*]} ${stop_args[*]}"
+"${cmd[@]}" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" "${stop_args[@]}" >"$master_out" &
 master_pid=$!
 master_started=yes
 if [ "$time_limit" = yes ] || [ "$terminated" = yes ]; then kill -TERM "$master_pid"; fi
 tail -n +1 -s 0.5 -f --pid="$master_pid" "$master_out" &
 tail_pid=$!
 if [ "$DCA_DB_STAGE" = yes ]; then
-  log "watch: srun --jobid=$SLURM_JOB_ID --overlap -N1 -w $master_node $master_bin status --db $run_db"
+  log "watch: srun --jobid=$SLURM_JOB_ID --overlap -N1 -w $master_node ${cmd[*]} status --db $run_db"
 else
-  log "watch: $master_bin status --db $db"
+  log "watch: ${cmd[*]} status --db $db"
 fi
 
 # --- the dashboard (DCA_SERVE): read-only, on loopback, so it is reached through ssh.
 if [ -n "$DCA_SERVE" ]; then
-  "$master_bin" serve --db "$run_db" --listen "127.0.0.1:$DCA_SERVE" >"$scratch/serve.out" 2>&1 &
+  "${cmd[@]}" serve --db "$run_db" --listen "127.0.0.1:$DCA_SERVE" >"$scratch/serve.out" 2>&1 &
   serve_pid=$!
   sleep 1
   if kill -0 "$serve_pid" 2>/dev/null; then
@@ -287,9 +367,10 @@ fi
 # master is gone (or the job is ending), and then a game not yet started has no one to go to.
 worker_key_args=()
 if [ "${key_args[0]:-}" = --keys ]; then worker_key_args=("${key_args[@]}"); fi
-log "workers: srun on $nodes node(s): $worker_bin --connect $connect ${slot_args[*]} ${worker_key_args[*]}"
+dca_cmd dca-worker "${key_dirs[@]}"
+log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}"
 srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 \
-  "$worker_bin" --connect "$connect" --on-term abandon "${slot_args[@]}" "${worker_key_args[@]}" &
+  "${cmd[@]}" --connect "$connect" --on-term abandon "${slot_args[@]}" "${worker_key_args[@]}" &
 worker_pid=$!
 
 # Wait for the master. A `wait` returns early when a trapped signal arrives (the trap has run

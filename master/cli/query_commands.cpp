@@ -116,7 +116,7 @@ int Matches(const Options& o, const QueryContext& context) {
 int Status(const Options& o, const QueryContext& context) {
   const Format format = FormatOrThrow(o.format, StatusFormats());
   const RunStore store =
-      RunStore::Open(o.db, RunStore::Mode::kReadOnly, {}, RunStore::Check::kStatusTables);
+      RunStore::Open(o.db, RunStore::Mode::kReadOnly, {}, {}, RunStore::Check::kStatusTables);
   const auto now = context.now ? context.now() : std::chrono::system_clock::now();
   *context.out << FormatStatus(ReadStatus(store, now), format);
   return 0;

@@ -77,7 +77,8 @@ std::optional<ServedRun> RunCatalog::Find(std::string_view name) {
 }
 
 RunStore RunCatalog::Open(const ServedRun& run) {
-  return RunStore::Open(run.path, RunStore::Mode::kReadOnly, {}, RunStore::Check::kStatusTables);
+  return RunStore::Open(run.path, RunStore::Mode::kReadOnly, {}, {},
+                        RunStore::Check::kStatusTables);
 }
 
 }  // namespace dca::serve

@@ -265,26 +265,39 @@ std::string WorkersSection(const RunSnapshot& run) {
   }
   const auto now = ParseTimestamp(run.status.now);
   out +=
-      "<table class=\"data\" id=\"workers-table\">\n<thead><tr><th>Worker</th>"
+      "<table class=\"data\" id=\"workers-table\">\n<thead><tr><th>Worker</th><th>Host</th>"
       "<th class=\"num\">Slots</th><th class=\"num\">Leases</th><th class=\"num\">Games</th>"
-      "<th class=\"num\">Failures</th><th>First lease</th><th>Last seen</th></tr></thead>\n"
-      "<tbody>\n";
-  for (const WorkerTotals& w : run.workers) {
-    const auto seen = ParseTimestamp(w.last_seen);
+      "<th class=\"num\">Failures</th><th>First lease</th><th>Last seen</th><th>State</th>"
+      "</tr></thead>\n<tbody>\n";
+  for (const WorkerLine& line : run.workers) {
+    const WorkerTotals& w = line.totals;
+    const auto seen = ParseTimestamp(line.last_seen());
     const bool active = now && seen && *now - *seen < std::chrono::minutes(kActiveWorkerWindowMin);
+    std::string state;
+    if (line.identity && line.identity->quarantined()) {
+      state = "<span class=\"error-text\">quarantined " +
+              Ago(line.identity->quarantined_at, run.status.now) +
+              "</span>: " + E(line.identity->quarantine_reason);
+    } else if (line.identity) {
+      state = line.identity->authenticated ? "named by its key" : "named by its hello";
+    }
     out += "<tr" + std::string(active ? "" : " class=\"added-no\"") + "><td>" + E(w.worker) +
-           "</td><td class=\"num\">" + (w.slots ? std::to_string(*w.slots) : "") +
-           "</td><td class=\"num\">" + html::Grouped(w.leases) + "</td><td class=\"num\">" +
-           html::Grouped(w.games) + "</td><td class=\"num\">" +
+           "</td><td>" + (line.identity ? E(line.identity->host) : "") + "</td><td class=\"num\">" +
+           (w.slots ? std::to_string(*w.slots) : "") + "</td><td class=\"num\">" +
+           html::Grouped(w.leases) + "</td><td class=\"num\">" + html::Grouped(w.games) +
+           "</td><td class=\"num\">" +
            (w.failures > 0 ? "<span class=\"error-text\">" + html::Grouped(w.failures) + "</span>"
                            : "0") +
            "</td><td>" + E(ToTheSecond(w.first_leased_at)) + "</td><td>" +
-           Ago(w.last_seen, run.status.now) + "</td></tr>\n";
+           Ago(line.last_seen(), run.status.now) + "</td><td>" + state + "</td></tr>\n";
   }
   return out +
          "</tbody></table>\n<p class=\"legend\">Greyed: not heard of in the last 5 minutes. "
          "Slots are what the worker offered last; failures are its leases that ended without a "
-         "result. <code>dca-master workers</code> prints the same.</p>\n</section>\n";
+         "result. State: whether the worker is named by a key of its own in authorized_workers "
+         "or by what its hello said, and whether it is in quarantine; <code>dca-master "
+         "release</code> takes it "
+         "out. <code>dca-master workers</code> prints the same.</p>\n</section>\n";
 }
 
 std::string FailuresSection(const std::string& name, const RunSnapshot& run) {

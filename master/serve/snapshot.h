@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "master/query/status.h"
+#include "master/query/workers.h"
 #include "master/report/opponents.h"
 #include "master/store/run_store.h"
 
@@ -28,7 +29,7 @@ struct RunSnapshot {
   std::vector<TestRecord> tests;
   std::vector<InducedConstraint> constraints;
   std::vector<OutcomeTotals> outcomes;
-  std::vector<WorkerTotals> workers;
+  std::vector<WorkerLine> workers;
   std::vector<FailedAttempt> failures;  // the latest, newest first
   std::vector<std::string> opponents;   // names by index
 };

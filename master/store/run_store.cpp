@@ -11,8 +11,11 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <tuple>
 #include <unordered_map>
 #include <utility>
+
+#include "master/store/run_lock.h"
 
 namespace dca {
 namespace sqlite {
@@ -354,9 +357,13 @@ using sqlite::Transaction;
 
 constexpr int kBusyTimeoutMs = 5000;
 
-// The tables of version 2 (version 1 lacked tests.stopped); UpgradeSchema brings a new file
-// on to the current version like any older one. docs/schema.md explains every column.
-constexpr int kCreatedVersion = 2;
+// The tables of version 3 (with kCreateWorkers; version 1 lacked tests.stopped, 2 the lease
+// tokens and the workers); UpgradeSchema brings a new file on to the current version like any
+// older one. docs/schema.md explains every column.
+constexpr int kCreatedVersion = 3;
+// The first version with the summaries (job_totals, worker_totals, recent_activity), which the
+// queries read instead of scanning the jobs and attempts.
+constexpr int kSummariesVersion = 4;
 constexpr const char* kCreateSchema = R"sql(
 CREATE TABLE meta (
   key TEXT PRIMARY KEY,
@@ -412,6 +419,8 @@ CREATE TABLE attempts (
   ended_at TEXT,
   result TEXT,
   detail TEXT,
+  lease TEXT,
+  counts INTEGER,
   PRIMARY KEY (job, attempt)
 );
 CREATE TABLE events (
@@ -421,6 +430,18 @@ CREATE TABLE events (
   message TEXT NOT NULL
 );
 )sql";
+
+// Version 3's table, made by a new file's schema and by the upgrade alike.
+constexpr char kCreateWorkers[] = R"sql(CREATE TABLE workers (
+  worker TEXT PRIMARY KEY,
+  authenticated INTEGER NOT NULL,
+  host TEXT NOT NULL,
+  first_seen TEXT NOT NULL,
+  last_seen TEXT NOT NULL,
+  quarantined_at TEXT,
+  quarantine_reason TEXT,
+  released_at TEXT
+))sql";
 
 uint32_t BigEndian32(const unsigned char* bytes) {
   return (uint32_t{bytes[0]} << 24) | (uint32_t{bytes[1]} << 16) | (uint32_t{bytes[2]} << 8) |
@@ -488,6 +509,7 @@ void CreateSchemaIfMissing(Connection& db) {
     return;
   }
   db.Exec(kCreateSchema);
+  db.Exec(kCreateWorkers);
   const std::string now = db.Now();
   Statement insert(db, "INSERT INTO meta(key, value) VALUES (?1, ?2)");
   for (const auto& [key, value] : {std::pair<const char*, std::string>{"state", "running"},
@@ -501,7 +523,18 @@ void CreateSchemaIfMissing(Connection& db) {
   transaction.Commit();
 }
 
-// Version 3: summaries of the jobs and attempts, kept by the master in the transactions that
+// Version 3: the lease token of every attempt and whether it counts against its job (derived
+// for the attempts before, by the rule of version 2), and the workers table.
+void UpgradeToVersion3(Connection& db) {
+  db.Exec("ALTER TABLE attempts ADD COLUMN lease TEXT");
+  db.Exec("ALTER TABLE attempts ADD COLUMN counts INTEGER");
+  db.Exec(
+      "UPDATE attempts SET counts = (result NOT IN ('ok', 'abandoned', 'cancelled')) "
+      "WHERE result IS NOT NULL");
+  db.Exec(kCreateWorkers);
+}
+
+// Version 4: summaries of the jobs and attempts, kept by the master in the transactions that
 // change those (SummaryChanges), so that `status` and `serve` read a number of rows that does
 // not grow with the games. docs/schema.md explains every column.
 constexpr const char* kCreateSummaries = R"sql(
@@ -517,6 +550,15 @@ CREATE TABLE job_totals (
   goal_diff_sum INTEGER NOT NULL,
   goal_diff_squares INTEGER NOT NULL,
   PRIMARY KEY (test, opponent)
+) WITHOUT ROWID;
+CREATE TABLE worker_outcomes (
+  test INTEGER NOT NULL,
+  opponent INTEGER NOT NULL,
+  worker TEXT NOT NULL,
+  games INTEGER NOT NULL,
+  goal_diff_sum INTEGER NOT NULL,
+  goal_diff_squares INTEGER NOT NULL,
+  PRIMARY KEY (test, opponent, worker)
 ) WITHOUT ROWID;
 CREATE TABLE worker_totals (
   worker TEXT PRIMARY KEY,
@@ -538,7 +580,7 @@ CREATE INDEX attempts_unsuccessful ON attempts(ended_at, result, worker)
   WHERE result IS NOT NULL AND result <> 'ok';
 )sql";
 
-// The rows of job_totals computed from the jobs themselves: how version 3 fills the table for
+// The rows of job_totals computed from the jobs themselves: how version 4 fills the table for
 // an older file, and what a read-only store of an older file reads instead of it.
 constexpr const char* kOutcomeTotalsFromJobs =
     "SELECT test, opponent, COUNT(*), SUM(state = 'done'), SUM(state = 'failed'), "
@@ -549,7 +591,14 @@ constexpr const char* kOutcomeTotalsFromJobs =
     "SUM(CASE WHEN state = 'done' THEN (goals_for - goals_against) * (goals_for - goals_against) "
     "ELSE 0 END) FROM jobs GROUP BY test, opponent";
 
-// Likewise for worker_totals (the slots a worker offered were not stored before version 3).
+// Likewise for worker_outcomes: the done games per (test, opponent, worker), parked ones aside,
+// which the outlier check reads (SumGamesByWorker).
+constexpr const char* kWorkerOutcomesFromJobs =
+    "SELECT test, opponent, worker, COUNT(*), SUM(goals_for - goals_against), "
+    "SUM((goals_for - goals_against) * (goals_for - goals_against)) FROM jobs "
+    "WHERE state = 'done' AND test >= 0 GROUP BY test, opponent, worker";
+
+// Likewise for worker_totals (the slots a worker offered were not stored before version 4).
 // A lease that was lost or cancelled was the master's doing, not a sign of its worker.
 constexpr const char* kWorkerTotalsFromRows =
     "SELECT a.worker, NULL, a.leases, COALESCE(g.games, 0), a.first_leased_at, "
@@ -574,9 +623,10 @@ std::string RecentActivityCutoff(std::string_view now) {
   return std::string(SecondOf(FormatTimestamp(cutoff)));
 }
 
-void AddSummaries(Connection& db) {
+void UpgradeToVersion4(Connection& db) {
   db.Exec(kCreateSummaries);
   db.Exec((std::string("INSERT INTO job_totals ") + kOutcomeTotalsFromJobs).c_str());
+  db.Exec((std::string("INSERT INTO worker_outcomes ") + kWorkerOutcomesFromJobs).c_str());
   db.Exec((std::string("INSERT INTO worker_totals ") + kWorkerTotalsFromRows).c_str());
   Statement recent(db,
                    "INSERT INTO recent_activity(second, worker, leases, games) "
@@ -588,22 +638,23 @@ void AddSummaries(Connection& db) {
   recent.Bind(1, RecentActivityCutoff(db.Now())).Run();
 }
 
-// Brings a file of an older schema up to this one, in one transaction, one version at a time.
+// Brings a file of an older schema up to this one, in one transaction.
 void UpgradeSchema(Connection& db) {
   Transaction transaction(db);
-  int64_t version = sqlite::PragmaInt(db, "PRAGMA user_version");
-  if (version == RunStore::kSchemaVersion) {
+  const int64_t version = sqlite::PragmaInt(db, "PRAGMA user_version");
+  if (version >= RunStore::kSchemaVersion) {
     return;
   }
-  if (version == 1) {
+  if (version < 2) {
     db.Exec("ALTER TABLE tests ADD COLUMN stopped TEXT NOT NULL DEFAULT ''");
-    version = 2;
   }
-  if (version == 2) {
-    AddSummaries(db);
-    version = 3;
+  if (version < 3) {
+    UpgradeToVersion3(db);
   }
-  db.Exec(("PRAGMA user_version = " + std::to_string(version)).c_str());
+  if (version < 4) {
+    UpgradeToVersion4(db);
+  }
+  db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
   transaction.Commit();
 }
 
@@ -613,13 +664,20 @@ class SummaryChanges {
  public:
   void AddJobs(int64_t test, int opponent, int64_t jobs) { jobs_[{test, opponent}].jobs += jobs; }
   // `sign` -1 takes a job's state out again (a parked job leaves its test).
-  void AddDone(int64_t test, int opponent, int goals_for, int goals_against, int sign = 1) {
+  void AddDone(int64_t test, int opponent, const std::string& worker, int goals_for,
+               int goals_against, int sign = 1) {
     JobDelta& d = jobs_[{test, opponent}];
     const int64_t diff = goals_for - goals_against;
     d.done += sign;
     (diff > 0 ? d.wins : diff == 0 ? d.draws : d.losses) += sign;
     d.goal_diff_sum += sign * diff;
     d.goal_diff_squares += sign * diff * diff;
+    if (test >= 0) {  // parked games stay out of the outlier check
+      OutcomeDelta& o = outcomes_[{test, opponent, worker}];
+      o.games += sign;
+      o.goal_diff_sum += sign * diff;
+      o.goal_diff_squares += sign * diff * diff;
+    }
   }
   void AddFailed(int64_t test, int opponent, int sign = 1) {
     jobs_[{test, opponent}].failed += sign;
@@ -659,6 +717,26 @@ class SummaryChanges {
             .Bind(10, d.goal_diff_squares)
             .Run();
         jobs.Rewind();
+      }
+    }
+    if (!outcomes_.empty()) {
+      Statement outcomes(db,
+                         "INSERT INTO worker_outcomes(test, opponent, worker, games, "
+                         "goal_diff_sum, goal_diff_squares) VALUES (?1, ?2, ?3, ?4, ?5, ?6) "
+                         "ON CONFLICT(test, opponent, worker) DO UPDATE SET "
+                         "games = games + excluded.games, "
+                         "goal_diff_sum = goal_diff_sum + excluded.goal_diff_sum, "
+                         "goal_diff_squares = goal_diff_squares + excluded.goal_diff_squares",
+                         sqlite::Cached{});
+      for (const auto& [key, o] : outcomes_) {
+        outcomes.Bind(1, std::get<0>(key))
+            .Bind(2, std::get<1>(key))
+            .BindStatic(3, std::get<2>(key))
+            .Bind(4, o.games)
+            .Bind(5, o.goal_diff_sum)
+            .Bind(6, o.goal_diff_squares)
+            .Run();
+        outcomes.Rewind();
       }
     }
     if (workers_.empty()) {
@@ -708,6 +786,9 @@ class SummaryChanges {
     int64_t jobs = 0, done = 0, failed = 0, wins = 0, draws = 0, losses = 0;
     int64_t goal_diff_sum = 0, goal_diff_squares = 0;
   };
+  struct OutcomeDelta {
+    int64_t games = 0, goal_diff_sum = 0, goal_diff_squares = 0;
+  };
   struct WorkerDelta {
     int64_t leases = 0, games = 0;
     bool leased = false;
@@ -716,6 +797,7 @@ class SummaryChanges {
   WorkerDelta& Worker(const std::string& name) { return workers_[name]; }
 
   std::map<std::pair<int64_t, int>, JobDelta> jobs_;
+  std::map<std::tuple<int64_t, int, std::string>, OutcomeDelta> outcomes_;
   std::map<std::string, WorkerDelta> workers_;
 };
 
@@ -837,11 +919,23 @@ JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
   return job;
 }
 
-// Adds one attempt row (job, attempt, worker, result, detail) to its job: the attempt count,
-// the failures that count against it, who held each lease and the latest failure.
+// The attempt columns AddAttempt reads, of the attempts table as `a`: job, attempt, worker,
+// result, detail, lease, counts. A file before version 3 has no tokens, and its counts follow
+// the rule it was written by.
+std::string AttemptColumns(int schema_version) {
+  return schema_version >= 3 ? "a.job, a.attempt, a.worker, a.result, a.detail, a.lease, a.counts"
+                             : "a.job, a.attempt, a.worker, a.result, a.detail, NULL, "
+                               "(a.result NOT IN ('ok', 'abandoned', 'cancelled'))";
+}
+
+// Adds one attempt row (AttemptColumns) to its job: the attempt count, the failures that count
+// against it, who held each lease with which token, and the latest failure.
 void AddAttempt(const Statement& row, JobRecord& job) {
   const int attempt = static_cast<int>(row.Int(1));
   job.leased_to[attempt] = row.Text(2);
+  if (!row.IsNull(5)) {
+    job.lease_tokens[attempt] = row.Text(5);
+  }
   job.attempts = std::max(job.attempts, attempt);
   if (row.IsNull(3)) {
     return;  // still leased
@@ -850,14 +944,17 @@ void AddAttempt(const Statement& row, JobRecord& job) {
   if (result == "ok" || result == "cancelled") {
     return;  // a cancelled speculative game was the master's choice, not the job's failure
   }
-  job.failures += result != "abandoned";
+  const bool counts = !row.IsNull(6) && row.Int(6) != 0;
+  job.failures += counts;
   if (!job.last_failure || job.last_failure->attempt < attempt) {
-    job.last_failure = AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4)};
+    job.last_failure = AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4), "", counts};
   }
 }
 
-constexpr const char* kSelectAttemptsOfJob =
-    "SELECT job, attempt, worker, result, detail FROM attempts WHERE job = ?1 ORDER BY attempt";
+std::string SelectAttemptsOfJob(int schema_version) {
+  return "SELECT " + AttemptColumns(schema_version) +
+         " FROM attempts a WHERE a.job = ?1 ORDER BY a.attempt";
+}
 
 // Fills the attempt fields of `job` with `select`, a prepared kSelectAttemptsOfJob.
 void ReadAttempts(Statement& select, JobRecord& job) {
@@ -1005,18 +1102,30 @@ std::string Fnv1a64Hex(std::string_view text) {
   return hex;
 }
 
-RunStore::RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db,
-                   int schema_version)
-    : path_(std::move(path)), mode_(mode), db_(std::move(db)), schema_version_(schema_version) {}
+RunStore::RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<RunLock> lock,
+                   std::unique_ptr<sqlite::Connection> db, int schema_version)
+    : path_(std::move(path)),
+      mode_(mode),
+      lock_(std::move(lock)),
+      db_(std::move(db)),
+      schema_version_(schema_version) {}
 
 RunStore::RunStore(RunStore&&) noexcept = default;
 RunStore& RunStore::operator=(RunStore&&) noexcept = default;
 RunStore::~RunStore() = default;
 
 const std::vector<std::string>& RunStore::TableNames() {
-  static const std::vector<std::string> kNames = {"meta", "tests",    "constraints",
-                                                  "jobs", "attempts", "events"};
+  static const std::vector<std::string> kNames = {"meta",     "tests",  "constraints", "jobs",
+                                                  "attempts", "events", "workers"};
   return kNames;
+}
+
+std::vector<std::string> RunStore::Tables() const {
+  std::vector<std::string> tables = TableNames();
+  if (schema_version_ < 3) {
+    std::erase(tables, "workers");
+  }
+  return tables;
 }
 
 bool RunStore::IsRunDatabase(const std::filesystem::path& path) {
@@ -1028,14 +1137,26 @@ bool RunStore::IsRunDatabase(const std::filesystem::path& path) {
 }
 
 RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock,
-                        Check check) {
+                        std::chrono::milliseconds lock_wait, Check check) {
   const bool read_only = mode == Mode::kReadOnly;
+  const bool existing_only = mode != Mode::kReadWrite;
   const FileHeader header = InspectFile(path);
-  if (read_only && !header.exists) {
+  if (existing_only && !header.exists) {
     sqlite::Throw(path, "no such file (a query needs the database of an existing run)");
   }
-  if (read_only && header.empty) {
+  if (existing_only && header.empty) {
     sqlite::Throw(path, "not a dca database (the file is empty)");
+  }
+  // Before anything is written, and after the file was found to be a dca database (or none),
+  // so a refused file gets no lock file beside it.
+  std::unique_ptr<RunLock> lock;
+  if (mode == Mode::kReadWrite) {
+    lock = std::make_unique<RunLock>(RunLock::Acquire(path, lock_wait, [&](const std::string& who) {
+      std::fprintf(stderr, "%s is in use by another master (%s); waiting up to %lld s for it\n",
+                   path.c_str(), who.c_str(),
+                   static_cast<long long>(
+                       std::chrono::duration_cast<std::chrono::seconds>(lock_wait).count()));
+    }));
   }
   // A WAL-mode file without its -wal and -shm files has no writer and nothing outside the
   // main file; a read-only connection would still create both, so open it immutable instead.
@@ -1047,8 +1168,10 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
   }
   if (!header.empty) {
     std::vector<std::string> tables;
-    if (check == Check::kStatusTables && sqlite::PragmaInt(*db, "PRAGMA user_version") >= 3) {
-      tables = {"meta", "tests", "constraints", "job_totals", "worker_totals", "recent_activity"};
+    if (check == Check::kStatusTables &&
+        sqlite::PragmaInt(*db, "PRAGMA user_version") >= kSummariesVersion) {
+      tables = {"meta",       "tests",           "constraints",   "workers",
+                "job_totals", "worker_outcomes", "worker_totals", "recent_activity"};
     }
     sqlite::RefuseIfCorrupt(*db, tables);
   }
@@ -1067,7 +1190,15 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
     if (version < 1) {
       sqlite::Throw(path, "not a dca database (no schema)");
     }
-    return RunStore(path, mode, std::move(db), static_cast<int>(version));
+    return RunStore(path, mode, nullptr, std::move(db), static_cast<int>(version));
+  }
+  if (mode == Mode::kSideWrite) {
+    if (version != kSchemaVersion) {
+      sqlite::Throw(path, "has schema version " + std::to_string(version) + ", not " +
+                              std::to_string(kSchemaVersion) +
+                              "; open it with this dca's dca-master run first (which upgrades it)");
+    }
+    return RunStore(path, mode, nullptr, std::move(db), kSchemaVersion);
   }
 
   CreateSchemaIfMissing(*db);
@@ -1082,7 +1213,7 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
   }
   db->Exec("PRAGMA synchronous=NORMAL");
   db->RestoreRollbackJournalOnClose();
-  return RunStore(path, mode, std::move(db), kSchemaVersion);
+  return RunStore(path, mode, std::move(lock), std::move(db), kSchemaVersion);
 }
 
 void RunStore::SetSynchronous(const std::string& mode) {
@@ -1325,7 +1456,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
   Statement select(
       *db_, (std::string(kSelectJobs) + " WHERE j.test = ?1 AND j.opponent = ?2 AND j.game = ?3")
                 .c_str());
-  Statement attempts(*db_, kSelectAttemptsOfJob);
+  Statement attempts(*db_, SelectAttemptsOfJob(schema_version_).c_str());
   std::vector<JobRecord> records;
   records.reserve(jobs.size());
   SummaryChanges summaries;
@@ -1380,7 +1511,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
       for (const auto& [test, sign] : {std::pair{record.match.test, -1}, {-record.id, 1}}) {
         summaries.AddJobs(test, record.match.opponent, sign);
         if (record.outcome) {
-          summaries.AddDone(test, record.match.opponent, record.outcome->goals_for,
+          summaries.AddDone(test, record.match.opponent, record.worker, record.outcome->goals_for,
                             record.outcome->goals_against, sign);
         } else if (record.state == "failed") {
           summaries.AddFailed(test, record.match.opponent, sign);
@@ -1414,17 +1545,15 @@ void RunStore::ForEachJob(const JobFilter& filter,
   const std::string where = JobFilterSql(filter);
   const std::string order = " ORDER BY j.test, j.opponent, j.game";
   std::string jobs_sql = kSelectJobs + where + order;
-  std::string attempts_sql =
-      "SELECT a.job, a.attempt, a.worker, a.result, a.detail FROM jobs j "
-      "JOIN attempts a ON a.job = j.job" +
-      where + order + ", a.attempt";
+  std::string attempts_sql = "SELECT " + AttemptColumns(schema_version_) +
+                             " FROM jobs j JOIN attempts a ON a.job = j.job" + where + order +
+                             ", a.attempt";
   if (filter.limit) {
     // A page: the attempts of exactly its jobs, from the same page of them.
     const std::string page = " LIMIT ?5 OFFSET ?6";
-    attempts_sql =
-        "SELECT a.job, a.attempt, a.worker, a.result, a.detail FROM "
-        "(SELECT j.job, j.test, j.opponent, j.game FROM jobs j" +
-        where + order + page + ") j JOIN attempts a ON a.job = j.job" + order + ", a.attempt";
+    attempts_sql = "SELECT " + AttemptColumns(schema_version_) +
+                   " FROM (SELECT j.job, j.test, j.opponent, j.game FROM jobs j" + where + order +
+                   page + ") j JOIN attempts a ON a.job = j.job" + order + ", a.attempt";
     jobs_sql += page;
   }
   ReadTransaction snapshot(*db_);
@@ -1450,7 +1579,7 @@ std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
     return std::nullopt;
   }
   JobRecord record = ReadJob(path_, select);
-  Statement attempts(*db_, kSelectAttemptsOfJob);
+  Statement attempts(*db_, SelectAttemptsOfJob(schema_version_).c_str());
   ReadAttempts(attempts, record);
   return record;
 }
@@ -1458,7 +1587,7 @@ std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
 namespace {
 
 constexpr const char* kInsertLease =
-    "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES (?1, ?2, ?3, ?4)";
+    "INSERT INTO attempts(job, attempt, worker, leased_at, lease) VALUES (?1, ?2, ?3, ?4, ?5)";
 constexpr int kMaxLeaseRows = 32;  // a power of two
 
 // kInsertLease for `rows` rows at once (a power of two up to kMaxLeaseRows): one statement per
@@ -1467,9 +1596,9 @@ const char* InsertLeasesSql(int rows) {
   static const std::array<std::string, 6> kSql = [] {
     std::array<std::string, 6> sql;
     for (size_t k = 0; k < sql.size(); ++k) {
-      std::string text = "INSERT INTO attempts(job, attempt, worker, leased_at) VALUES ";
+      std::string text = "INSERT INTO attempts(job, attempt, worker, leased_at, lease) VALUES ";
       for (int row = 0; row < (1 << k); ++row) {
-        text += row == 0 ? "(?, ?, ?, ?)" : ", (?, ?, ?, ?)";
+        text += row == 0 ? "(?, ?, ?, ?, ?)" : ", (?, ?, ?, ?, ?)";
       }
       sql[k] = std::move(text);
     }
@@ -1507,11 +1636,12 @@ void RunStore::Commit(const JobWrites& writes) {
     Statement lease(*db_, InsertLeasesSql(rows), sqlite::Cached{}, kInsertLease);
     for (int row = 0; row < rows; ++row) {
       const AttemptRecord& a = writes.leased[first + static_cast<size_t>(row)];
-      const int at = 4 * row;
+      const int at = 5 * row;
       lease.Bind(at + 1, a.job)
           .Bind(at + 2, a.attempt)
           .BindStatic(at + 3, a.worker)
-          .BindStatic(at + 4, now);
+          .BindStatic(at + 4, now)
+          .BindStatic(at + 5, a.lease);
     }
     lease.Run();
     // A statement's rows get consecutive rowids, each the largest so far plus one; should they
@@ -1526,11 +1656,11 @@ void RunStore::Commit(const JobWrites& writes) {
   }
   {
     constexpr const char* kEndAttempt =
-        "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
+        "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5, counts = ?7 "
         "WHERE job = ?1 AND attempt = ?2";
     Statement end(*db_, kEndAttempt, sqlite::Cached{});
     Statement end_row(*db_,
-                      "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5 "
+                      "UPDATE attempts SET ended_at = ?3, result = ?4, detail = ?5, counts = ?7 "
                       "WHERE rowid = ?6 AND job = ?1 AND attempt = ?2",
                       sqlite::Cached{}, kEndAttempt);
     for (const AttemptRecord& a : writes.ended) {
@@ -1548,6 +1678,7 @@ void RunStore::Commit(const JobWrites& writes) {
               .BindStatic(4, a.result)
               .BindStatic(5, a.detail)
               .Bind(6, known.rowid)
+              .Bind(7, a.counts ? 1 : 0)
               .Run();
           end_row.Rewind();
           if (sqlite3_changes(db_->handle()) == 1) {
@@ -1560,6 +1691,7 @@ void RunStore::Commit(const JobWrites& writes) {
           .BindStatic(3, now)
           .BindStatic(4, a.result)
           .BindStatic(5, a.detail)
+          .Bind(7, a.counts ? 1 : 0)
           .Run();
       end.Rewind();
     }
@@ -1581,7 +1713,7 @@ void RunStore::Commit(const JobWrites& writes) {
           .Bind(6, d.outcome.duration_s)
           .BindStatic(7, now);
       if (done.Step()) {
-        summaries.AddDone(done.Int(0), static_cast<int>(done.Int(1)), d.outcome.goals_for,
+        summaries.AddDone(done.Int(0), static_cast<int>(done.Int(1)), d.worker, d.outcome.goals_for,
                           d.outcome.goals_against);
         summaries.AddGame(d.worker);
         done.Run();
@@ -1603,9 +1735,111 @@ void RunStore::Commit(const JobWrites& writes) {
       failed.Rewind();
     }
   }
+  if (!writes.seen.empty()) {
+    Statement seen(*db_,
+                   "INSERT INTO workers(worker, authenticated, host, first_seen, last_seen) "
+                   "VALUES (?1, ?2, ?3, ?4, ?4) ON CONFLICT(worker) DO UPDATE SET "
+                   "authenticated = excluded.authenticated, host = excluded.host, "
+                   "last_seen = excluded.last_seen",
+                   sqlite::Cached{});
+    for (const JobWrites::Seen& w : writes.seen) {
+      seen.BindStatic(1, w.worker)
+          .Bind(2, w.authenticated ? 1 : 0)
+          .BindStatic(3, w.host)
+          .BindStatic(4, now)
+          .Run();
+      seen.Rewind();
+    }
+  }
+  if (!writes.quarantined.empty()) {
+    Statement quarantine(
+        *db_,
+        "INSERT INTO workers(worker, authenticated, host, first_seen, last_seen, quarantined_at, "
+        "quarantine_reason) VALUES (?1, 0, '', ?2, ?2, ?2, ?3) ON CONFLICT(worker) DO UPDATE SET "
+        "quarantined_at = excluded.quarantined_at, quarantine_reason = excluded.quarantine_reason",
+        sqlite::Cached{});
+    for (const JobWrites::Quarantine& q : writes.quarantined) {
+      quarantine.BindStatic(1, q.worker).BindStatic(2, now).BindStatic(3, q.reason).Run();
+      quarantine.Rewind();
+    }
+  }
   summaries.Write(*db_, now);
   PutMeta(*db_, "updated_at", now);
   transaction.Commit();
+}
+
+int64_t RunStore::EndOpenLeases(const std::string& result, const std::string& detail) {
+  RequireWritable("end open leases");
+  Transaction transaction(*db_);
+  Statement end(*db_,
+                "UPDATE attempts SET ended_at = ?1, result = ?2, detail = ?3, counts = 0 "
+                "WHERE ended_at IS NULL");
+  end.Bind(1, db_->Now()).Bind(2, result).Bind(3, detail).Run();
+  const int64_t ended = sqlite3_changes(db_->handle());
+  db_->lease_rows().clear();
+  if (ended > 0) {
+    Touch(*db_);
+  }
+  transaction.Commit();
+  return ended;
+}
+
+int64_t RunStore::CountOpenLeases() const {
+  Statement count(*db_, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL");
+  return SingleInt(count);
+}
+
+std::vector<WorkerRecord> RunStore::LoadWorkers() const {
+  std::vector<WorkerRecord> workers;
+  if (schema_version_ < 3) {
+    return workers;
+  }
+  Statement select(*db_,
+                   "SELECT worker, authenticated, host, first_seen, last_seen, "
+                   "IFNULL(quarantined_at, ''), IFNULL(quarantine_reason, ''), "
+                   "IFNULL(released_at, '') FROM workers ORDER BY worker");
+  while (select.Step()) {
+    WorkerRecord w;
+    w.worker = select.Text(0);
+    w.authenticated = select.Int(1) != 0;
+    w.host = select.Text(2);
+    w.first_seen = select.Text(3);
+    w.last_seen = select.Text(4);
+    w.quarantined_at = select.Text(5);
+    w.quarantine_reason = select.Text(6);
+    w.released_at = select.Text(7);
+    workers.push_back(std::move(w));
+  }
+  return workers;
+}
+
+bool RunStore::ReleaseWorker(const std::string& worker) {
+  if (mode_ == Mode::kReadOnly) {
+    sqlite::Throw(path_, "cannot release a worker: the store is open read-only");
+  }
+  Transaction transaction(*db_);
+  Statement release(*db_,
+                    "UPDATE workers SET released_at = ?2 WHERE worker = ?1 AND quarantined_at "
+                    "IS NOT NULL AND (released_at IS NULL OR released_at < quarantined_at)");
+  release.Bind(1, worker).Bind(2, db_->Now()).Run();
+  const bool released = sqlite3_changes(db_->handle()) == 1;
+  transaction.Commit();
+  return released;
+}
+
+std::vector<WorkerGameSums> RunStore::SumGamesByWorker() const {
+  const std::string sql =
+      schema_version_ >= kSummariesVersion
+          ? "SELECT test, opponent, worker, games, goal_diff_sum, goal_diff_squares FROM "
+            "worker_outcomes WHERE games > 0 ORDER BY test, opponent, worker"
+          : std::string(kWorkerOutcomesFromJobs) + " ORDER BY test, opponent, worker";
+  Statement select(*db_, sql.c_str());
+  std::vector<WorkerGameSums> sums;
+  while (select.Step()) {
+    sums.push_back({select.Int(0), static_cast<int>(select.Int(1)), select.Text(2), select.Int(3),
+                    select.Real(4), select.Real(5)});
+  }
+  return sums;
 }
 
 int64_t RunStore::CountJobs(const std::string& state) const {
@@ -1618,7 +1852,7 @@ int64_t RunStore::CountJobs(const std::string& state) const {
 JobCounts RunStore::CountJobsByState(std::optional<int64_t> test) const {
   // TOTAL is 0.0 rather than NULL over no rows; counts fit a double exactly.
   const std::string sql =
-      std::string(schema_version_ >= 3
+      std::string(schema_version_ >= kSummariesVersion
                       ? "SELECT TOTAL(jobs), TOTAL(done), TOTAL(failed) FROM job_totals"
                       : "SELECT COUNT(*), TOTAL(state = 'done'), TOTAL(state = 'failed') "
                         "FROM jobs") +
@@ -1637,7 +1871,7 @@ JobCounts RunStore::CountJobsByState(std::optional<int64_t> test) const {
 }
 
 std::optional<std::pair<int64_t, int64_t>> RunStore::TestsWithJobs() const {
-  Statement range(*db_, schema_version_ >= 3
+  Statement range(*db_, schema_version_ >= kSummariesVersion
                             ? "SELECT MIN(test), MAX(test) FROM job_totals WHERE test >= 0 "
                               "AND jobs > 0"
                             : "SELECT MIN(test), MAX(test) FROM jobs WHERE test >= 0");
@@ -1652,8 +1886,8 @@ std::vector<int64_t> RunStore::CountGamesFinishedSince(
   if (since.empty()) {
     return {};
   }
-  // Version 3 sums the games per second of recent_activity from the earliest time on.
-  const bool recent = schema_version_ >= 3;
+  // Version 4 sums the games per second of recent_activity from the earliest time on.
+  const bool recent = schema_version_ >= kSummariesVersion;
   std::string sql = "SELECT ";
   for (size_t i = 0; i < since.size(); ++i) {
     const std::string parameter = "?" + std::to_string(i + 1);
@@ -1693,7 +1927,7 @@ std::map<std::string, int64_t> RunStore::CountFailedAttempts() const {
 std::vector<WorkerActivity> RunStore::WorkersActiveSince(const std::string& since) const {
   ReadTransaction snapshot(*db_);
   std::vector<WorkerActivity> workers;
-  if (schema_version_ >= 3) {
+  if (schema_version_ >= kSummariesVersion) {
     Statement recent(*db_,
                      "SELECT r.worker, SUM(r.leases), SUM(r.games), w.games, w.last_leased_at "
                      "FROM recent_activity r JOIN worker_totals w ON w.worker = r.worker "
@@ -1744,7 +1978,7 @@ std::vector<WorkerTotals> RunStore::LoadWorkerTotals() const {
   std::vector<WorkerTotals> workers;
   {
     const std::string sql =
-        schema_version_ >= 3
+        schema_version_ >= kSummariesVersion
             ? "SELECT worker, slots, leases, games, first_leased_at, last_leased_at, last_seen "
               "FROM worker_totals ORDER BY worker"
             : std::string(kWorkerTotalsFromRows) + " ORDER BY a.worker";
@@ -1763,7 +1997,7 @@ std::vector<WorkerTotals> RunStore::LoadWorkerTotals() const {
       workers.push_back(std::move(w));
     }
   }
-  // Failures are few, and the attempts_unsuccessful index holds just them (from version 3).
+  // Failures are few, and the attempts_unsuccessful index holds just them (from version 4).
   Statement failures(*db_,
                      "SELECT worker, COUNT(*) FROM attempts WHERE result IS NOT NULL AND "
                      "result <> 'ok' AND result <> 'cancelled' GROUP BY worker");
@@ -1781,7 +2015,7 @@ std::vector<WorkerTotals> RunStore::LoadWorkerTotals() const {
 
 std::vector<OutcomeTotals> RunStore::LoadOutcomeTotals() const {
   const std::string sql =
-      schema_version_ >= 3
+      schema_version_ >= kSummariesVersion
           ? "SELECT test, opponent, jobs, done, failed, wins, draws, losses, goal_diff_sum, "
             "goal_diff_squares FROM job_totals WHERE jobs > 0 ORDER BY test, opponent"
           : std::string(kOutcomeTotalsFromJobs) + " ORDER BY test, opponent";
@@ -1813,8 +2047,11 @@ std::vector<FailedAttempt> RunStore::LatestFailures(int limit) const {
   std::vector<FailedAttempt> failures;
   while (select.Step()) {
     FailedAttempt f;
-    f.attempt = {select.Int(0), static_cast<int>(select.Int(1)), select.Text(2), select.Text(3),
-                 select.Text(4)};
+    f.attempt.job = select.Int(0);
+    f.attempt.attempt = static_cast<int>(select.Int(1));
+    f.attempt.worker = select.Text(2);
+    f.attempt.result = select.Text(3);
+    f.attempt.detail = select.Text(4);
     f.ended_at = select.Text(5);
     f.test = select.Int(6);
     f.opponent = static_cast<int>(select.Int(7));
@@ -1855,6 +2092,7 @@ void RunStore::ReadTable(const std::string& table,
                                                             {"constraints", "id"},
                                                             {"jobs", "job"},
                                                             {"attempts", "job, attempt"},
+                                                            {"workers", "worker"},
                                                             {"events", "id"}};
   const auto order = kOrder.find(table);
   if (order == kOrder.end()) {

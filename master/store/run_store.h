@@ -30,6 +30,8 @@ namespace sqlite {
 class Connection;  // the RAII connection of run_store.cpp
 }  // namespace sqlite
 
+class RunLock;  // master/store/run_lock.h
+
 // Any failure of the store: the file cannot be opened, is not a dca database, was written by
 // a newer dca, conflicts with what is being saved, or SQLite reported an error. what() names
 // the file.
@@ -42,9 +44,11 @@ class StoreError : public std::runtime_error {
 struct AttemptRecord {
   int64_t job = 0;
   int attempt = 0;
-  std::string worker;
+  std::string worker;  // the worker's identity (docs/protocol.md, identities)
   std::string result;  // "ok", "lost", "abandoned" or a failure kind
   std::string detail;
+  std::string lease;    // the lease token, when leased
+  bool counts = false;  // when ended: the attempt counts against transport.max_attempts
 };
 
 // One game of a test as the store keeps it. Attempts and failures are derived from the
@@ -55,10 +59,11 @@ struct JobRecord {
   std::string state = "queued";  // queued, done or failed
   int attempts = 0;
   int failures = 0;
-  std::map<int, std::string> leased_to;  // attempt -> worker name
-  std::optional<GameOutcome> outcome;    // when done
-  std::string worker;                    // whose result counts, when done
-  std::string finished_at;               // when done: when its result was stored
+  std::map<int, std::string> leased_to;     // attempt -> worker identity
+  std::map<int, std::string> lease_tokens;  // attempt -> its lease token (none before schema 3)
+  std::optional<GameOutcome> outcome;       // when done
+  std::string worker;                       // whose result counts, when done
+  std::string finished_at;                  // when done: when its result was stored
   // The latest attempt that ended without a result (lost, abandoned or a failure kind).
   std::optional<AttemptRecord> last_failure;
 };
@@ -92,9 +97,47 @@ struct JobWrites {
     int slots = 0;
   };
   std::vector<Offer> offers;
+  // Workers that said hello (their row in `workers` is made or its last_seen and host updated),
+  // and workers put in quarantine.
+  struct Seen {
+    std::string worker;
+    bool authenticated = false;
+    std::string host;
+  };
+  std::vector<Seen> seen;
+  struct Quarantine {
+    std::string worker;
+    std::string reason;
+  };
+  std::vector<Quarantine> quarantined;
   bool empty() const {
-    return leased.empty() && ended.empty() && done.empty() && failed.empty() && offers.empty();
+    return leased.empty() && ended.empty() && done.empty() && failed.empty() && seen.empty() &&
+           quarantined.empty() && offers.empty();
   }
+};
+
+// One worker identity of the run, as the `workers` table keeps it.
+struct WorkerRecord {
+  std::string worker;          // its identity
+  bool authenticated = false;  // named by its CURVE key's line in authorized_workers
+  std::string host;            // of its latest hello
+  std::string first_seen, last_seen;
+  std::string quarantined_at;     // empty unless it was ever quarantined
+  std::string quarantine_reason;  // why, for people: the failures' kind and detail
+  std::string released_at;        // empty unless a user released it
+  // Quarantined now: put in quarantine and not released since.
+  bool quarantined() const { return !quarantined_at.empty() && released_at < quarantined_at; }
+};
+
+// Per (test, opponent, worker): the done games and the sums of their goal differences, what the
+// outlier check of docs/protocol.md needs.
+struct WorkerGameSums {
+  int64_t test = 0;
+  int opponent = 0;
+  std::string worker;
+  int64_t games = 0;
+  double sum = 0.0;     // of goals_for - goals_against
+  double sum_sq = 0.0;  // of its square
 };
 
 // One line of the run's event log.
@@ -138,7 +181,7 @@ struct OutcomeTotals {
 // One worker over the whole run (the worker_totals summary and the failed attempts).
 struct WorkerTotals {
   std::string worker;
-  std::optional<int> slots;  // what it offered last; unknown in files older than schema 3
+  std::optional<int> slots;  // what it offered last; unknown in files older than schema 4
   int64_t leases = 0;
   int64_t games = 0;     // counted results
   int64_t failures = 0;  // leases that ended without a result, cancelled ones aside
@@ -176,17 +219,23 @@ std::string Fnv1a64Hex(std::string_view text);
 class RunStore {
  public:
   enum class Mode {
-    kReadWrite,  // creates the file and its schema if missing; the master's mode
-    kReadOnly,   // queries: the file must exist and is never created or modified
+    // The master's mode: takes the run's lock (RunLock) first, creates the file and its schema
+    // if missing, upgrades an older schema.
+    kReadWrite,
+    kReadOnly,  // queries: the file must exist and is never created or modified
+    // A short write beside a running master (dca-master release): no lock, no schema change;
+    // the file must exist and be of this schema version.
+    kSideWrite,
   };
 
-  // PRAGMA user_version. 2 added tests.stopped, 3 the summaries the master keeps as it commits
-  // (job_totals, worker_totals, recent_activity) and an index of the failed attempts. A
-  // read-write open upgrades an older file; a read-only one reads it as it is, scanning the
-  // jobs and attempts where a newer file has summaries.
-  static constexpr int kSchemaVersion = 3;
+  // PRAGMA user_version. 2 added tests.stopped, 3 the lease tokens and counts of attempts and
+  // the workers table, 4 the summaries the master keeps as it commits (job_totals,
+  // worker_outcomes, worker_totals, recent_activity) and an index of the failed attempts. A
+  // read-write open upgrades an older file; a read-only one reads it as it is, scanning the jobs
+  // and attempts where a newer file has summaries.
+  static constexpr int kSchemaVersion = 4;
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
-  // How long the per-second activity of schema 3 is kept (recent_activity).
+  // How long the per-second activity of schema 4 is kept (recent_activity).
   static constexpr int kRecentMinutes = 15;
 
   // Whether `path` is a regular file whose header is that of a dca run database (SQLite with
@@ -195,12 +244,14 @@ class RunStore {
 
   // The tables of the schema, in the order docs/schema.md describes them.
   static const std::vector<std::string>& TableNames();
+  // Those this file has: a file older than schema 3 has no workers table.
+  std::vector<std::string> Tables() const;
 
   // What Open checks (PRAGMA quick_check) to refuse a damaged file before anything is read.
   enum class Check {
     kWholeFile,  // every page, once: what the master and the queries that read it all do
-    // The tables `status` reads: meta, tests, constraints and the summaries of schema 3, a few
-    // pages however many games the run has. In an older file, whose status reads the jobs and
+    // The tables `status` reads: meta, tests, constraints, workers and the summaries of schema 4, a
+    // few pages however many games the run has. In an older file, whose status reads the jobs and
     // attempts, the whole file.
     kStatusTables,
   };
@@ -208,7 +259,10 @@ class RunStore {
   // Opens (or, in kReadWrite, creates) the store at `path`. Throws StoreError, leaving the file
   // untouched, if it is not a dca database or was written by a newer schema version. Every
   // timestamp the store writes comes from `clock` (default: the system clock).
+  // kReadWrite waits up to `lock_wait` for another master's lock (RunLock::Acquire) and throws
+  // RunLockError when it stays taken.
   static RunStore Open(const std::filesystem::path& path, Mode mode, StoreClock clock = {},
+                       std::chrono::milliseconds lock_wait = std::chrono::milliseconds(0),
                        Check check = Check::kWholeFile);
 
   RunStore(RunStore&&) noexcept;
@@ -297,7 +351,7 @@ class RunStore {
   // The lowest and highest test that has jobs, if any has.
   std::optional<std::pair<int64_t, int64_t>> TestsWithJobs() const;
   // For each timestamp of `since`, the number of games finished at or after it, in one pass.
-  // From schema 3 on the store counts games per second and keeps those counts for
+  // From schema 4 on the store counts games per second and keeps those counts for
   // kRecentMinutes, so a time must be a whole second (".000Z") within that many minutes of now.
   std::vector<int64_t> CountGamesFinishedSince(const std::vector<std::string>& since) const;
   // Attempts that ended without a result, by their result ("lost", "runner_error", ...).
@@ -311,6 +365,21 @@ class RunStore {
   std::vector<OutcomeTotals> LoadOutcomeTotals() const;
   // The `limit` latest attempts that ended without a result (cancelled ones aside), newest first.
   std::vector<FailedAttempt> LatestFailures(int limit) const;
+
+  // Ends every lease still open (a master that was killed left it so) with `result` and
+  // `detail`, counting against no job; returns how many there were.
+  int64_t EndOpenLeases(const std::string& result, const std::string& detail);
+  // Every lease still open.
+  int64_t CountOpenLeases() const;
+
+  // The workers table, by identity; empty for a file older than schema 3.
+  std::vector<WorkerRecord> LoadWorkers() const;
+  // Takes `worker` out of quarantine (kSideWrite or kReadWrite); false if it is not in
+  // quarantine, so there is nothing to release.
+  bool ReleaseWorker(const std::string& worker);
+  // Done games summed per (test, opponent, worker), ordered so; parked games left out.
+  std::vector<WorkerGameSums> SumGamesByWorker() const;
+
   // Whether any lease or counted result carries this worker name.
   bool HasWorker(const std::string& name) const;
   // Every worker name in the attempts table, sorted.
@@ -328,14 +397,15 @@ class RunStore {
                  const std::function<void(const std::vector<StoredValue>&)>& row) const;
 
  private:
-  RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<sqlite::Connection> db,
-           int schema_version);
+  RunStore(std::filesystem::path path, Mode mode, std::unique_ptr<RunLock> lock,
+           std::unique_ptr<sqlite::Connection> db, int schema_version);
 
-  // Throws StoreError in kReadOnly mode, naming what was attempted.
+  // Throws StoreError unless in kReadWrite mode, naming what was attempted.
   void RequireWritable(const char* what) const;
 
   std::filesystem::path path_;
   Mode mode_ = Mode::kReadOnly;
+  std::unique_ptr<RunLock> lock_;  // kReadWrite; declared before db_ so that it outlives it
   std::unique_ptr<sqlite::Connection> db_;
   int schema_version_ = kSchemaVersion;  // of the file, which a read-only open leaves as it is
 };

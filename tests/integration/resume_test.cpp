@@ -61,7 +61,7 @@ TEST(Resume, KillMinus9AtTenPointsThenTheSameCommandFinishesTheSameRun) {
       continue;
     }
     master.Signal(SIGKILL);
-    master.Wait(10s);
+    master.Wait(60s);  // a loaded machine can take seconds to end it
     ++kills;
     std::printf("killed the master after \"%s\" (%s)\n", point.after.c_str(), point.where.c_str());
     SCOPED_TRACE("killed at: " + point.where);
@@ -73,6 +73,8 @@ TEST(Resume, KillMinus9AtTenPointsThenTheSameCommandFinishesTheSameRun) {
   ASSERT_EQ(last.exit_code, 0) << last.err;
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
+  integration::ExpectNoGameLeftRunning(db);
+  integration::ExpectLeasesOfKilledMastersEnded(db);
   const CommandResult constraints =
       RunCommand(integration::kMaster + " constraints --db " + db + " --format csv");
   const CommandResult reference_constraints = RunCommand(
@@ -108,7 +110,7 @@ TEST(Resume, KillMinus9InTheMiddleOfStagedTestsThenTheSameCommandFinishesTheSame
     }
     std::this_thread::sleep_for(100ms);  // into the stage that follows
     master.Signal(SIGKILL);
-    master.Wait(10s);
+    master.Wait(60s);  // a loaded machine can take seconds to end it
     ++kills;
     const int64_t done = done_games();
     EXPECT_GE(done, done_before) << "killed after \"" << after << "\": finished games were lost";
@@ -120,6 +122,8 @@ TEST(Resume, KillMinus9InTheMiddleOfStagedTestsThenTheSameCommandFinishesTheSame
   ASSERT_EQ(last.exit_code, 0) << last.err;
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
+  integration::ExpectNoGameLeftRunning(db);
+  integration::ExpectLeasesOfKilledMastersEnded(db);
 }
 
 }  // namespace

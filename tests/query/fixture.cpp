@@ -1,5 +1,7 @@
 #include "tests/query/fixture.h"
 
+#include <sqlite3.h>
+
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -7,6 +9,37 @@
 #include "master/evaluation/local_evaluator.h"
 
 namespace dca::testing {
+
+namespace {
+
+void Exec(const std::filesystem::path& db, const std::string& sql) {
+  sqlite3* handle = nullptr;
+  char* error = nullptr;
+  const bool ok = sqlite3_open(db.c_str(), &handle) == SQLITE_OK &&
+                  sqlite3_exec(handle, sql.c_str(), nullptr, nullptr, &error) == SQLITE_OK;
+  const std::string message = error ? error : handle ? sqlite3_errmsg(handle) : "cannot open";
+  sqlite3_free(error);
+  sqlite3_close(handle);
+  if (!ok) {
+    throw std::runtime_error(db.string() + ": " + sql + ": " + message);
+  }
+}
+
+}  // namespace
+
+void MakeOlderSchema(const std::filesystem::path& from, const std::filesystem::path& to,
+                     int version) {
+  std::filesystem::copy_file(from, to);
+  Exec(to,
+       "DROP TABLE job_totals; DROP TABLE worker_outcomes; DROP TABLE worker_totals; "
+       "DROP TABLE recent_activity; DROP INDEX attempts_unsuccessful;");
+  if (version == 2) {
+    Exec(to,
+         "ALTER TABLE attempts DROP COLUMN lease; ALTER TABLE attempts DROP COLUMN counts; "
+         "DROP TABLE workers;");
+  }
+  Exec(to, "PRAGMA user_version = " + std::to_string(version));
+}
 
 std::chrono::system_clock::time_point At(const std::string& time_of_day) {
   const auto time = ParseTimestamp("2019-07-02T" + time_of_day + "Z");
@@ -61,21 +94,23 @@ std::vector<int64_t> FixtureWriter::Jobs(int test, const std::vector<Element>& d
 
 void FixtureWriter::Lease(int64_t job, int attempt, const std::string& worker) {
   JobWrites writes;
-  writes.leased.push_back({job, attempt, worker, "", ""});
+  writes.leased.push_back({job, attempt, worker, "", "", "lease-" + std::to_string(job), false});
   store_.Commit(writes);
 }
 
 void FixtureWriter::End(int64_t job, int attempt, const std::string& worker,
                         const std::string& result, const std::string& detail) {
   JobWrites writes;
-  writes.ended.push_back({job, attempt, worker, result, detail});
+  // As the broker counts them: what neither the master nor a stopping worker chose.
+  const bool counts = result != "ok" && result != "abandoned" && result != "cancelled";
+  writes.ended.push_back({job, attempt, worker, result, detail, "", counts});
   store_.Commit(writes);
 }
 
 void FixtureWriter::Done(int64_t job, int attempt, const std::string& worker, int goals_for,
                          int goals_against, double duration_s) {
   JobWrites writes;
-  writes.ended.push_back({job, attempt, worker, "ok", ""});
+  writes.ended.push_back({job, attempt, worker, "ok", "", "", false});
   writes.done.push_back({job, attempt, worker, {goals_for, goals_against, duration_s}});
   store_.Commit(writes);
 }
@@ -83,6 +118,18 @@ void FixtureWriter::Done(int64_t job, int attempt, const std::string& worker, in
 void FixtureWriter::Offer(const std::string& worker, int slots) {
   JobWrites writes;
   writes.offers.push_back({worker, slots});
+  store_.Commit(writes);
+}
+
+void FixtureWriter::Hello(const std::string& worker, bool authenticated, const std::string& host) {
+  JobWrites writes;
+  writes.seen.push_back({worker, authenticated, host});
+  store_.Commit(writes);
+}
+
+void FixtureWriter::Quarantine(const std::string& worker, const std::string& reason) {
+  JobWrites writes;
+  writes.quarantined.push_back({worker, reason});
   store_.Commit(writes);
 }
 

@@ -334,23 +334,67 @@ TEST_F(QueryCommandsTest, StatusTable) {
       "best      test 1 [2 4 3]: -0.50000 ± 0.40000 over 6 games\n"
       "updated   2s ago (2019-07-02T08:29:58.000Z)\n"
       "workers   2 active in the last 5 min\n"
-      "  worker      leases  games  games_total  last_lease\n"
-      "  w1               1      1           14  2019-07-02T08:29:50.000Z\n"
-      "  w3, rack 2       1      1            1  2019-07-02T08:28:00.000Z\n");
+      "  worker      leases  games  games_total  z  last_lease\n"
+      "  w1               1      1           14  -  2019-07-02T08:29:50.000Z\n"
+      "  w3, rack 2       1      1            1  -  2019-07-02T08:28:00.000Z\n");
 }
 
 TEST_F(QueryCommandsTest, WorkersTable) {
   const Result r = Query({"workers", "--db", Running()});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out,
-            "worker      slots  leases  games  failures  first_leased_at       last_leased_at    "
-            "    last_seen\n"
-            "w1              4      15     14         0  2019-07-02T08:00:02Z  2019-07-02T08:29:50Z"
-            "  2019-07-02T08:29:50Z\n"
-            "w2              4       7      0         7  2019-07-02T08:05:00Z  2019-07-02T08:22:30Z"
-            "  2019-07-02T08:23:00Z\n"
-            "w3, rack 2      2       3      1         1  2019-07-02T08:18:00Z  2019-07-02T08:28:00Z"
-            "  2019-07-02T08:28:00Z\n");
+            "worker      host  slots  leases  games  failures  first_leased_at       "
+            "last_leased_at        last_seen             quarantined\n"
+            "w1                    4      15     14         0  2019-07-02T08:00:02Z  "
+            "2019-07-02T08:29:50Z  2019-07-02T08:29:50Z\n"
+            "w2                    4       7      0         7  2019-07-02T08:05:00Z  "
+            "2019-07-02T08:22:30Z  2019-07-02T08:23:00Z\n"
+            "w3, rack 2            2       3      1         1  2019-07-02T08:18:00Z  "
+            "2019-07-02T08:28:00Z  2019-07-02T08:28:00Z\n");
+}
+
+// Identities and quarantine come from the workers table: w2 is quarantined, w1 was released
+// after a quarantine, and w4 said hello but never took a lease.
+TEST_F(QueryCommandsTest, WorkersShowIdentitiesAndQuarantine) {
+  const fs::path db = scratch_ / "identities.db";
+  fs::copy_file(Running(), db);
+  {
+    FixtureWriter w(db);
+    w.SetTime("08:29:58.500");
+    w.Hello("w1", true, "node1");
+    w.Hello("w2", false, "node2");
+    w.Hello("w4", true, "node4");
+    w.Quarantine("w1", "timeout x3");
+    w.Quarantine("w2", "runner_error x7: \"crashed\"");
+    w.SetTime("08:29:59.000");
+    ASSERT_TRUE(w.store().ReleaseWorker("w1"));
+  }
+  const Result csv = Query({"workers", "--db", db, "--format", "csv"});
+  EXPECT_EQ(csv.code, 0) << csv.err;
+  EXPECT_EQ(
+      csv.out,
+      "worker,authenticated,host,slots,leases,games,failures,first_leased_at,last_leased_at,"
+      "last_seen,quarantined_at,quarantine_reason\n"
+      "w1,1,node1,4,15,14,0,2019-07-02T08:00:02.000Z,2019-07-02T08:29:50.000Z,"
+      "2019-07-02T08:29:58.500Z,,\n"
+      "w2,0,node2,4,7,0,7,2019-07-02T08:05:00.000Z,2019-07-02T08:22:30.000Z,"
+      "2019-07-02T08:29:58.500Z,2019-07-02T08:29:58.500Z,\"runner_error x7: \"\"crashed\"\"\"\n"
+      "\"w3, rack 2\",,,2,3,1,1,2019-07-02T08:18:00.000Z,2019-07-02T08:28:00.000Z,"
+      "2019-07-02T08:28:00.000Z,,\n"
+      "w4,1,node4,,0,0,0,,,2019-07-02T08:29:58.500Z,,\n");
+  const Result table = Query({"workers", "--db", db});
+  EXPECT_EQ(table.code, 0) << table.err;
+  EXPECT_EQ(table.out,
+            "worker      host   slots  leases  games  failures  first_leased_at       "
+            "last_leased_at        last_seen             quarantined\n"
+            "w1          node1      4      15     14         0  2019-07-02T08:00:02Z  "
+            "2019-07-02T08:29:50Z  2019-07-02T08:29:58Z\n"
+            "w2          node2      4       7      0         7  2019-07-02T08:05:00Z  "
+            "2019-07-02T08:22:30Z  2019-07-02T08:29:58Z  2019-07-02T08:29:58Z\n"
+            "w3, rack 2             2       3      1         1  2019-07-02T08:18:00Z  "
+            "2019-07-02T08:28:00Z  2019-07-02T08:28:00Z\n"
+            "w4          node4              0      0         0                        "
+            "                      2019-07-02T08:29:58Z\n");
 }
 
 TEST_F(QueryCommandsTest, WorkersCsvAndJson) {
@@ -358,25 +402,35 @@ TEST_F(QueryCommandsTest, WorkersCsvAndJson) {
   EXPECT_EQ(csv.code, 0) << csv.err;
   EXPECT_EQ(
       csv.out,
-      "worker,slots,leases,games,failures,first_leased_at,last_leased_at,last_seen\n"
-      "w1,4,15,14,0,2019-07-02T08:00:02.000Z,2019-07-02T08:29:50.000Z,"
-      "2019-07-02T08:29:50.000Z\n"
-      "w2,4,7,0,7,2019-07-02T08:05:00.000Z,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z\n"
-      "\"w3, rack 2\",2,3,1,1,2019-07-02T08:18:00.000Z,2019-07-02T08:28:00.000Z,"
-      "2019-07-02T08:28:00.000Z\n");
+      "worker,authenticated,host,slots,leases,games,failures,first_leased_at,last_leased_at,"
+      "last_seen,quarantined_at,quarantine_reason\n"
+      "w1,,,4,15,14,0,2019-07-02T08:00:02.000Z,2019-07-02T08:29:50.000Z,"
+      "2019-07-02T08:29:50.000Z,,\n"
+      "w2,,,4,7,0,7,2019-07-02T08:05:00.000Z,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z,,\n"
+      "\"w3, rack 2\",,,2,3,1,1,2019-07-02T08:18:00.000Z,2019-07-02T08:28:00.000Z,"
+      "2019-07-02T08:28:00.000Z,,\n");
   const Result json = Query({"workers", "--db", Running(), "--format", "json"});
   EXPECT_EQ(json.code, 0) << json.err;
   EXPECT_EQ(json.out,
             "[\n"
-            "  {\"worker\":\"w1\",\"slots\":4,\"leases\":15,\"games\":14,\"failures\":0,"
+            "  "
+            "{\"worker\":\"w1\",\"authenticated\":null,\"host\":null,\"slots\":4,\"leases\":15,"
+            "\"games\":14,\"failures\":0,"
             "\"first_leased_at\":\"2019-07-02T08:00:02.000Z\",\"last_leased_at\":"
-            "\"2019-07-02T08:29:50.000Z\",\"last_seen\":\"2019-07-02T08:29:50.000Z\"},\n"
-            "  {\"worker\":\"w2\",\"slots\":4,\"leases\":7,\"games\":0,\"failures\":7,"
+            "\"2019-07-02T08:29:50.000Z\",\"last_seen\":\"2019-07-02T08:29:50.000Z\","
+            "\"quarantined_at\":null,\"quarantine_reason\":null},\n"
+            "  "
+            "{\"worker\":\"w2\",\"authenticated\":null,\"host\":null,\"slots\":4,\"leases\":7,"
+            "\"games\":0,\"failures\":7,"
             "\"first_leased_at\":\"2019-07-02T08:05:00.000Z\",\"last_leased_at\":"
-            "\"2019-07-02T08:22:30.000Z\",\"last_seen\":\"2019-07-02T08:23:00.000Z\"},\n"
-            "  {\"worker\":\"w3, rack 2\",\"slots\":2,\"leases\":3,\"games\":1,\"failures\":1,"
+            "\"2019-07-02T08:22:30.000Z\",\"last_seen\":\"2019-07-02T08:23:00.000Z\","
+            "\"quarantined_at\":null,\"quarantine_reason\":null},\n"
+            "  {\"worker\":\"w3, rack "
+            "2\",\"authenticated\":null,\"host\":null,\"slots\":2,\"leases\":3,\"games\":1,"
+            "\"failures\":1,"
             "\"first_leased_at\":\"2019-07-02T08:18:00.000Z\",\"last_leased_at\":"
-            "\"2019-07-02T08:28:00.000Z\",\"last_seen\":\"2019-07-02T08:28:00.000Z\"}\n"
+            "\"2019-07-02T08:28:00.000Z\",\"last_seen\":\"2019-07-02T08:28:00.000Z\","
+            "\"quarantined_at\":null,\"quarantine_reason\":null}\n"
             "]\n");
   EXPECT_EQ(Query({"workers", "--db", Running(), "--format", "markdown"}).code, 2);
   // A run without games has no workers.
@@ -442,6 +496,23 @@ TEST_F(QueryCommandsTest, StatusJson) {
             "      \"games\": 1,\n"
             "      \"games_total\": 1,\n"
             "      \"last_leased_at\": \"2019-07-02T08:28:00.000Z\"\n"
+            "    }\n"
+            "  ],\n"
+            "  \"quarantined\": [],\n"
+            "  \"outliers\": [\n"
+            "    {\n"
+            "      \"worker\": \"w1\",\n"
+            "      \"games\": 0,\n"
+            "      \"mean_residual\": 0.0,\n"
+            "      \"z\": null,\n"
+            "      \"flagged\": false\n"
+            "    },\n"
+            "    {\n"
+            "      \"worker\": \"w3, rack 2\",\n"
+            "      \"games\": 0,\n"
+            "      \"mean_residual\": 0.0,\n"
+            "      \"z\": null,\n"
+            "      \"flagged\": false\n"
             "    }\n"
             "  ],\n"
             "  \"games_per_s\": {\n"
@@ -538,6 +609,8 @@ TEST_F(QueryCommandsTest, StatusOfAFinishedRunJson) {
             "  },\n"
             "  \"failures\": {},\n"
             "  \"workers\": [],\n"
+            "  \"quarantined\": [],\n"
+            "  \"outliers\": [],\n"
             "  \"games_per_s\": {\n"
             "    \"1m\": 0.0,\n"
             "    \"5m\": 0.0,\n"
@@ -578,10 +651,10 @@ TEST_F(QueryCommandsTest, ExportWritesEveryTableExactly) {
   EXPECT_EQ(r.out, "exported " + Running().string() + " to " + out.string() +
                        ": meta.csv (7 rows), tests.csv (2 rows), constraints.csv (1 row), "
                        "jobs.csv (18 rows), attempts.csv (25 rows), events.csv (2 rows), "
-                       "config.json\n");
-  EXPECT_EQ(Listing(out),
-            (std::vector<std::string>{"attempts.csv", "config.json", "constraints.csv",
-                                      "events.csv", "jobs.csv", "meta.csv", "tests.csv"}));
+                       "workers.csv (0 rows), config.json\n");
+  EXPECT_EQ(Listing(out), (std::vector<std::string>{"attempts.csv", "config.json",
+                                                    "constraints.csv", "events.csv", "jobs.csv",
+                                                    "meta.csv", "tests.csv", "workers.csv"}));
   EXPECT_EQ(ReadBytes(out / "tests.csv"),
             "test,phase,assignment,games,goal_diff,std_error,points,temperature,acceptance,mark,"
             "note,recorded_at,stopped\n"
@@ -614,36 +687,40 @@ TEST_F(QueryCommandsTest, ExportWritesEveryTableExactly) {
       "18,2,2,1,1041111232,right,2 3 4,queued,,,,,,\n");
   EXPECT_EQ(
       ReadBytes(out / "attempts.csv"),
-      "job,attempt,worker,leased_at,ended_at,result,detail\n"
-      "1,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "2,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "3,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "4,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "5,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "6,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,\n"
-      "7,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,\n"
-      "8,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,\n"
-      "9,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,\n"
-      "10,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent\n"
-      "10,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,\n"
-      "11,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent\n"
-      "11,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,\n"
-      "12,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went silent\n"
-      "12,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,\n"
-      "13,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,ok,\n"
-      "14,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:29:30.000Z,ok,\n"
+      "job,attempt,worker,leased_at,ended_at,result,detail,lease,counts\n"
+      "1,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-1,0\n"
+      "2,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-2,0\n"
+      "3,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-3,0\n"
+      "4,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-4,0\n"
+      "5,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-5,0\n"
+      "6,1,w1,2019-07-02T08:00:02.000Z,2019-07-02T08:00:30.000Z,ok,,lease-6,0\n"
+      "7,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-7,0\n"
+      "8,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-8,0\n"
+      "9,1,w1,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,ok,,lease-9,0\n"
+      "10,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went "
+      "silent,lease-10,1\n"
+      "10,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-10,0\n"
+      "11,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went "
+      "silent,lease-11,1\n"
+      "11,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-11,0\n"
+      "12,1,w2,2019-07-02T08:05:00.000Z,2019-07-02T08:10:00.000Z,lost,lost: worker w2 went "
+      "silent,lease-12,1\n"
+      "12,2,w1,2019-07-02T08:10:05.000Z,2019-07-02T08:13:00.000Z,ok,,lease-12,0\n"
+      "13,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,ok,,lease-13,0\n"
+      "14,1,w1,2019-07-02T08:18:00.000Z,2019-07-02T08:29:30.000Z,ok,,lease-14,0\n"
       "15,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:24:00.000Z,abandoned,abandoned: "
-      "worker stopping\n"
-      "15,2,w1,2019-07-02T08:29:50.000Z,,,\n"
-      "16,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:26:00.000Z,ok,\n"
+      "worker stopping,lease-15,0\n"
+      "15,2,w1,2019-07-02T08:29:50.000Z,,,,lease-15,\n"
+      "16,1,\"w3, rack 2\",2019-07-02T08:18:00.000Z,2019-07-02T08:26:00.000Z,ok,,lease-16,0\n"
       "17,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:20:00.000Z,runner_error,runner_error: "
-      "rcssserver exited with code 1\n"
+      "rcssserver exited with code 1,lease-17,1\n"
       "17,2,w2,2019-07-02T08:21:00.000Z,2019-07-02T08:22:00.000Z,timeout,\"timeout: no \"\"Waiting "
-      "after end of match\"\" within 900 s, killed\"\n"
+      "after end of match\"\" within 900 s, killed\",lease-17,1\n"
       "17,3,w2,2019-07-02T08:22:30.000Z,2019-07-02T08:23:00.000Z,runner_error,runner_error: "
-      "rcssserver exited with code 1\n"
-      "18,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:23:00.000Z,runner_error,player 7 died\n"
-      "18,2,\"w3, rack 2\",2019-07-02T08:28:00.000Z,,,\n");
+      "rcssserver exited with code 1,lease-17,1\n"
+      "18,1,w2,2019-07-02T08:18:00.000Z,2019-07-02T08:23:00.000Z,runner_error,player 7 "
+      "died,lease-18,1\n"
+      "18,2,\"w3, rack 2\",2019-07-02T08:28:00.000Z,,,,lease-18,\n");
   EXPECT_EQ(
       ReadBytes(out / "events.csv"),
       "id,at,level,message\n"
@@ -693,9 +770,9 @@ TEST_F(QueryCommandsTest, ExportRefusesToOverwriteUnlessForced) {
 
   const Result forced = Query({"export", "--db", Running(), "--out", out, "--force"});
   EXPECT_EQ(forced.code, 0) << forced.err;
-  EXPECT_EQ(Listing(out), (std::vector<std::string>{"attempts.csv", "config.json",
-                                                    "constraints.csv", "events.csv", "jobs.csv",
-                                                    "meta.csv", "notes.txt", "tests.csv"}));
+  EXPECT_EQ(Listing(out), (std::vector<std::string>{
+                              "attempts.csv", "config.json", "constraints.csv", "events.csv",
+                              "jobs.csv", "meta.csv", "notes.txt", "tests.csv", "workers.csv"}));
   EXPECT_EQ(ReadBytes(out / "jobs.csv").substr(0, 4), "job,");
   EXPECT_EQ(ReadBytes(out / "notes.txt"), "also mine\n");
 }
@@ -729,7 +806,8 @@ TEST_F(QueryCommandsTest, AFailedExportLeavesNothingBehind) {
 TEST_F(QueryCommandsTest, QueriesCreateNoFilesAndChangeNothing) {
   // The fixture's writer has closed: each database is one self-contained file.
   const std::vector<std::string> listing = Listing(*dir_);
-  ASSERT_EQ(listing, (std::vector<std::string>{"finished.db", "running.db"}));
+  ASSERT_EQ(listing, (std::vector<std::string>{"finished.db", "finished.db.lock", "running.db",
+                                               "running.db.lock"}));
   const std::string running = ReadBytes(Running()), finished = ReadBytes(Finished());
   for (const fs::path& db : {Running(), Finished()}) {
     for (const char* format : {"table", "csv", "json", "markdown"}) {

@@ -1,8 +1,8 @@
-// The summaries of schema 3 (job_totals, worker_totals, recent_activity, the index of failed
-// attempts): what the master keeps as it commits must be what the rows themselves add up to.
-// A copy of the database turned back into schema 2 reads the same numbers by scanning the rows;
-// opened read-write it is upgraded to schema 3 with the same summaries; and status reads the
-// same in both.
+// The summaries of schema 4 (job_totals, worker_outcomes, worker_totals, recent_activity, the
+// index of failed attempts): what the master keeps as it commits must be what the rows
+// themselves add up to. A copy of the database turned back into schema 3 or 2 reads the same
+// numbers by scanning the rows; opened read-write it is upgraded to schema 4 with the same
+// summaries; and status reads the same in all.
 #include <sqlite3.h>
 
 #include <filesystem>
@@ -22,29 +22,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-void Exec(const fs::path& db, const std::string& sql) {
-  sqlite3* handle = nullptr;
-  ASSERT_EQ(sqlite3_open(db.c_str(), &handle), SQLITE_OK);
-  char* error = nullptr;
-  EXPECT_EQ(sqlite3_exec(handle, sql.c_str(), nullptr, nullptr, &error), SQLITE_OK)
-      << (error ? error : "");
-  sqlite3_free(error);
-  sqlite3_close(handle);
-}
-
-// What an older dca wrote: the same rows, no summaries.
-void MakeSchema2(const fs::path& from, const fs::path& to) {
-  fs::copy_file(from, to);
-  Exec(to,
-       "DROP TABLE job_totals; DROP TABLE worker_totals; DROP TABLE recent_activity; "
-       "DROP INDEX attempts_unsuccessful; PRAGMA user_version = 2;");
-}
+constexpr int kOlderSchemas[] = {2, 3};
 
 // The workers as CSV, without the slots they offered: those are in no row a schema-2 file has.
 std::string WorkersWithoutSlots(const RunStore& store) {
-  std::vector<WorkerTotals> workers = ReadWorkers(store);
-  for (WorkerTotals& w : workers) {
-    w.slots.reset();
+  std::vector<WorkerLine> workers = ReadWorkers(store);
+  for (WorkerLine& w : workers) {
+    w.totals.slots.reset();
   }
   return FormatWorkers(workers, Format::kCsv);
 }
@@ -84,6 +68,10 @@ std::string Summary(const fs::path& db) {
   for (const auto& [result, count] : store.CountFailedAttempts()) {
     out << result << " " << count << "\n";
   }
+  for (const WorkerGameSums& w : store.SumGamesByWorker()) {
+    out << "by worker " << w.test << " " << w.opponent << " " << w.worker << ": " << w.games << " "
+        << w.sum << " " << w.sum_sq << "\n";
+  }
   return out.str();
 }
 
@@ -116,44 +104,56 @@ class SummariesTest : public ::testing::Test {
 };
 
 TEST_F(SummariesTest, WhatTheMasterKeepsIsWhatTheRowsAddUpTo) {
-  const fs::path old = fs::path(dir_.path()) / "old.db";
-  MakeSchema2(db_, old);
-  ASSERT_EQ(RunStore::Open(old, RunStore::Mode::kReadOnly).schema_version(), 2);
   const std::string kept = Summary(db_);
   EXPECT_NE(kept.find("test -"), std::string::npos) << "no parked job:\n" << kept;
-  EXPECT_EQ(kept, Summary(old));
-  EXPECT_EQ(ReadWorkers(RunStore::Open(db_, RunStore::Mode::kReadOnly))[2].slots, 2);
-  EXPECT_FALSE(ReadWorkers(RunStore::Open(old, RunStore::Mode::kReadOnly))[2].slots);
+  EXPECT_NE(kept.find("by worker"), std::string::npos) << "no game by worker:\n" << kept;
+  EXPECT_EQ(ReadWorkers(RunStore::Open(db_, RunStore::Mode::kReadOnly))[2].totals.slots, 2);
+  for (int version : kOlderSchemas) {
+    const fs::path old = fs::path(dir_.path()) / ("old" + std::to_string(version) + ".db");
+    testing::MakeOlderSchema(db_, old, version);
+    ASSERT_EQ(RunStore::Open(old, RunStore::Mode::kReadOnly).schema_version(), version);
+    EXPECT_EQ(kept, Summary(old)) << "schema " << version;
+    EXPECT_FALSE(ReadWorkers(RunStore::Open(old, RunStore::Mode::kReadOnly))[2].totals.slots);
+  }
 }
 
 TEST_F(SummariesTest, AnOlderFileIsUpgradedWithTheSameSummaries) {
-  const fs::path old = fs::path(dir_.path()) / "old.db";
-  MakeSchema2(db_, old);
-  { RunStore upgraded = RunStore::Open(old, RunStore::Mode::kReadWrite); }
-  EXPECT_EQ(RunStore::Open(old, RunStore::Mode::kReadOnly).schema_version(), 3);
-  // Recent activity is rebuilt for the last minutes before the upgrade only, so compare what
-  // does not depend on it.
-  const auto totals = [](const fs::path& db) {
-    const RunStore store = RunStore::Open(db, RunStore::Mode::kReadOnly);
-    std::ostringstream out;
-    for (const OutcomeTotals& t : store.LoadOutcomeTotals()) {
-      out << t.test << " " << t.opponent << " " << t.jobs.total << " " << t.jobs.done << " "
-          << t.goal_diff_sum << " " << t.goal_diff_squares << "\n";
-    }
-    out << WorkersWithoutSlots(store);
-    return out.str();
-  };
-  EXPECT_EQ(totals(old), totals(db_));
+  for (int version : kOlderSchemas) {
+    const fs::path old = fs::path(dir_.path()) / ("old" + std::to_string(version) + ".db");
+    testing::MakeOlderSchema(db_, old, version);
+    { RunStore upgraded = RunStore::Open(old, RunStore::Mode::kReadWrite); }
+    EXPECT_EQ(RunStore::Open(old, RunStore::Mode::kReadOnly).schema_version(),
+              RunStore::kSchemaVersion);
+    // Recent activity is rebuilt for the last minutes before the upgrade only, so compare what
+    // does not depend on it.
+    const auto totals = [](const fs::path& db) {
+      const RunStore store = RunStore::Open(db, RunStore::Mode::kReadOnly);
+      std::ostringstream out;
+      for (const OutcomeTotals& t : store.LoadOutcomeTotals()) {
+        out << t.test << " " << t.opponent << " " << t.jobs.total << " " << t.jobs.done << " "
+            << t.goal_diff_sum << " " << t.goal_diff_squares << "\n";
+      }
+      out << WorkersWithoutSlots(store);
+      for (const WorkerGameSums& w : store.SumGamesByWorker()) {
+        out << w.test << " " << w.opponent << " " << w.worker << " " << w.games << " " << w.sum
+            << "\n";
+      }
+      return out.str();
+    };
+    EXPECT_EQ(totals(old), totals(db_)) << "from schema " << version;
+  }
 }
 
 TEST_F(SummariesTest, StatusReadsTheSameFromSummariesAsFromTheRows) {
-  const fs::path old = fs::path(dir_.path()) / "old.db";
-  MakeSchema2(db_, old);
   const auto status = [](const fs::path& db) {
     const RunStore store = RunStore::Open(db, RunStore::Mode::kReadOnly);
     return FormatStatus(ReadStatus(store, testing::FixtureNow()), Format::kJson);
   };
-  EXPECT_EQ(status(db_), status(old));
+  for (int version : kOlderSchemas) {
+    const fs::path old = fs::path(dir_.path()) / ("old" + std::to_string(version) + ".db");
+    testing::MakeOlderSchema(db_, old, version);
+    EXPECT_EQ(status(db_), status(old)) << "schema " << version;
+  }
 }
 
 // Corrupts the first page of `table` (its root page) past its header.
@@ -188,11 +188,11 @@ TEST_F(SummariesTest, StatusChecksTheTablesItReadsAndTheMasterTheWholeFile) {
   CorruptRootPage(jobs, "jobs");
   CorruptRootPage(tests, "tests");
   using Check = RunStore::Check;
-  EXPECT_NO_THROW(RunStore::Open(jobs, RunStore::Mode::kReadOnly, {}, Check::kStatusTables));
+  EXPECT_NO_THROW(RunStore::Open(jobs, RunStore::Mode::kReadOnly, {}, {}, Check::kStatusTables));
   EXPECT_THROW(RunStore::Open(jobs, RunStore::Mode::kReadOnly), StoreError);
   EXPECT_THROW(RunStore::Open(jobs, RunStore::Mode::kReadWrite), StoreError);
   try {
-    RunStore::Open(tests, RunStore::Mode::kReadOnly, {}, Check::kStatusTables);
+    RunStore::Open(tests, RunStore::Mode::kReadOnly, {}, {}, Check::kStatusTables);
     ADD_FAILURE() << "a damaged tests table was not refused";
   } catch (const StoreError& e) {
     EXPECT_NE(std::string(e.what()).find("is corrupt"), std::string::npos) << e.what();

@@ -150,6 +150,10 @@ class ServeTest : public ::testing::Test {
     {
       testing::FixtureWriter writer(Db("stopped"));
       testing::WriteRunningFixture(writer);
+      // Identities and a quarantine (the workers table), which the workers endpoint shows.
+      writer.Hello("w1", true, "node1");
+      writer.Hello("w2", false, "node2");
+      writer.Quarantine("w2", "runner_error x7: \"crashed\"");
       writer.store().SetState("stopped");
     }
     testing::WriteFile(Db("notes").string(), "these are not the runs you are looking for\n");
@@ -253,6 +257,29 @@ TEST_F(ServeTest, TestsConstraintsWorkersAndMatchesAreTheQueriesJson) {
   ASSERT_EQ(page.size(), 2u);
   EXPECT_EQ(page[0], json::parse(matches.str())[2]);
   EXPECT_EQ(GetJson("/api/runs/running/matches?status=failed").size(), 1u);
+}
+
+// Byte for byte what `workers --format json` prints, identities and quarantine included.
+TEST_F(ServeTest, WorkersEndpointIsTheWorkersQueryByteForByte) {
+  const httplib::Result r = Get("/api/runs/stopped/workers");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  const RunStore store = RunStore::Open(Db("stopped"), RunStore::Mode::kReadOnly);
+  EXPECT_EQ(r->body, FormatWorkers(ReadWorkers(store), Format::kJson));
+  const json workers = json::parse(r->body);
+  ASSERT_EQ(workers.size(), 3u);
+  EXPECT_EQ(workers[0]["authenticated"], true);
+  EXPECT_EQ(workers[0]["host"], "node1");
+  EXPECT_TRUE(workers[0]["quarantined_at"].is_null());
+  EXPECT_EQ(workers[1]["authenticated"], false);
+  EXPECT_EQ(workers[1]["quarantine_reason"], "runner_error x7: \"crashed\"");
+  EXPECT_FALSE(workers[1]["quarantined_at"].is_null());
+  EXPECT_TRUE(workers[2]["authenticated"].is_null()) << "w3 never said hello in this file";
+  const httplib::Result page = Get("/runs/stopped");
+  ASSERT_TRUE(page);
+  EXPECT_NE(page->body.find("node2"), std::string::npos);
+  EXPECT_NE(page->body.find("quarantined"), std::string::npos);
+  EXPECT_NE(page->body.find("runner_error x7: &quot;crashed&quot;"), std::string::npos);
 }
 
 TEST_F(ServeTest, RunsListNamesEveryDatabaseWithItsStatusOrItsError) {

@@ -13,14 +13,19 @@
 # and that both runs give exactly the per-test table (`dca-master tests --format csv`) of an
 # uninterrupted --in-process run of the same config.
 #
-# Usage: slurm_cluster_test.sh DCA_MASTER DCA_WORKER SOURCE_DIR WORK_DIR
-# Exit codes: 0 passed, 1 failed, 77 skipped (no usable Slurm here; the reason is printed).
+# With IMAGE, the container variant: 1 and 2 with master and workers in that image
+# (DCA_CONTAINER="podman run IMAGE"; podman configured by tests/docker/containers-conf.sh), and
+# no container left afterwards.
+#
+# Usage: slurm_cluster_test.sh DCA_MASTER DCA_WORKER SOURCE_DIR WORK_DIR [IMAGE]
+# Exit codes: 0 passed, 1 failed, 77 skipped (no usable Slurm or podman here; the reason is printed).
 set -euo pipefail
 
 master=$(realpath "$1")
 worker=$(realpath "$2")
 src=$(realpath "$3")
-work=$(realpath "$4")/slurm-cluster-test
+image=${5:-}
+work=$(realpath "$4")/slurm-cluster-test${image:+-container}
 config=$src/tests/slurm/slurm-demo.json
 script=$src/slurm/dca.sbatch
 name="dca-test-$$"
@@ -46,6 +51,16 @@ if ! node_up; then
 fi
 node_up || skip "no Slurm node up (sinfo: $(sinfo -h -o '%P %t' 2>&1 | tr '\n' ' ')); run scripts/slurm-test-cluster.sh as root"
 if [ ! -x "$master" ] || [ ! -x "$worker" ]; then skip "dca binaries not built: $master $worker"; fi
+container=()
+if [ -n "$image" ]; then
+  command -v podman >/dev/null || skip "no podman: scripts/install-deps.sh --test installs it (as root)"
+  mkdir -p "$work.conf"
+  "$src/tests/docker/containers-conf.sh" >"$work.conf/containers.conf"
+  # The jobs get it with the rest of the environment (sbatch passes it on).
+  export CONTAINERS_CONF=$work.conf/containers.conf
+  podman image exists "$image" || skip "no image $image: Container.Images makes it (it was skipped or not run)"
+  container=(DCA_CONTAINER="podman run $image")
+fi
 
 # One run of this test at a time on a machine (two build trees, say): the jobs ask for a whole
 # node, so a second run would only queue behind the first and its waits would run out.
@@ -104,7 +119,7 @@ done
 # Submits the script as a user would, with the variables in the environment (sbatch passes them
 # on). Prints the job id.
 submit() {
-  (cd "$work" && env DCA_CONFIG="$config" DCA_BIN="$build_dir" DCA_SLOTS=32 DCA_PORT="$port" "$@" \
+  (cd "$work" && env DCA_CONFIG="$config" DCA_BIN="$build_dir" DCA_SLOTS=32 DCA_PORT="$port" "${container[@]}" "$@" \
     sbatch --parsable --job-name="$name" --time=10 --output="$work/slurm-%j.out" "$script")
 }
 
@@ -223,6 +238,18 @@ expect_in_output "$job2" "--connect tcp://127.0.0.1:$port --slots 32 --keys $key
 same_as_reference "$db2" requeue
 say "requeue mode: finished after one requeue, per-test table identical to the reference"
 
+if [ -n "$image" ]; then
+  for job in "$job1" "$successor" "$job2"; do
+    expect_in_output "$job" "$image dca-master run --config $config"
+    expect_in_output "$job" "$image dca-worker --connect"
+  done
+  left=$(podman ps -a --filter "ancestor=$image" --format '{{.Names}}')
+  [ -z "$left" ] || fail "containers of $image left after the jobs: $left"
+  say "container variant: master and workers ran in $image; no container left"
+  say "passed"
+  exit 0
+fi
+
 # --- 3. a finished run, submitted again.
 job3=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit)
 wait_gone "$job3" 60
@@ -249,5 +276,51 @@ expect_in_output "$job4" "the workers failed"
 if grep -q "submitted successor" "$work/slurm-$job4.out"; then fail "job $job4 submitted a successor"; fi
 [ -z "$(squeue -h -n "$name" -o %i)" ] || fail "a job is queued after the workers failed"
 say "failing workers: job $job4 stopped the master and failed without a successor"
+
+# --- 5. drain: games that last a second each, the time-limit signal while 32 are in progress.
+# Without a drain (DCA_DRAIN_S=0) the stop abandons them; with the default drain the master
+# leases nothing more, lets them end and stores them. Both chains end with the in-process table.
+config5=$work/drain.json
+cat >"$config5" <<'JSON'
+{
+  "run": {"name": "slurm-drain", "seed": 2019},
+  "design": {"initial": [11, 2, 3, 10, 9, 6, 4, 5, 7, 8]},
+  "opponents": [{"name": "A", "weight": 1.0, "surrogate": {"goals_for": [0.0, 0.4], "goals_against": [4.3, 0.0]}}],
+  "evaluation": {"kind": "surrogate"},
+  "surrogate": {"game_seconds": 1.0},
+  "search": {"phase1": {"initial_games": 64, "games": 64, "threshold_se": 1.0}, "phase2": {"enabled": false}}
+}
+JSON
+"$master" run --config "$config5" --db "$work/drain-reference.db" --in-process >/dev/null 2>&1 ||
+  fail "the --in-process reference run of the drain config failed"
+"$master" tests --db "$work/drain-reference.db" --format csv >"$work/drain-reference.csv"
+# Leases a stop threw away: abandoned by the workers, or ended as lost when the master stopped.
+thrown_away() {
+  "$master" status --db "$1" --format json | tr -d ' \n' |
+    sed -nE 's/.*"failures":\{([^}]*)\}.*/\1/p' | tr ',' '\n' |
+    sed -nE 's/"(abandoned|lost)":([0-9]+)/\2/p' | awk '{ n += $1 } END { print n + 0 }'
+}
+declare -A thrown
+for drain in 0 default; do
+  db5=$work/drain-$drain.db
+  if [ "$drain" = 0 ]; then extra=(DCA_DRAIN_S=0); else extra=(); fi
+  job5=$(submit DCA_CONFIG="$config5" DCA_DB="$db5" DCA_ON_TIME_LIMIT=resubmit "${extra[@]}")
+  wait_tests "$db5" 3 "$job5"
+  scancel --signal=USR1 --batch "$job5"
+  wait_gone "$job5" 120
+  expect_completed "$job5"
+  successor=$(sed -n 's/.*submitted successor job \([0-9]*\).*/\1/p' "$work/slurm-$job5.out" | head -n 1)
+  [ -n "$successor" ] || fail "job $job5 (drain $drain) submitted no successor"
+  wait_gone "$successor" 240
+  expect_completed "$successor"
+  "$master" tests --db "$db5" --format csv >"$work/drain-$drain.csv"
+  diff -u "$work/drain-reference.csv" "$work/drain-$drain.csv" >"$work/drain-$drain.diff" ||
+    fail "drain $drain: the per-test table differs from the uninterrupted run: $(head -c 2000 "$work/drain-$drain.diff")"
+  thrown[$drain]=$(thrown_away "$db5")
+  say "drain $drain: job $job5 stopped, $successor finished; ${thrown[$drain]} games thrown away"
+done
+expect_in_output "$job5" "--drain-s 150"
+[ "${thrown[default]}" -lt "${thrown[0]}" ] ||
+  fail "the drain threw away ${thrown[default]} games, not fewer than the ${thrown[0]} without it"
 
 say "passed"
