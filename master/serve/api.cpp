@@ -129,6 +129,10 @@ std::string MetricsText(const std::vector<RunLine>& runs) {
          [](Family& f, const std::string& run, const RunStatus& s) {
            f.Sample(run, static_cast<double>(s.workers.size()));
          });
+  family("dca_workers_quarantined", "gauge", "Workers in quarantine (dca-master release).",
+         [](Family& f, const std::string& run, const RunStatus& s) {
+           f.Sample(run, static_cast<double>(s.quarantined.size()));
+         });
   family("dca_slots", "gauge", "Slots (games at once) of the connected workers.",
          [](Family& f, const std::string& run, const RunStatus& s) {
            f.Sample(run, Counter(s, "slots"));

@@ -315,6 +315,7 @@ TEST_F(ServeTest, MetricsAgreeWithTheStatus) {
   EXPECT_EQ(r->status, 200);
   EXPECT_EQ(r->get_header_value("Content-Type"), "text/plain; version=0.0.4; charset=utf-8");
   const std::vector<Sample> samples = ParseMetrics(r->body);
+  EXPECT_EQ(Find(samples, "dca_workers_quarantined", {{"run", "stopped"}}), 1.0);
   for (const char* name : {"running", "finished", "stopped"}) {
     const json status = StatusNow(Db(name));
     const std::map<std::string, std::string> run = {{"run", name}};
@@ -334,6 +335,8 @@ TEST_F(ServeTest, MetricsAgreeWithTheStatus) {
               status["games_per_s"]["5m"].get<double>());
     EXPECT_EQ(Find(samples, "dca_workers_active", run),
               static_cast<double>(status["workers"].size()));
+    EXPECT_EQ(Find(samples, "dca_workers_quarantined", run),
+              static_cast<double>(status["quarantined"].size()));
     EXPECT_EQ(Find(samples, "dca_tests", {{"run", name}, {"phase", "1"}}),
               status["tests"]["phase1"].get<double>());
     if (status["best"].is_object()) {
