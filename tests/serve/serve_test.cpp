@@ -500,6 +500,56 @@ TEST(ServeListenTest, AddressesAndTheirLoopbackness) {
   EXPECT_FALSE(serve::IsLoopback("node7"));
 }
 
+// Files an older dca wrote (schemas 2 and 3, without the summaries) are shown by scanning their
+// rows, with the status the query reads of them, and left exactly as they were: serve only reads.
+TEST(ServeOlderFilesTest, AreShownAndNeverWritten) {
+  testing::TempDir dir;
+  {
+    testing::FixtureWriter writer(dir.File("current.db"));
+    testing::WriteRunningFixture(writer);
+  }
+  std::vector<fs::path> files;
+  std::map<fs::path, std::string> bytes;
+  for (int version : {2, 3}) {
+    const fs::path old = dir.File("schema" + std::to_string(version) + ".db");
+    testing::MakeOlderSchema(dir.File("current.db"), old, version);
+    files.push_back(old);
+    bytes[old] = testing::ReadFile(old.string());
+  }
+  serve::RunCatalog catalog(files);
+  serve::ServeOptions options;
+  options.port = 0;
+  serve::DashboardServer server(catalog, options, "older files");
+  server.Bind();
+  std::thread thread([&] { server.Run(); });
+  httplib::Client client("127.0.0.1", server.port());
+  client.set_read_timeout(30);
+  for (const fs::path& file : files) {
+    const std::string name = file.stem().string();
+    for (const std::string& path :
+         std::vector<std::string>{"/runs/" + name, "/runs/" + name + "/live",
+                                  "/api/runs/" + name + "/workers", "/metrics"}) {
+      const httplib::Result r = client.Get(path);
+      ASSERT_TRUE(r) << path;
+      EXPECT_EQ(r->status, 200) << path << ": " << r->body;
+    }
+    const httplib::Result status = client.Get("/api/runs/" + name);
+    ASSERT_TRUE(status);
+    json api = json::parse(status->body);
+    for (const char* moment : {"now", "seconds_since_update", "window_s"}) {
+      api.erase(moment);
+    }
+    EXPECT_EQ(api, StatusNow(file)) << name;
+    EXPECT_EQ(api["games"]["done"], 15) << name;
+  }
+  server.Stop();
+  thread.join();
+  for (const fs::path& file : files) {
+    EXPECT_EQ(testing::ReadFile(file.string()), bytes[file]) << file << " was changed";
+    EXPECT_FALSE(fs::exists(file.string() + "-wal")) << file;
+  }
+}
+
 TEST(ServeCatalogTest, AFolderShowsItsRunDatabasesAsTheyAppear) {
   testing::TempDir dir;
   serve::RunCatalog catalog(serve::RunCatalog::Folder{dir.path(), std::chrono::milliseconds(0)});
