@@ -550,6 +550,73 @@ TEST(ServeOlderFilesTest, AreShownAndNeverWritten) {
   }
 }
 
+// Real batch runs, played to the end by the real master with local workers: an evaluation and a
+// round robin are shown as finished runs of their kind, with their tables.
+TEST(ServeBatchRunsTest, EvaluateAndTournamentShowTheirTables) {
+  testing::TempDir dir;
+  json opponents = json::array();
+  for (const auto& [name, strength] : {std::pair{"Weak", 0.1}, {"Mid", 0.4}, {"Strong", 0.7}}) {
+    opponents.push_back(
+        {{"name", name},
+         {"surrogate",
+          {{"goals_for", {1.0, 5.0}}, {"goals_against", {5.0, 1.0}}, {"strength", strength}}}});
+  }
+  const json config = {{"run", {{"name", "batch"}, {"seed", 11}}},
+                       {"design", {{"initial", {11, 2, 3, 10, 9, 6, 4, 5, 7, 8}}}},
+                       {"opponents", opponents},
+                       {"evaluation", {{"kind", "surrogate"}}},
+                       {"evaluate",
+                        {{"games", 4},
+                         {"variants",
+                          {{{"name", "variant-low"}, {"surrogate", {{"strength", 0.2}}}},
+                           {{"name", "variant-high"}, {"surrogate", {{"strength", 0.8}}}}}}}},
+                       {"tournament", {{"games", 4}}}};
+  testing::WriteFile(dir.File("config.json"), config.dump(2));
+  for (const char* kind : {"evaluate", "tournament"}) {
+    const testing::CommandResult r = testing::RunCommand(
+        std::string(DCA_MASTER_BINARY) + " " + kind + " --config " + dir.File("config.json") +
+        " --db " + dir.File(std::string(kind) + ".db") + " --worker-slots 4");
+    ASSERT_EQ(r.exit_code, 0) << kind << ": " << r.err;
+  }
+  serve::RunCatalog catalog(
+      {fs::path(dir.File("evaluate.db")), fs::path(dir.File("tournament.db"))});
+  serve::ServeOptions options;
+  options.port = 0;
+  serve::DashboardServer server(catalog, options, "batch runs");
+  server.Bind();
+  std::thread thread([&] { server.Run(); });
+  httplib::Client client("127.0.0.1", server.port());
+  client.set_read_timeout(30);
+  for (const std::string kind : {"evaluate", "tournament"}) {
+    const httplib::Result api = client.Get("/api/runs/" + kind);
+    ASSERT_TRUE(api);
+    const json status = json::parse(api->body);
+    EXPECT_EQ(status["kind"], kind);
+    EXPECT_EQ(status["state"], "finished");
+    EXPECT_EQ(status, [&] {
+      json now = StatusNow(dir.File(kind + ".db"));
+      now["now"] = status["now"];
+      now["seconds_since_update"] = status["seconds_since_update"];
+      if (status.contains("window_s")) {
+        now["window_s"] = status["window_s"];
+      }
+      return now;
+    }());
+    const httplib::Result page = client.Get("/runs/" + kind);
+    ASSERT_TRUE(page);
+    EXPECT_EQ(page->status, 200);
+    // An evaluation's tests are its variants; a round robin's entrants are the opponents.
+    EXPECT_NE(page->body.find(kind == "tournament" ? "Strong" : "variant-high"), std::string::npos)
+        << kind;
+    EXPECT_NE(page->body.find(kind == "tournament" ? "id=\"tournament\"" : "id=\"per-opponent\""),
+              std::string::npos)
+        << kind;
+    EXPECT_EQ(page->body.find("id=\"constraints\""), std::string::npos) << kind;
+  }
+  server.Stop();
+  thread.join();
+}
+
 TEST(ServeCatalogTest, AFolderShowsItsRunDatabasesAsTheyAppear) {
   testing::TempDir dir;
   serve::RunCatalog catalog(serve::RunCatalog::Folder{dir.path(), std::chrono::milliseconds(0)});
