@@ -3,7 +3,8 @@
 #
 #  1. resubmit mode: submit, send the time-limit signal (USR1 to the batch shell) once a few
 #     tests are stored, check that the job stopped the master cleanly and submitted its
-#     successor, and that the successor finished the run;
+#     successor, and that the successor finished the run; the first job runs the dashboard
+#     (DCA_SERVE), which prints its ssh tunnel and answers the run's status;
 #  2. requeue mode with the database staged to node-local storage and the link of a multi-node
 #     allocation (every interface, CURVE keys): the same, with `scontrol requeue` and the file
 #     copied back and forth;
@@ -115,6 +116,7 @@ for _ in $(seq 50); do
   fi
 done
 [ -n "$port" ] || fail "no free port found"
+serve_port=$((port + 1))
 
 # Submits the script as a user would, with the variables in the environment (sbatch passes them
 # on). Prints the job id.
@@ -177,9 +179,15 @@ same_as_reference() {
 
 # --- 1. resubmit mode.
 db1=$work/resubmit.db
-job1=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit)
+job1=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit DCA_SERVE="$serve_port")
 say "resubmit mode: job $job1 submitted"
 wait_tests "$db1" 5 "$job1"
+expect_in_output "$job1" "-L $serve_port:127.0.0.1:$serve_port"
+run_json=$(curl -sf "http://127.0.0.1:$serve_port/api/runs/resubmit") ||
+  fail "the dashboard of job $job1 did not answer on port $serve_port"
+grep -Eq '"state": ?"running"' <<<"$run_json" ||
+  fail "the dashboard's status of the running run: $(head -c 600 <<<"$run_json")"
+say "resubmit mode: the dashboard answers on port $serve_port"
 stored=$(tests_in "$db1")
 scancel --signal=USR1 --batch "$job1"
 say "resubmit mode: USR1 sent to job $job1 with $stored tests stored"
