@@ -361,8 +361,8 @@ constexpr int kBusyTimeoutMs = 5000;
 // tokens and the workers); UpgradeSchema brings a new file on to the current version like any
 // older one. docs/schema.md explains every column.
 constexpr int kCreatedVersion = 3;
-// The first version with the summaries (job_totals, worker_totals, recent_activity), which the
-// queries read instead of scanning the jobs and attempts.
+// The first version with the summaries (job_totals, worker_outcomes, worker_totals,
+// recent_activity), which the queries read instead of scanning the jobs and attempts.
 constexpr int kSummariesVersion = 4;
 constexpr const char* kCreateSchema = R"sql(
 CREATE TABLE meta (
