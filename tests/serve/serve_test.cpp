@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -500,6 +501,35 @@ TEST(ServeListenTest, AddressesAndTheirLoopbackness) {
   EXPECT_FALSE(serve::IsLoopback("node7"));
 }
 
+// A server of `catalog` on a free loopback port, serving on its own thread for its lifetime (so
+// that a failed ASSERT still stops it), and clients of it.
+class ServerThread {
+ public:
+  explicit ServerThread(serve::RunCatalog& catalog)
+      : server_(catalog, Options(), "the test's files") {
+    server_.Bind();
+    thread_ = std::thread([this] { server_.Run(); });
+  }
+  ~ServerThread() {
+    server_.Stop();
+    thread_.join();
+  }
+  httplib::Client Client() const {
+    httplib::Client client("127.0.0.1", server_.port());
+    client.set_read_timeout(30);
+    return client;
+  }
+
+ private:
+  static serve::ServeOptions Options() {
+    serve::ServeOptions options;
+    options.port = 0;
+    return options;
+  }
+  serve::DashboardServer server_;
+  std::thread thread_;
+};
+
 // Files an older dca wrote (schemas 2 and 3, without the summaries) are shown by scanning their
 // rows, with the status the query reads of them, and left exactly as they were: serve only reads.
 TEST(ServeOlderFilesTest, AreShownAndNeverWritten) {
@@ -517,13 +547,8 @@ TEST(ServeOlderFilesTest, AreShownAndNeverWritten) {
     bytes[old] = testing::ReadFile(old.string());
   }
   serve::RunCatalog catalog(files);
-  serve::ServeOptions options;
-  options.port = 0;
-  serve::DashboardServer server(catalog, options, "older files");
-  server.Bind();
-  std::thread thread([&] { server.Run(); });
-  httplib::Client client("127.0.0.1", server.port());
-  client.set_read_timeout(30);
+  auto serving = std::make_unique<ServerThread>(catalog);
+  httplib::Client client = serving->Client();
   for (const fs::path& file : files) {
     const std::string name = file.stem().string();
     for (const std::string& path :
@@ -542,8 +567,7 @@ TEST(ServeOlderFilesTest, AreShownAndNeverWritten) {
     EXPECT_EQ(api, StatusNow(file)) << name;
     EXPECT_EQ(api["games"]["done"], 15) << name;
   }
-  server.Stop();
-  thread.join();
+  serving.reset();
   for (const fs::path& file : files) {
     EXPECT_EQ(testing::ReadFile(file.string()), bytes[file]) << file << " was changed";
     EXPECT_FALSE(fs::exists(file.string() + "-wal")) << file;
@@ -580,13 +604,8 @@ TEST(ServeBatchRunsTest, EvaluateAndTournamentShowTheirTables) {
   }
   serve::RunCatalog catalog(
       {fs::path(dir.File("evaluate.db")), fs::path(dir.File("tournament.db"))});
-  serve::ServeOptions options;
-  options.port = 0;
-  serve::DashboardServer server(catalog, options, "batch runs");
-  server.Bind();
-  std::thread thread([&] { server.Run(); });
-  httplib::Client client("127.0.0.1", server.port());
-  client.set_read_timeout(30);
+  ServerThread serving(catalog);
+  httplib::Client client = serving.Client();
   for (const std::string kind : {"evaluate", "tournament"}) {
     const httplib::Result api = client.Get("/api/runs/" + kind);
     ASSERT_TRUE(api);
@@ -613,8 +632,6 @@ TEST(ServeBatchRunsTest, EvaluateAndTournamentShowTheirTables) {
         << kind;
     EXPECT_EQ(page->body.find("id=\"constraints\""), std::string::npos) << kind;
   }
-  server.Stop();
-  thread.join();
 }
 
 TEST(ServeCatalogTest, AFolderShowsItsRunDatabasesAsTheyAppear) {
