@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/match.h"
+#include "common/statistics.h"
 #include "master/search/records.h"
 
 namespace dca {
@@ -73,6 +74,9 @@ struct JobFilter {
   std::optional<int> opponent;
   std::optional<std::string> state;   // queued, done or failed
   std::optional<std::string> worker;  // the worker whose result counts
+  // A page of them: skip the first `offset` matching jobs, return at most `limit`.
+  int64_t offset = 0;
+  std::optional<int64_t> limit;
 };
 
 // The broker's writes, committed together in one transaction (its batching unit).
@@ -87,6 +91,12 @@ struct JobWrites {
   std::vector<AttemptRecord> ended;
   std::vector<Done> done;
   std::vector<int64_t> failed;  // jobs that failed for good
+  // Workers that said how many games they run at once (wire `ready`).
+  struct Offer {
+    std::string worker;
+    int slots = 0;
+  };
+  std::vector<Offer> offers;
   // Workers that said hello (their row in `workers` is made or its last_seen and host updated),
   // and workers put in quarantine.
   struct Seen {
@@ -102,7 +112,7 @@ struct JobWrites {
   std::vector<Quarantine> quarantined;
   bool empty() const {
     return leased.empty() && ended.empty() && done.empty() && failed.empty() && seen.empty() &&
-           quarantined.empty();
+           quarantined.empty() && offers.empty();
   }
 };
 
@@ -155,6 +165,42 @@ struct WorkerActivity {
   std::string last_leased_at;
 };
 
+// What the jobs of one test against one opponent come to (a row of the job_totals summary).
+struct OutcomeTotals {
+  int64_t test = 0;
+  int opponent = 0;
+  JobCounts jobs;
+  // Of its done games: the outcomes, and the goal differences summed and summed squared.
+  int64_t wins = 0, draws = 0, losses = 0;
+  int64_t goal_diff_sum = 0, goal_diff_squares = 0;
+  OpponentResult result() const {
+    return OpponentResult::FromTotals(wins, draws, losses, goal_diff_sum, goal_diff_squares);
+  }
+};
+
+// One worker over the whole run (the worker_totals summary and the failed attempts).
+struct WorkerTotals {
+  std::string worker;
+  std::optional<int> slots;  // what it offered last; unknown in files older than schema 4
+  int64_t leases = 0;
+  int64_t games = 0;     // counted results
+  int64_t failures = 0;  // leases that ended without a result, cancelled ones aside
+  std::string first_leased_at;
+  std::string last_leased_at;
+  // The latest lease, result, failure it reported or slot offer: when the master last heard of
+  // it in a way that reached the file (heartbeats do not).
+  std::string last_seen;
+};
+
+// An attempt that ended without a result, and the game it was for.
+struct FailedAttempt {
+  AttemptRecord attempt;
+  int64_t test = 0;
+  int opponent = 0;
+  int game = 0;
+  std::string ended_at;
+};
+
 // One value of a stored row as SQLite holds it: NULL, INTEGER, REAL or TEXT.
 using StoredValue = std::variant<std::monostate, int64_t, double, std::string>;
 
@@ -183,15 +229,32 @@ class RunStore {
   };
 
   // PRAGMA user_version. 2 added tests.stopped, 3 the lease tokens and counts of attempts and
-  // the workers table; a read-write open upgrades an older file, a read-only one reads it as
-  // it is.
-  static constexpr int kSchemaVersion = 3;
+  // the workers table, 4 the summaries the master keeps as it commits (job_totals,
+  // worker_outcomes, worker_totals, recent_activity) and an index of the failed attempts. A
+  // read-write open upgrades an older file; a read-only one reads it as it is, scanning the jobs
+  // and attempts where a newer file has summaries.
+  static constexpr int kSchemaVersion = 4;
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
+  // How long the per-second activity of schema 4 is kept (recent_activity).
+  static constexpr int kRecentMinutes = 15;
+
+  // Whether `path` is a regular file whose header is that of a dca run database (SQLite with
+  // dca's application_id). Reads its first 100 bytes and nothing else; never throws.
+  static bool IsRunDatabase(const std::filesystem::path& path);
 
   // The tables of the schema, in the order docs/schema.md describes them.
   static const std::vector<std::string>& TableNames();
   // Those this file has: a file older than schema 3 has no workers table.
   std::vector<std::string> Tables() const;
+
+  // What Open checks (PRAGMA quick_check) to refuse a damaged file before anything is read.
+  enum class Check {
+    kWholeFile,  // every page, once: what the master and the queries that read it all do
+    // The tables `status` reads: meta, tests, constraints, workers and the summaries of schema 4, a
+    // few pages however many games the run has. In an older file, whose status reads the jobs and
+    // attempts, the whole file.
+    kStatusTables,
+  };
 
   // Opens (or, in kReadWrite, creates) the store at `path`. Throws StoreError, leaving the file
   // untouched, if it is not a dca database or was written by a newer schema version. Every
@@ -199,7 +262,8 @@ class RunStore {
   // kReadWrite waits up to `lock_wait` for another master's lock (RunLock::Acquire) and throws
   // RunLockError when it stays taken.
   static RunStore Open(const std::filesystem::path& path, Mode mode, StoreClock clock = {},
-                       std::chrono::milliseconds lock_wait = std::chrono::milliseconds(0));
+                       std::chrono::milliseconds lock_wait = std::chrono::milliseconds(0),
+                       Check check = Check::kWholeFile);
 
   RunStore(RunStore&&) noexcept;
   RunStore& operator=(RunStore&&) noexcept;
@@ -218,6 +282,8 @@ class RunStore {
   void SetSynchronous(const std::string& mode);
   std::string Synchronous() const;
   Mode mode() const { return mode_; }
+  // The file's schema version, which a read-only open leaves as it is.
+  int schema_version() const { return schema_version_; }
 
   // The effective config saved by SaveConfig, if any.
   std::optional<nlohmann::json> StoredConfig() const;
@@ -235,7 +301,9 @@ class RunStore {
   // Appends an induced constraint; its id is the order of saving.
   void SaveConstraint(const InducedConstraint& constraint);
 
-  // "running" or "finished"; anything else throws std::invalid_argument.
+  // "running" (from the start, and again when a master resumes the run), "stopped" (the master
+  // stopped before the end: a signal, a time limit, a failure; one that was killed leaves
+  // "running") or "finished"; anything else throws std::invalid_argument.
   void SetState(const std::string& state);
   // Free-form run information for `status` (e.g. "progress": the test being played, "broker":
   // the broker's counters), as JSON text under `key`. Not for keys the store itself uses.
@@ -283,11 +351,21 @@ class RunStore {
   // The lowest and highest test that has jobs, if any has.
   std::optional<std::pair<int64_t, int64_t>> TestsWithJobs() const;
   // For each timestamp of `since`, the number of games finished at or after it, in one pass.
+  // From schema 4 on the store counts games per second and keeps those counts for
+  // kRecentMinutes, so a time must be a whole second (".000Z") within that many minutes of now.
   std::vector<int64_t> CountGamesFinishedSince(const std::vector<std::string>& since) const;
   // Attempts that ended without a result, by their result ("lost", "runner_error", ...).
   std::map<std::string, int64_t> CountFailedAttempts() const;
-  // Workers that took a lease at or after `since`, by name.
+  // Workers that took a lease at or after `since` (as for CountGamesFinishedSince), by name.
   std::vector<WorkerActivity> WorkersActiveSince(const std::string& since) const;
+  // Every worker of the run, by name.
+  std::vector<WorkerTotals> LoadWorkerTotals() const;
+  // The jobs of every (test, opponent), ordered by test and opponent; parked jobs under their
+  // own negative test.
+  std::vector<OutcomeTotals> LoadOutcomeTotals() const;
+  // The `limit` latest attempts that ended without a result (cancelled ones aside), newest first.
+  std::vector<FailedAttempt> LatestFailures(int limit) const;
+
   // Ends every lease still open (a master that was killed left it so) with `result` and
   // `detail`, counting against no job; returns how many there were.
   int64_t EndOpenLeases(const std::string& result, const std::string& detail);

@@ -1,5 +1,7 @@
 #include "tests/query/fixture.h"
 
+#include <sqlite3.h>
+
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -7,6 +9,37 @@
 #include "master/evaluation/local_evaluator.h"
 
 namespace dca::testing {
+
+namespace {
+
+void Exec(const std::filesystem::path& db, const std::string& sql) {
+  sqlite3* handle = nullptr;
+  char* error = nullptr;
+  const bool ok = sqlite3_open(db.c_str(), &handle) == SQLITE_OK &&
+                  sqlite3_exec(handle, sql.c_str(), nullptr, nullptr, &error) == SQLITE_OK;
+  const std::string message = error ? error : handle ? sqlite3_errmsg(handle) : "cannot open";
+  sqlite3_free(error);
+  sqlite3_close(handle);
+  if (!ok) {
+    throw std::runtime_error(db.string() + ": " + sql + ": " + message);
+  }
+}
+
+}  // namespace
+
+void MakeOlderSchema(const std::filesystem::path& from, const std::filesystem::path& to,
+                     int version) {
+  std::filesystem::copy_file(from, to);
+  Exec(to,
+       "DROP TABLE job_totals; DROP TABLE worker_outcomes; DROP TABLE worker_totals; "
+       "DROP TABLE recent_activity; DROP INDEX attempts_unsuccessful;");
+  if (version == 2) {
+    Exec(to,
+         "ALTER TABLE attempts DROP COLUMN lease; ALTER TABLE attempts DROP COLUMN counts; "
+         "DROP TABLE workers;");
+  }
+  Exec(to, "PRAGMA user_version = " + std::to_string(version));
+}
 
 std::chrono::system_clock::time_point At(const std::string& time_of_day) {
   const auto time = ParseTimestamp("2019-07-02T" + time_of_day + "Z");
@@ -82,6 +115,24 @@ void FixtureWriter::Done(int64_t job, int attempt, const std::string& worker, in
   store_.Commit(writes);
 }
 
+void FixtureWriter::Offer(const std::string& worker, int slots) {
+  JobWrites writes;
+  writes.offers.push_back({worker, slots});
+  store_.Commit(writes);
+}
+
+void FixtureWriter::Hello(const std::string& worker, bool authenticated, const std::string& host) {
+  JobWrites writes;
+  writes.seen.push_back({worker, authenticated, host});
+  store_.Commit(writes);
+}
+
+void FixtureWriter::Quarantine(const std::string& worker, const std::string& reason) {
+  JobWrites writes;
+  writes.quarantined.push_back({worker, reason});
+  store_.Commit(writes);
+}
+
 void FixtureWriter::Failed(int64_t job) {
   JobWrites writes;
   writes.failed.push_back(job);
@@ -112,6 +163,7 @@ void WriteRunningFixture(FixtureWriter& w) {
   w.SetTime("08:00:01.000");
   const std::vector<int64_t> t0 = w.Jobs(0, {4, 2, 3}, 2);
   w.SetTime("08:00:02.000");
+  w.Offer("w1", 4);
   for (int64_t job : t0) {
     w.Lease(job, 1, "w1");
   }
@@ -127,6 +179,7 @@ void WriteRunningFixture(FixtureWriter& w) {
   // Test 1: w2 goes silent with three leases, w1 plays them again.
   w.SetTime("08:05:00.000");
   const std::vector<int64_t> t1 = w.Jobs(1, {2, 4, 3}, 2);
+  w.Offer("w2", 4);
   for (size_t i = 0; i < t1.size(); ++i) {
     w.Lease(t1[i], 1, i < 3 ? "w1" : "w2");
   }
@@ -154,6 +207,7 @@ void WriteRunningFixture(FixtureWriter& w) {
   w.SetTime("08:18:00.000");
   const std::vector<int64_t> t2 = w.Jobs(2, {2, 3, 4}, 2);
   const std::string w3 = "w3, rack 2";
+  w.Offer(w3, 2);
   w.Lease(t2[0], 1, "w1");
   w.Lease(t2[1], 1, "w1");
   w.Lease(t2[2], 1, w3);

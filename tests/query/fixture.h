@@ -35,6 +35,10 @@ class FixtureWriter {
   void Done(int64_t job, int attempt, const std::string& worker, int goals_for, int goals_against,
             double duration_s);
   void Failed(int64_t job);
+  void Offer(const std::string& worker, int slots);
+  // A worker's hello (its row in the workers table) and its quarantine.
+  void Hello(const std::string& worker, bool authenticated, const std::string& host);
+  void Quarantine(const std::string& worker, const std::string& reason);
 
  private:
   std::shared_ptr<std::chrono::system_clock::time_point> time_;
@@ -49,6 +53,11 @@ std::chrono::system_clock::time_point FixtureNow();
 // with lost leases, an abandoned game, a game that failed for good, open leases, a worker
 // name with a comma, failure details with quotes, and info "progress" and "broker".
 void WriteRunningFixture(FixtureWriter& writer);
+
+// A copy of `from` as an older dca wrote it: the same rows, no summaries (schema 3), and no
+// lease tokens or workers table either (schema 2).
+void MakeOlderSchema(const std::filesystem::path& from, const std::filesystem::path& to,
+                     int version);
 
 // A finished run played in-process (tests and constraints, no games), phases 1 and 2.
 void WriteFinishedFixture(FixtureWriter& writer);
