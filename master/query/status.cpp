@@ -397,7 +397,7 @@ nlohmann::ordered_json StatusToJson(const RunStatus& s) {
                 {"done", s.games.done},
                 {"failed", s.games.failed},
                 {"queued", s.games.queued()},
-                {"budget", s.budget ? Json(*s.budget) : Json(nullptr)}};
+                {"budget", s.budget ? Json(s.budget->games) : Json(nullptr)}};
   o["failures"] = Json::object();
   for (const auto& [result, count] : s.failures) {
     o["failures"][result] = count;

@@ -75,8 +75,6 @@ struct RunStatus {
   std::optional<CurrentTest> current;
   int tests = 0, phase1_tests = 0, phase2_tests = 0;  // stored
   JobCounts games;
-  // The games the run may play in all, where its config sets a budget (none does yet).
-  std::optional<int64_t> budget;
   std::map<std::string, int64_t> failures;   // failed attempts by result
   std::vector<WorkerActivity> workers;       // active in the last kActiveWorkerWindowMin
   std::vector<WorkerRecord> quarantined;     // in quarantine now (docs/protocol.md)

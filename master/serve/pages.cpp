@@ -91,7 +91,8 @@ std::string Bar(int64_t done, int64_t failed, int64_t total) {
 std::string GamesText(const RunStatus& s) {
   std::string text = html::Grouped(s.games.done) + " of " + html::Grouped(s.games.total);
   if (s.budget) {
-    text += " <span class=\"sub\">(budget " + html::Grouped(*s.budget) + ")</span>";
+    text += " <span class=\"sub\">(" + html::Grouped(s.budget->used) + " of a budget of " +
+            html::Grouped(s.budget->games) + ")</span>";
   }
   return text;
 }
@@ -214,7 +215,9 @@ std::string Summary(const RunSnapshot& run) {
               "<span id=\"games-done\" data-value=\"" + std::to_string(s.games.done) + "\">" +
                   html::Grouped(s.games.done) + "</span>",
               "of " + html::Grouped(s.games.total) + " asked" +
-                  (s.budget ? ", budget " + html::Grouped(*s.budget) : std::string()) + "; " +
+                  (s.budget ? "; " + html::Grouped(s.budget->used) + " of a budget of " +
+                                 html::Grouped(s.budget->games)
+                           : std::string()) + "; " +
                   html::Grouped(s.games.queued()) + " queued, " + html::Grouped(s.games.failed) +
                   " failed" + Bar(s.games.done, s.games.failed, s.games.total));
   if (s.state == "running") {
