@@ -1,4 +1,5 @@
-// Test helpers: an observer that records what the search did, and evaluators from functions.
+// Test helpers: an observer that records what the search did, evaluators from functions, and a
+// surrogate runner that counts its games.
 #pragma once
 
 #include <filesystem>
@@ -6,6 +7,7 @@
 #include <map>
 #include <vector>
 
+#include "common/surrogate.h"
 #include "master/evaluation/evaluator.h"
 #include "master/search/records.h"
 
@@ -14,6 +16,20 @@ namespace dca::testing {
 inline std::filesystem::path SourcePath(const std::string& relative) {
   return std::filesystem::path(DCA_SOURCE_DIR) / relative;
 }
+
+// Plays the surrogate's games and counts them: what a search really played.
+class CountingRunner : public MatchRunner {
+ public:
+  explicit CountingRunner(const SurrogateModel& model) : runner_(model) {}
+  GameOutcome Play(const MatchJob& job) override {
+    ++games;
+    return runner_.Play(job);
+  }
+  int64_t games = 0;
+
+ private:
+  SurrogateRunner runner_;
+};
 
 class RecordingObserver : public SearchObserver {
  public:

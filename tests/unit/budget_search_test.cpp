@@ -13,22 +13,9 @@
 namespace dca {
 namespace {
 
+using testing::CountingRunner;
 using testing::RecordingObserver;
 using testing::SourcePath;
-
-// Counts the games it plays: what the budget bounds.
-class CountingRunner : public MatchRunner {
- public:
-  explicit CountingRunner(const SurrogateModel& model) : runner_(model) {}
-  GameOutcome Play(const MatchJob& job) override {
-    ++games;
-    return runner_.Play(job);
-  }
-  int64_t games = 0;
-
- private:
-  SurrogateRunner runner_;
-};
 
 Config BudgetedDemoConfig(uint64_t seed, int64_t budget) {
   Config config = LoadConfig(SourcePath("configs/demo.json"));

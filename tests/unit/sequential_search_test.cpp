@@ -17,22 +17,9 @@
 namespace dca {
 namespace {
 
+using testing::CountingRunner;
 using testing::RecordingObserver;
 using testing::SourcePath;
-
-// Counts the games it plays, for the search's total.
-class CountingRunner : public MatchRunner {
- public:
-  explicit CountingRunner(const SurrogateModel& model) : runner_(model) {}
-  GameOutcome Play(const MatchJob& job) override {
-    ++games;
-    return runner_.Play(job);
-  }
-  int64_t games = 0;
-
- private:
-  SurrogateRunner runner_;
-};
 
 Config StagedDemoConfig(uint64_t seed) {
   Config config = LoadConfig(SourcePath("configs/demo.json"));
