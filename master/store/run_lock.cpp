@@ -17,6 +17,9 @@ namespace dca {
 namespace {
 
 constexpr std::chrono::milliseconds kRetryEvery{200};
+// How long a refusal waits for a new holder's lines: kHolderWrites looks, kHolderWriteEvery apart.
+constexpr int kHolderWrites = 50;
+constexpr std::chrono::milliseconds kHolderWriteEvery{20};
 
 std::string HostName() {
   char name[HOST_NAME_MAX + 1] = {};
@@ -88,7 +91,13 @@ RunLock RunLock::Acquire(const std::filesystem::path& database, std::chrono::mil
       }
       throw RunLockError(file.string() + ": cannot lock: " + std::strerror(error));
     }
-    const std::string holder = DescribeHolder(file);
+    std::string holder = DescribeHolder(file);
+    // A holder that has just taken the lock writes its lines a moment later: give it that
+    // moment, so the refusal can name it.
+    for (int i = 0; i < kHolderWrites && holder.find("pid ?") != std::string::npos; ++i) {
+      std::this_thread::sleep_for(kHolderWriteEvery);
+      holder = DescribeHolder(file);
+    }
     if (std::chrono::steady_clock::now() >= deadline) {
       ::close(fd);
       throw RunLockError(
