@@ -274,9 +274,12 @@ std::vector<std::string> ChooseAlgorithms(const std::string& text) {
   } else {
     std::stringstream in(text);
     for (std::string item; std::getline(in, item, ',');) {
-      if (LabelOf(item) == item) {
-        throw std::invalid_argument("--algorithms: unknown " + item +
-                                    " (paper, efficient, hill, annealing, random)");
+      const bool known = std::any_of(kAlgorithms.begin(), kAlgorithms.end(),
+                                     [&](const Algorithm& a) { return a.key == item; });
+      if (!known) {
+        throw std::invalid_argument(
+            "--algorithms: unknown " + item +
+            " (paper, exact, efficient, budgeted, hill, annealing, random)");
       }
       chosen.push_back(item);
     }
