@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
-scripts/build.sh
+scripts/build.sh dca-master dca-worker  # the demo needs nothing else; tests build it all
 mkdir -p runs
 db=runs/demo.db
 rm -f "$db" "$db-wal" "$db-shm"
