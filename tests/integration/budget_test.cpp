@@ -7,7 +7,6 @@
 #include <thread>
 
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 #include <nlohmann/json.hpp>
 
 #include "tests/integration/run_checks.h"
@@ -35,26 +34,6 @@ std::string WriteBudgetedConfig(const TempDir& dir) {
   return path;
 }
 
-// Games the tests own: per test, its jobs below its game count per opponent (a staged test's
-// speculative jobs above it, played or cancelled, are not its own).
-int64_t OwnGames(const std::string& path) {
-  sqlite3* db = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  const char* sql =
-      "SELECT COUNT(*) FROM jobs WHERE test >= 0 AND state = 'done' AND game < "
-      "(SELECT t.games FROM tests t WHERE t.test = jobs.test) / "
-      "(SELECT MAX(1, COUNT(DISTINCT opponent)) FROM jobs)";
-  sqlite3_stmt* statement = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(db, sql, -1, &statement, nullptr), SQLITE_OK);
-  int64_t games = -1;
-  if (sqlite3_step(statement) == SQLITE_ROW) {
-    games = sqlite3_column_int64(statement, 0);
-  }
-  sqlite3_finalize(statement);
-  sqlite3_close(db);
-  return games;
-}
-
 nlohmann::json StatusJson(const std::string& db) {
   const CommandResult status =
       RunCommand(integration::kMaster + " status --db " + db + " --format json");
@@ -67,7 +46,7 @@ TEST(Budget, WorkersWithSpeculationStayWithinItAndPlayTheInProcessRun) {
   const std::string config = WriteBudgetedConfig(dir);
   const std::string reference = integration::ReferenceCsv(dir, config);
   ASSERT_NE(reference.find("confirmation of test"), std::string::npos) << reference;
-  EXPECT_LE(OwnGames(dir.File("reference.db")), kBudget);
+  EXPECT_LE(integration::CountOwnGamesDone(dir.File("reference.db")), kBudget);
   // The same seed and budget in process again: the same run.
   const std::string again = dir.File("again.db");
   ASSERT_EQ(
@@ -85,7 +64,7 @@ TEST(Budget, WorkersWithSpeculationStayWithinItAndPlayTheInProcessRun) {
   EXPECT_NE(run.err.find("the rest in about"), std::string::npos) << run.err;
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
-  const int64_t own = OwnGames(db);
+  const int64_t own = integration::CountOwnGamesDone(db);
   EXPECT_LE(own, kBudget);
   EXPECT_GE(own, kBudget * 8 / 10) << "a budget is there to be used";
   const nlohmann::json status = StatusJson(db);
@@ -119,7 +98,7 @@ TEST(Budget, AKillMinus9AndAResumeStayWithinIt) {
     master.Signal(SIGKILL);
     master.Wait(10s);
     ++kills;
-    EXPECT_LE(OwnGames(db), kBudget);
+    EXPECT_LE(integration::CountOwnGamesDone(db), kBudget);
   }
   EXPECT_GE(kills, 1) << "the run was too short to be killed";
   const CommandResult last = RunCommand(integration::kMaster + " run --config " + config +
@@ -127,7 +106,7 @@ TEST(Budget, AKillMinus9AndAResumeStayWithinIt) {
   ASSERT_EQ(last.exit_code, 0) << last.err;
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
-  EXPECT_LE(OwnGames(db), kBudget);
+  EXPECT_LE(integration::CountOwnGamesDone(db), kBudget);
 }
 
 }  // namespace

@@ -74,19 +74,33 @@ std::map<int64_t, int64_t> QueryPairs(sqlite3* db, const std::string& sql) {
   return rows;
 }
 
+// The jobs condition of a test's own games: those below its game count per opponent. A staged
+// test may have speculative ones above it (played or cancelled), which it does not count.
+std::string OwnGamesCondition(sqlite3* db) {
+  const int64_t opponents = QueryPairs(db, "SELECT 0, COUNT(DISTINCT opponent) FROM jobs").at(0);
+  return "game < (SELECT t.games FROM tests t WHERE t.test = jobs.test) / " +
+         std::to_string(std::max<int64_t>(opponents, 1));
+}
+
 }  // namespace
+
+int64_t CountOwnGamesDone(const std::string& db_path) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  const int64_t games = QueryPairs(db, "SELECT 0, COUNT(*) FROM jobs WHERE state = 'done' AND " +
+                                           OwnGamesCondition(db))
+                            .at(0);
+  sqlite3_close(db);
+  return games;
+}
 
 void ExpectEveryTestHasExactlyItsGames(const std::string& db_path) {
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
   auto query = [&](const std::string& sql) { return QueryPairs(db, sql); };
-  // A test's own games are those below its game count per opponent; a staged test may have
-  // speculative ones above it (played or cancelled), which it does not count.
   const auto games = query("SELECT test, games FROM tests");
   const auto staged = query("SELECT test, stopped != '' FROM tests");
-  const int64_t opponents = query("SELECT 0, COUNT(DISTINCT opponent) FROM jobs").at(0);
-  const std::string own = "game < (SELECT t.games FROM tests t WHERE t.test = jobs.test) / " +
-                          std::to_string(std::max<int64_t>(opponents, 1));
+  const std::string own = OwnGamesCondition(db);
   const auto done =
       query("SELECT test, COUNT(*) FROM jobs WHERE state = 'done' AND " + own + " GROUP BY test");
   const auto jobs = query("SELECT test, COUNT(*) FROM jobs WHERE " + own + " GROUP BY test");

@@ -1,6 +1,7 @@
 // What the integration tests check of a finished run, and the small config they run.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "tests/support/process.h"
@@ -29,6 +30,9 @@ std::string ReferenceCsv(const testing::TempDir& dir, const std::string& config)
 // per opponent) equal its game count, none of them is unfinished, only a staged test has jobs
 // beyond them (speculative ones), and no job is stored twice.
 void ExpectEveryTestHasExactlyItsGames(const std::string& db_path);
+
+// The done jobs of every test's own games (as above), summed: the games a budget counts.
+int64_t CountOwnGamesDone(const std::string& db_path);
 
 // From the database of a finished run: every lease has ended, and every job not done was a
 // speculative game the master cancelled.
