@@ -36,9 +36,16 @@ add_library(GLPK::GLPK UNKNOWN IMPORTED)
 set_target_properties(GLPK::GLPK PROPERTIES IMPORTED_LOCATION "${GLPK_LIBRARY}"
                                             INTERFACE_INCLUDE_DIRECTORIES "${GLPK_INCLUDE_DIR}")
 
+include(cmake/rooms.cmake)
 add_subdirectory(common)
 add_subdirectory(master)
 add_subdirectory(worker)
+dca_write_rooms("${PROJECT_BINARY_DIR}/rooms.txt")
+
+# What the tests and the benchmarks share (processes, files, ports): built for either.
+if(DCA_BUILD_TESTS OR DCA_BUILD_BENCH)
+  add_subdirectory(tests/support)
+endif()
 
 if(DCA_BUILD_TESTS)
   enable_testing()

@@ -1,7 +1,7 @@
 # Benchmarks: programs, never part of the test run (docs/benchmarks.md). They build with the rest,
 # so CI keeps them compiling under -Werror, but nothing runs them there.
 add_library(dca_bench_support STATIC support.cpp floors.cpp)
-target_link_libraries(dca_bench_support PUBLIC dca_master_lib)
+target_link_libraries(dca_bench_support PUBLIC dca_master_lib dca_test_support)
 
 set(DCA_BENCH_PATHS
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -245,7 +245,7 @@ int Simulate(const std::string& endpoint, int sockets, int slots, double game_ms
                               {"next_test_ms", next_test_ms},
                               {"busy", busy}};
   close(epoll);
-  WriteText(out_file, out.dump());
+  testing::WriteFile(out_file, out.dump());
   return 0;
 }
 
@@ -321,26 +321,27 @@ int Main(int argc, char** argv) {
   }
 
   if (dir.empty()) {
-    dir = NewScratchDir();
+    dir = testing::MakeTempDir("dca-bench");
   }
   fs::create_directories(dir);
   const fs::path d(dir);
   const std::string config_file = (d / "config.json").string();
   const std::string db = (d / "run.db").string();
   fs::remove(db);
-  WriteText(config_file, ScaleConfig(games_per_test, game_ms / 1000.0).dump(2));
+  testing::WriteFile(config_file, ScaleConfig(games_per_test, game_ms / 1000.0).dump(2));
   const nlohmann::json machine = MachineFacts();
   std::cerr << "machine: " << machine.dump() << "\nscratch: " << dir << "\n";
 
-  const std::string bind = "tcp://127.0.0.1:" + std::to_string(FreeTcpPort());
+  const std::string bind = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
   const Clock::time_point start = Clock::now();
-  Child master_process({master, "run", "--config", config_file, "--db", db, "--bind", bind},
-                       (d / "master.log").string());
-  std::vector<std::unique_ptr<Child>> sims;
+  testing::ChildProcess master_process(
+      {master, "run", "--config", config_file, "--db", db, "--bind", bind},
+      (d / "master.log").string());
+  std::vector<std::unique_ptr<testing::ChildProcess>> sims;
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   for (int p = 0; p < processes; ++p) {
     const int count = workers / processes + (p < workers % processes ? 1 : 0);
-    sims.push_back(std::make_unique<Child>(
+    sims.push_back(std::make_unique<testing::ChildProcess>(
         std::vector<std::string>{self, "--simulate", std::to_string(p), "--endpoint", bind,
                                  "--sockets", std::to_string(count), "--slots",
                                  std::to_string(slots), "--game-ms", std::to_string(game_ms),
@@ -396,8 +397,8 @@ int Main(int argc, char** argv) {
   int64_t games = 0;
   for (int p = 0; p < processes; ++p) {
     sims[static_cast<size_t>(p)]->Wait(std::chrono::seconds(30));
-    const nlohmann::json r =
-        nlohmann::json::parse(ReadText((d / ("sim" + std::to_string(p) + ".json")).string()));
+    const nlohmann::json r = nlohmann::json::parse(
+        testing::ReadFile((d / ("sim" + std::to_string(p) + ".json")).string()));
     games += r["games"].get<int64_t>();
     const auto& same_ms = r["same_test_ms"];
     const auto& since = r["same_test_since_s"];
@@ -466,14 +467,14 @@ int Main(int argc, char** argv) {
                                           1)});
   std::cout << table.Text();
   if (!csv.empty()) {
-    WriteText(csv, curve.Csv());
+    testing::WriteFile(csv, curve.Csv());
   }
   if (!json_file.empty()) {
-    WriteText(json_file, nlohmann::json{{"machine", machine},
-                                        {"summary", table.Json()},
-                                        {"games_played_by_simulators", games}}
-                                 .dump(2) +
-                             "\n");
+    testing::WriteFile(json_file, nlohmann::json{{"machine", machine},
+                                                 {"summary", table.Json()},
+                                                 {"games_played_by_simulators", games}}
+                                          .dump(2) +
+                                      "\n");
   }
   return 0;
 }

@@ -407,8 +407,8 @@ int Main(int argc, char** argv) {
   app.add_option("--budgets", budgets,
                  "fractions of paper DCA's games to run every algorithm at (1 always added)");
   app.add_option("--algorithms", algorithms,
-                 "comma list of paper, efficient, hill, annealing, random (default: all this "
-                 "build can configure)");
+                 "comma list of paper, exact, efficient, budgeted, hill, annealing, random "
+                 "(default: all this build can configure)");
   app.add_option("--efficient-tests", efficient_tests,
                  "phase-2 tests of the efficient DCA (default 30; the paper has 10)");
   app.add_option("--efficient-search", efficient_search,
@@ -546,13 +546,13 @@ int Main(int argc, char** argv) {
     }
   }
   if (!csv.empty()) {
-    WriteText(csv, rows.Csv());
+    testing::WriteFile(csv, rows.Csv());
   }
   if (!decisions_csv.empty()) {
-    WriteText(decisions_csv, DecisionRows(plan, results).Csv());
+    testing::WriteFile(decisions_csv, DecisionRows(plan, results).Csv());
   }
   if (!tests_csv.empty()) {
-    WriteText(tests_csv, TestRows(plan, results).Csv());
+    testing::WriteFile(tests_csv, TestRows(plan, results).Csv());
   }
   if (!json_file.empty()) {
     json landscape_list = json::array();
@@ -584,7 +584,7 @@ int Main(int argc, char** argv) {
                       {"summary", summary.Json()},
                       {"reach", reach.Json()},
                       {"rows", rows.Json()}};
-    WriteText(json_file, out.dump(2) + "\n");
+    testing::WriteFile(json_file, out.dump(2) + "\n");
   }
   return 0;
 }

@@ -64,7 +64,7 @@ void MakeSchema3Copy(const fs::path& from, const fs::path& to) {
 
 double TimeCommand(const std::vector<std::string>& command, const fs::path& log) {
   const Clock::time_point start = Clock::now();
-  Child child(command, log.string());
+  testing::ChildProcess child(command, log.string());
   if (child.Wait(std::chrono::minutes(2)) != 0) {
     throw std::runtime_error(command[1] + " failed; see " + log.string());
   }
@@ -83,7 +83,7 @@ double TimeGet(httplib::Client& client, const std::string& path) {
 // A `dca-master serve` of `dbs` on a free port, up when this returns.
 struct Server {
   Server(const std::vector<fs::path>& dbs, const fs::path& log)
-      : port(FreeTcpPort()), child(Command(dbs, port), log.string()) {
+      : port(testing::FreeTcpPort()), child(Command(dbs, port), log.string()) {
     for (int i = 0; i < 200; ++i) {
       httplib::Client probe("127.0.0.1", port);
       if (probe.Get("/api/runs")) {
@@ -106,7 +106,7 @@ struct Server {
     return command;
   }
   int port;
-  Child child;
+  testing::ChildProcess child;
 };
 
 void Reads(const Options& o, const fs::path& scratch, Table& table) {
@@ -245,7 +245,7 @@ int Run(int argc, char** argv) {
   app.add_option("--csv", o.csv, "write the table as CSV");
   app.add_option("--json", o.json, "write the table and the machine as JSON");
   CLI11_PARSE(app, argc, argv);
-  const fs::path scratch = NewScratchDir();
+  const fs::path scratch = testing::MakeTempDir("dca-bench");
   std::cout << "machine " << MachineFacts().dump() << "\n";
 
   Table reads({"what", "schema 3 ms (median)", "schema 4 ms (median)", "speed-up"});
@@ -259,13 +259,13 @@ int Run(int argc, char** argv) {
             << o.phase_seconds << " s each\n"
             << commits.Text();
   if (!o.csv.empty()) {
-    WriteText(o.csv, reads.Csv() + "\n" + commits.Csv());
+    testing::WriteFile(o.csv, reads.Csv() + "\n" + commits.Csv());
   }
   if (!o.json.empty()) {
-    WriteText(o.json,
-              nlohmann::json{
-                  {"machine", MachineFacts()}, {"reads", reads.Json()}, {"commits", commits.Json()}}
-                  .dump(2));
+    testing::WriteFile(o.json, nlohmann::json{{"machine", MachineFacts()},
+                                              {"reads", reads.Json()},
+                                              {"commits", commits.Json()}}
+                                   .dump(2));
   }
   fs::remove_all(scratch);
   return 0;

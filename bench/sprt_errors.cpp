@@ -1,5 +1,5 @@
 // dca-bench-sprt: the sequential test's error rates on the surrogate's own games
-// (docs/statistics.md "Error rates on real-looking games"). Wald's bounds assume a normal mean;
+// (docs/statistics.md "Error rates on the surrogate's games"). Wald's bounds assume a normal mean;
 // goal differences are discrete and, at the goal rates of short games, mostly 0. So for
 // each landscape of a family it takes two neighbouring design points a and b, with true
 // difference d = f(b) - f(a), and asks the question the search asks ("is the paired mean above
@@ -19,7 +19,7 @@
 #include "bench/landscape.h"
 #include "bench/support.h"
 #include "common/sequential.h"
-#include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/sharding.h"
 
 namespace dca::bench {
 namespace {
@@ -160,7 +160,7 @@ int Run(int argc, char** argv) {
   }
   std::cout << table.Text();
   if (!csv.empty()) {
-    WriteText(csv, table.Csv());
+    testing::WriteFile(csv, table.Csv());
   }
   return 0;
 }

@@ -1,25 +1,16 @@
 #include "bench/support.h"
 
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <signal.h>
 #include <sys/resource.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 namespace dca::bench {
 
@@ -27,76 +18,10 @@ double Seconds(Clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
-Child::Child(const std::vector<std::string>& args, const std::string& log_file,
-             const std::vector<std::string>& extra_env) {
-  std::vector<char*> argv;
-  for (const std::string& a : args) {
-    argv.push_back(const_cast<char*>(a.c_str()));
-  }
-  argv.push_back(nullptr);
-  pid_ = fork();
-  if (pid_ < 0) {
-    throw std::runtime_error("fork failed");
-  }
-  if (pid_ == 0) {
-    const int fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) {
-      dup2(fd, 1);
-      dup2(fd, 2);
-      close(fd);
-    }
-    for (const std::string& e : extra_env) {
-      putenv(const_cast<char*>(e.c_str()));
-    }
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-}
-
-Child::~Child() {
-  if (pid_ > 0 && exit_code_ < 0) {
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-  }
-}
-
-void Child::Signal(int signal) const {
-  if (pid_ > 0 && exit_code_ < 0) {
-    kill(pid_, signal);
-  }
-}
-
-bool Child::Running() {
-  return Wait(std::chrono::milliseconds(0)) < 0;
-}
-
-int Child::Wait(std::chrono::milliseconds timeout) {
-  if (exit_code_ >= 0) {
-    return exit_code_;
-  }
-  const Clock::time_point deadline = Clock::now() + timeout;
-  while (true) {
-    int status = 0;
-    rusage usage{};
-    const pid_t got = wait4(pid_, &status, WNOHANG, &usage);
-    if (got == pid_) {
-      exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      cpu_seconds_ = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
-                     static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec) * 1e-6;
-      max_rss_kib_ = usage.ru_maxrss;
-      return exit_code_;
-    }
-    if (Clock::now() >= deadline) {
-      return -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-}
-
 ProcSample SampleProcess(pid_t pid) {
   ProcSample sample;
   const std::string base = "/proc/" + std::to_string(pid);
-  const std::string stat = ReadText(base + "/stat");
+  const std::string stat = testing::ReadFile(base + "/stat");
   // Fields after the command name, which is in parentheses and may hold spaces.
   const size_t close = stat.rfind(')');
   if (close == std::string::npos) {
@@ -114,7 +39,7 @@ ProcSample SampleProcess(pid_t pid) {
     }
   }
   sample.cpu_seconds = static_cast<double>(ticks) / static_cast<double>(sysconf(_SC_CLK_TCK));
-  std::istringstream status(ReadText(base + "/status"));
+  std::istringstream status(testing::ReadFile(base + "/status"));
   for (std::string line; std::getline(status, line);) {
     if (line.starts_with("VmRSS:")) {
       sample.rss_kib = std::stoll(line.substr(6));
@@ -128,7 +53,7 @@ double RunQueueWaitSeconds(pid_t pid) {
   std::error_code error;
   const std::filesystem::path tasks = "/proc/" + std::to_string(pid) + "/task";
   for (const auto& task : std::filesystem::directory_iterator(tasks, error)) {
-    std::istringstream fields(ReadText((task.path() / "schedstat").string()));
+    std::istringstream fields(testing::ReadFile((task.path() / "schedstat").string()));
     long long run = 0, wait = 0;
     if (fields >> run >> wait) {
       total += static_cast<double>(wait) * 1e-9;
@@ -150,22 +75,6 @@ int64_t SelfMaxRssKib() {
   return usage.ru_maxrss;
 }
 
-int FreeTcpPort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  address.sin_port = 0;
-  socklen_t length = sizeof address;
-  if (bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0 ||
-      getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) {
-    close(fd);
-    throw std::runtime_error("no free TCP port");
-  }
-  close(fd);
-  return ntohs(address.sin_port);
-}
-
 double Quantile(std::vector<double> values, double q) {
   if (values.empty()) {
     return 0;
@@ -175,41 +84,16 @@ double Quantile(std::vector<double> values, double q) {
   return values[std::clamp<size_t>(rank, 1, values.size()) - 1];
 }
 
-std::string NewScratchDir() {
-  std::string pattern = (std::filesystem::temp_directory_path() / "dca-bench-XXXXXX").string();
-  if (mkdtemp(pattern.data()) == nullptr) {
-    throw std::runtime_error("cannot create a scratch directory under " +
-                             std::filesystem::temp_directory_path().string() + ": " +
-                             std::strerror(errno));
-  }
-  return pattern;
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) {
-    throw std::runtime_error("cannot write " + path);
-  }
-}
-
 nlohmann::json MachineFacts() {
   std::string model;
-  std::istringstream cpuinfo(ReadText("/proc/cpuinfo"));
+  std::istringstream cpuinfo(testing::ReadFile("/proc/cpuinfo"));
   for (std::string line; std::getline(cpuinfo, line);) {
     if (line.starts_with("model name")) {
       model = line.substr(line.find(':') + 2);
       break;
     }
   }
-  std::string load = ReadText("/proc/loadavg");
+  std::string load = testing::ReadFile("/proc/loadavg");
   load = load.substr(0, load.find(' ', load.find(' ', load.find(' ') + 1) + 1));
   return {{"nproc", std::thread::hardware_concurrency()}, {"load_average", load}, {"cpu", model}};
 }

@@ -114,14 +114,16 @@ DcaRun RunDca(const std::string& master, const std::string& worker, const fs::pa
   const std::string config_file = (dir / "config.json").string();
   const std::string db = (dir / "run.db").string();
   fs::remove(db);
-  WriteText(config_file, config.dump(2));
-  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(FreeTcpPort());
+  fs::remove(dir / "master.log");  // the child appends, and the commits are read from it
+  testing::WriteFile(config_file, config.dump(2));
+  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
 
   DcaRun run;
   const Clock::time_point start = Clock::now();
-  Child master_process({master, "run", "--config", config_file, "--db", db, "--bind", endpoint},
-                       (dir / "master.log").string());
-  std::vector<std::unique_ptr<Child>> worker_processes;
+  testing::ChildProcess master_process(
+      {master, "run", "--config", config_file, "--db", db, "--bind", endpoint},
+      (dir / "master.log").string());
+  std::vector<std::unique_ptr<testing::ChildProcess>> worker_processes;
   for (int w = 0; w < workers; ++w) {
     std::vector<std::string> args = {worker,
                                      "--connect",
@@ -135,8 +137,8 @@ DcaRun RunDca(const std::string& master, const std::string& worker, const fs::pa
     if (prefetch > 0) {  // only then, so a dca-worker from before --prefetch can be measured too
       args.insert(args.end(), {"--prefetch", std::to_string(prefetch)});
     }
-    worker_processes.push_back(
-        std::make_unique<Child>(args, (dir / ("worker" + std::to_string(w) + ".log")).string()));
+    worker_processes.push_back(std::make_unique<testing::ChildProcess>(
+        args, (dir / ("worker" + std::to_string(w) + ".log")).string()));
   }
   const int code = master_process.Wait(std::chrono::hours(1));
   run.seconds = Seconds(Clock::now() - start);
@@ -153,7 +155,7 @@ DcaRun RunDca(const std::string& master, const std::string& worker, const fs::pa
   ReadRun(db, run);
   run.db_bytes = static_cast<int64_t>(fs::file_size(db));
   std::smatch match;
-  const std::string log = ReadText((dir / "master.log").string());
+  const std::string log = testing::ReadFile((dir / "master.log").string());
   if (std::regex_search(log, match, std::regex(R"(broker: (\d+) results in (\d+) commits)"))) {
     run.commits = std::stoll(match[2]);
   }
@@ -181,10 +183,10 @@ int Main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   if (dir.empty()) {
-    dir = NewScratchDir();
+    dir = testing::MakeTempDir("dca-bench");
   }
   fs::create_directories(dir);
-  nlohmann::json config = Scaled(nlohmann::json::parse(ReadText(config_file)), scale);
+  nlohmann::json config = Scaled(nlohmann::json::parse(testing::ReadFile(config_file)), scale);
   config["evaluation"] = {{"kind", "surrogate"}};
   config["surrogate"]["game_seconds"] = 0;
   const nlohmann::json machine = MachineFacts();
@@ -231,7 +233,7 @@ int Main(int argc, char** argv) {
             << per_1000(run.workers_cpu, run.games) << " s per 1,000 games)\n";
 
   if (!csv.empty()) {
-    WriteText(csv, table.Csv());
+    testing::WriteFile(csv, table.Csv());
   }
   if (!json_file.empty()) {
     const nlohmann::json out = {
@@ -264,7 +266,7 @@ int Main(int argc, char** argv) {
         {"ratio_to_sqlite", dca_rate / sql.rate()},
         {"ratio_to_lower_floor", dca_rate / lower},
         {"table", table.Json()}};
-    WriteText(json_file, out.dump(2) + "\n");
+    testing::WriteFile(json_file, out.dump(2) + "\n");
   }
   return 0;
 }

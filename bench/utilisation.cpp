@@ -34,11 +34,12 @@ struct ModeRun {
 
 // Runs `command` into `file` and parses its output as JSON.
 nlohmann::json CommandJson(const std::vector<std::string>& command, const fs::path& file) {
-  Child child(command, file.string());
+  fs::remove(file);  // the child appends
+  testing::ChildProcess child(command, file.string());
   if (child.Wait(std::chrono::minutes(1)) != 0) {
     throw std::runtime_error(command.at(1) + " failed; see " + file.string());
   }
-  return nlohmann::json::parse(ReadText(file.string()));
+  return nlohmann::json::parse(testing::ReadFile(file.string()));
 }
 
 ModeRun RunMode(const fs::path& run_dir, const std::string& mode, bool speculate,
@@ -50,7 +51,7 @@ ModeRun RunMode(const fs::path& run_dir, const std::string& mode, bool speculate
   fs::create_directories(run_dir);
   const std::string config_file = (run_dir / "config.json").string();
   const std::string db = (run_dir / "run.db").string();
-  WriteText(config_file, config.dump(2));
+  testing::WriteFile(config_file, config.dump(2));
   const Clock::time_point start = Clock::now();
   std::vector<std::string> command = {
       DCA_MASTER_BINARY, "run", "--config",       config_file,          "--db", db,
@@ -58,7 +59,7 @@ ModeRun RunMode(const fs::path& run_dir, const std::string& mode, bool speculate
   if (!speculate) {
     command.push_back("--no-speculation");
   }
-  Child master(command, (run_dir / "master.log").string());
+  testing::ChildProcess master(command, (run_dir / "master.log").string());
   if (master.Wait(std::chrono::hours(2)) != 0) {
     throw std::runtime_error("dca-master failed; see " + (run_dir / "master.log").string());
   }
@@ -106,8 +107,8 @@ int Main(int argc, char** argv) {
     throw std::invalid_argument("--slots must be >= 1 and --game-ms > 0");
   }
 
-  const fs::path dir = NewScratchDir();
-  const nlohmann::json config = nlohmann::json::parse(ReadText(config_file));
+  const fs::path dir = testing::MakeTempDir("dca-bench");
+  const nlohmann::json config = nlohmann::json::parse(testing::ReadFile(config_file));
   const nlohmann::json machine = MachineFacts();
   std::cerr << "machine: " << machine.dump() << "\n";
 
@@ -130,10 +131,10 @@ int Main(int argc, char** argv) {
   std::cout << slots << " slots, games of " << game_ms << " ms, " << config_file << "\n\n"
             << table.Text();
   if (!csv.empty()) {
-    WriteText(csv, table.Csv());
+    testing::WriteFile(csv, table.Csv());
   }
   if (!json_file.empty()) {
-    WriteText(
+    testing::WriteFile(
         json_file,
         nlohmann::json{
             {"machine", machine}, {"slots", slots}, {"game_ms", game_ms}, {"table", table.Json()}}

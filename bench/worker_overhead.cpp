@@ -81,7 +81,7 @@ int Main(int argc, char** argv) {
     return 2;
   }
   if (dir.empty()) {
-    dir = NewScratchDir();
+    dir = testing::MakeTempDir("dca-bench");
   }
   const fs::path d(dir);
   fs::create_directories(d);
@@ -96,7 +96,7 @@ int Main(int argc, char** argv) {
   router.set(zmq::sockopt::linger, 0);
   router.bind("tcp://127.0.0.1:*");
   const std::string endpoint = router.get(zmq::sockopt::last_endpoint);
-  Child worker_process(
+  testing::ChildProcess worker_process(
       {worker, "--connect", endpoint, "--slots", "1", "--name", "bench", "--log-level", "warn"},
       (d / "worker.log").string());
 
@@ -169,7 +169,7 @@ int Main(int argc, char** argv) {
 
   Table per_game({"game", "round_trip_ms", "game_ms", "overhead_ms", "before_ms", "after_ms"});
   std::vector<double> overhead, before, after, game_ms;
-  std::istringstream lines(ReadText(timing));
+  std::istringstream lines(testing::ReadFile(timing));
   std::map<uint64_t, std::pair<long long, long long>> server_times;
   for (std::string seed; lines >> seed;) {
     long long start = 0, end = 0;
@@ -207,15 +207,15 @@ int Main(int argc, char** argv) {
             << overhead.size() << " games measured, " << failures << " failed\n"
             << table.Text();
   if (!csv.empty()) {
-    WriteText(csv, per_game.Csv());
+    testing::WriteFile(csv, per_game.Csv());
   }
   if (!json_file.empty()) {
-    WriteText(json_file, nlohmann::json{{"machine", MachineFacts()},
-                                        {"games", overhead.size()},
-                                        {"failures", failures},
-                                        {"summary", table.Json()}}
-                                 .dump(2) +
-                             "\n");
+    testing::WriteFile(json_file, nlohmann::json{{"machine", MachineFacts()},
+                                                 {"games", overhead.size()},
+                                                 {"failures", failures},
+                                                 {"summary", table.Json()}}
+                                          .dump(2) +
+                                      "\n");
   }
   return failures == 0 ? 0 : 1;
 }

@@ -1,15 +1,16 @@
-add_library(dca_common
-  config.cpp
-  constraint.cpp
-  design_point.cpp
-  logging.cpp
-  random.cpp
-  sequential.cpp
-  statistics.cpp
-  surrogate.cpp
-  transport/curve.cpp
-  wire/messages.cpp
+dca_room(dca_common
+  FILES
+    config.cpp
+    constraint.cpp
+    design_point.cpp
+    logging.cpp
+    match.h
+    random.cpp
+    sequential.cpp
+    statistics.cpp
+    surrogate.cpp
+    transport/curve.cpp
+    wire/messages.cpp
+  LIBRARIES nlohmann_json::nlohmann_json spdlog::spdlog cppzmq PkgConfig::ZMQ Threads::Threads
 )
 target_include_directories(dca_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(dca_common PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog cppzmq
-  PkgConfig::ZMQ Threads::Threads)

@@ -1,55 +1,124 @@
-# Everything of the master but main(), so tests link the same code the binary runs.
-add_library(dca_master_lib
-  batch/evaluate.cpp
-  batch/plan.cpp
-  batch/table.cpp
-  workers.cpp
-  broker/broker.cpp
-  broker/outliers.cpp
-  cli/batch_commands.cpp
-  cli/commands.cpp
-  cli/query_commands.cpp
-  cli/report_command.cpp
-  cli/serve_command.cpp
-  evaluation/distributed_evaluator.cpp
-  evaluation/local_evaluator.cpp
-  evaluation/table_evaluator.cpp
-  local_workers.cpp
-  query/export.cpp
-  query/formats.cpp
-  query/matches.cpp
-  query/status.cpp
-  query/text.cpp
-  query/workers.cpp
-  report/graphviz.cpp
-  report/html.cpp
-  report/opponents.cpp
-  report/plot.cpp
-  report/report.cpp
-  report/sections.cpp
-  run.cpp
-  search/dca_search.cpp
-  search/budget.cpp
-  search/judge.cpp
-  search/ledger.cpp
-  search/phase1.cpp
-  search/phase2.cpp
-  search/propose.cpp
-  serve/api.cpp
-  serve/assets.cpp
-  serve/catalog.cpp
-  serve/pages.cpp
-  serve/server.cpp
-  serve/snapshot.cpp
-  store/run_lock.cpp
-  store/run_store.cpp
-  tournament/format.cpp
-  tournament/nash.cpp
-  tournament/results.cpp
-  tournament/tournament.cpp
-)
-target_link_libraries(dca_master_lib PUBLIC dca_common SQLite::SQLite3 CLI11::CLI11 GLPK::GLPK
-                                             PkgConfig::HTTPLIB)
+# The master's rooms, from the bottom up. Each may include only the rooms it lists
+# (docs/architecture.md; tests/unit/rooms_test.cpp holds every include to it).
 
-add_executable(dca-master main.cpp)
-target_link_libraries(dca-master PRIVATE dca_master_lib)
+# What the search decides (tests, constraints), as the store keeps and the queries read it.
+dca_room(dca_records INTERFACE FILES search/records.h ROOMS dca_common)
+
+# The one interface the search plays games through.
+dca_room(dca_evaluator INTERFACE FILES evaluation/evaluator.h ROOMS dca_common)
+
+# The DCA search as the paper writes it: it plays through an Evaluator and knows no broker
+# and no store.
+dca_room(dca_search
+  FILES
+    search/budget.cpp
+    search/dca_search.cpp
+    search/judge.cpp
+    search/ledger.cpp
+    search/phase1.cpp
+    search/phase2.cpp
+    search/propose.cpp
+  ROOMS dca_common dca_evaluator dca_records
+)
+
+# The SQLite run database.
+dca_room(dca_store
+  FILES
+    store/run_lock.cpp
+    store/run_store.cpp
+  ROOMS dca_common dca_records
+  LIBRARIES SQLite::SQLite3
+)
+
+# Workers whose games stand out from the others' (read by the broker and by the queries).
+dca_room(dca_outliers FILES broker/outliers.cpp ROOMS dca_store)
+
+# The ZeroMQ ROUTER the workers connect to.
+dca_room(dca_broker FILES broker/broker.cpp ROOMS dca_common dca_store dca_outliers)
+
+# The Evaluator's implementations, and the sharding of a test into games they all use.
+dca_room(dca_evaluation
+  FILES
+    evaluation/distributed_evaluator.cpp
+    evaluation/local_evaluator.cpp
+    evaluation/sharding.cpp
+    evaluation/table_evaluator.cpp
+  ROOMS dca_common dca_evaluator dca_broker dca_store
+)
+
+# Reading a run: the query commands, the HTML report, a round robin's results.
+dca_room(dca_query
+  FILES
+    query/export.cpp
+    query/formats.cpp
+    query/matches.cpp
+    query/status.cpp
+    query/text.cpp
+    query/workers.cpp
+  ROOMS dca_records dca_store dca_outliers
+)
+dca_room(dca_report
+  FILES
+    report/graphviz.cpp
+    report/html.cpp
+    report/opponents.cpp
+    report/plot.cpp
+    report/report.cpp
+    report/sections.cpp
+  ROOMS dca_common dca_records dca_store dca_query
+)
+dca_room(dca_tournament
+  FILES
+    tournament/format.cpp
+    tournament/nash.cpp
+    tournament/results.cpp
+  ROOMS dca_common dca_store dca_query
+  LIBRARIES GLPK::GLPK
+)
+
+# What a run puts together: the store, the broker, local workers and the search.
+dca_room(dca_runs
+  FILES
+    local_workers.cpp
+    run.cpp
+    workers.cpp
+  ROOMS dca_common dca_records dca_search dca_evaluation dca_broker dca_store dca_query
+)
+
+# `evaluate` and `tournament`: fixed plans of games without a search.
+dca_room(dca_batch
+  FILES
+    batch/evaluate.cpp
+    batch/plan.cpp
+    batch/table.cpp
+    batch/tournament.cpp
+  ROOMS dca_common dca_runs dca_evaluation dca_store dca_query dca_tournament
+)
+
+# `dca-master serve`: the live dashboard, read only.
+dca_room(dca_serve
+  FILES
+    serve/api.cpp
+    serve/assets.cpp
+    serve/catalog.cpp
+    serve/pages.cpp
+    serve/server.cpp
+    serve/snapshot.cpp
+  ROOMS dca_store dca_query dca_report dca_tournament
+  LIBRARIES PkgConfig::HTTPLIB
+)
+
+# The commands: everything of the master but main(), so tests link the code the binary runs.
+dca_room(dca_master_lib
+  FILES
+    cli/batch_commands.cpp
+    cli/commands.cpp
+    cli/query_commands.cpp
+    cli/report_command.cpp
+    cli/serve_command.cpp
+    cli/usage.h
+  ROOMS dca_common dca_store dca_query dca_report dca_tournament dca_runs dca_batch dca_serve
+  LIBRARIES CLI11::CLI11
+)
+
+dca_room(dca-master EXECUTABLE FILES main.cpp ROOMS dca_master_lib)

@@ -9,6 +9,7 @@ add_executable(dca_unit_tests
   unit/phase1_test.cpp
   unit/phase2_test.cpp
   unit/query_test.cpp
+  unit/rooms_test.cpp
   unit/sequential_test.cpp
   unit/sequential_search_test.cpp
   unit/budget_search_test.cpp
@@ -16,11 +17,10 @@ add_executable(dca_unit_tests
   unit/store_test.cpp
   unit/surrogate_test.cpp
   unit/wire_test.cpp
-  support/process.cpp
 )
-target_link_libraries(dca_unit_tests PRIVATE dca_master_lib GTest::gtest_main)
+target_link_libraries(dca_unit_tests PRIVATE dca_master_lib dca_test_support GTest::gtest_main)
 target_compile_definitions(dca_unit_tests PRIVATE
-  DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DCA_ROOMS_FILE="${PROJECT_BINARY_DIR}/rooms.txt")
 gtest_discover_tests(dca_unit_tests DISCOVERY_TIMEOUT 60)
 
 # The tag of the container images this build tree's tests make (tests/docker) and use

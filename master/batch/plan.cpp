@@ -1,6 +1,6 @@
 #include "master/batch/plan.h"
 
-#include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/sharding.h"
 #include "master/run.h"
 
 namespace dca {

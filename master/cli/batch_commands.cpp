@@ -15,13 +15,13 @@
 #include "master/batch/evaluate.h"
 #include "master/batch/plan.h"
 #include "master/batch/table.h"
+#include "master/batch/tournament.h"
 #include "master/cli/usage.h"
 #include "master/query/formats.h"
 #include "master/run.h"
 #include "master/store/run_store.h"
 #include "master/tournament/format.h"
 #include "master/tournament/results.h"
-#include "master/tournament/tournament.h"
 
 namespace dca {
 namespace {

@@ -5,7 +5,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/sharding.h"
 
 namespace dca {
 

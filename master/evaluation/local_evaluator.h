@@ -1,42 +1,12 @@
-// Evaluation in this process: shards a test into match jobs (opponent, game index, seed,
-// side), plays them one after another with a runner and pools the outcomes.
+// Evaluation in this process: plays a test's games (master/evaluation/sharding.h) one after
+// another with a runner and pools the outcomes.
 #pragma once
-
-#include <vector>
 
 #include "common/config.h"
 #include "common/match.h"
 #include "master/evaluation/evaluator.h"
 
 namespace dca {
-
-// The optimised team's side in game g: alternating when the config asks, else the side the
-// rcss runner is configured for (left by default).
-Side SideOfGame(const Config& config, int game_index);
-
-// The jobs of one request, in the order they are played: opponents in config order, games
-// first_game.. each. Sides alternate by game index when the config asks; seeds are common to
-// all tests unless the config turns common random numbers off.
-std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& request);
-
-// Collects a request's outcomes (in any order, failed games left out) into its Evaluation:
-// per-opponent results pooled with the config's weights, and the score of each game index,
-// sum_o w_o (goals_for - goals_against) / sum_o w_o over the opponents of positive weight
-// (NaN where one of those games is missing), so the mean of the scores is the fitness.
-class GamePool {
- public:
-  GamePool(const Config& config, const EvaluationRequest& request);
-  void Add(const MatchJob& job, const GameOutcome& outcome);
-  Evaluation Finish() const;
-
- private:
-  std::vector<double> weights_;
-  int first_game_;
-  std::vector<OpponentResult> opponents_;
-  std::vector<double> weighted_sum_;  // by game index - first_game
-  std::vector<int> weights_seen_;     // opponents of positive weight seen, by game index
-  int positive_weights_ = 0;
-};
 
 class LocalEvaluator : public Evaluator {
  public:

@@ -4,9 +4,8 @@
 add_executable(dca_batch_tests
   batch_commands_test.cpp
   batch_end_to_end_test.cpp
-  nash_test.cpp
-  ../support/process.cpp)
-target_link_libraries(dca_batch_tests PRIVATE dca_master_lib GTest::gtest_main)
+  nash_test.cpp)
+target_link_libraries(dca_batch_tests PRIVATE dca_master_lib dca_test_support GTest::gtest_main)
 target_compile_definitions(dca_batch_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"

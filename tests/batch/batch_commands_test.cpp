@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "master/batch/plan.h"
-#include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/sharding.h"
 #include "master/run.h"
 #include "master/store/run_store.h"
 #include "tests/support/process.h"

@@ -1,6 +1,6 @@
 # End-to-end tests of the real binaries, run as a user would run them.
-add_executable(dca_cli_tests cli_test.cpp ../support/process.cpp)
-target_link_libraries(dca_cli_tests PRIVATE dca_master_lib GTest::gtest_main)
+add_executable(dca_cli_tests cli_test.cpp)
+target_link_libraries(dca_cli_tests PRIVATE dca_master_lib dca_test_support GTest::gtest_main)
 target_compile_definitions(dca_cli_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>")

@@ -5,9 +5,8 @@ add_executable(dca_integration_tests
   one_master_test.cpp
   resume_test.cpp
   budget_test.cpp
-  run_checks.cpp
-  ../support/process.cpp)
-target_link_libraries(dca_integration_tests PRIVATE dca_master_lib GTest::gtest_main)
+  run_checks.cpp)
+target_link_libraries(dca_integration_tests PRIVATE dca_master_lib dca_test_support GTest::gtest_main)
 target_compile_definitions(dca_integration_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"

@@ -5,7 +5,6 @@ add_executable(dca_query_tests
   estimate_test.cpp
   query_commands_test.cpp
   summaries_test.cpp
-  ../support/process.cpp
 )
-target_link_libraries(dca_query_tests PRIVATE dca_master_lib SQLite::SQLite3 GTest::gtest_main)
+target_link_libraries(dca_query_tests PRIVATE dca_master_lib dca_test_support SQLite::SQLite3 GTest::gtest_main)
 gtest_discover_tests(dca_query_tests DISCOVERY_TIMEOUT 60)

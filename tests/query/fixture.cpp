@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/sharding.h"
 
 namespace dca::testing {
 

@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/sharding.h"
 #include "master/query/status.h"
 #include "master/query/workers.h"
 #include "master/store/run_store.h"

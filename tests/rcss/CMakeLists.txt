@@ -6,10 +6,9 @@ add_executable(dca_rcss_tests
   rcss_workers_test.cpp
   real_rcssserver_test.cpp
   rcss_test_support.cpp
-  ${PROJECT_SOURCE_DIR}/tests/support/process.cpp
   ${PROJECT_SOURCE_DIR}/tests/worker/fake_master.cpp
 )
-target_link_libraries(dca_rcss_tests PRIVATE dca_worker_lib GTest::gtest_main)
+target_link_libraries(dca_rcss_tests PRIVATE dca_worker_lib dca_test_support GTest::gtest_main)
 target_include_directories(dca_rcss_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(dca_rcss_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

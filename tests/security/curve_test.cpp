@@ -16,6 +16,8 @@
 #include <gtest/gtest.h>
 #include <zmq_addon.hpp>
 
+#include "tests/support/process.h"
+
 namespace dca::transport {
 namespace {
 
@@ -31,37 +33,8 @@ fs::perms Mode(const fs::path& path) {
   return fs::status(path).permissions() & fs::perms::mask;
 }
 
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream(path, std::ios::trunc) << text;
-}
-
-// A fresh directory per test, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "dca-curve-test-XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) {
-      throw std::runtime_error("mkdtemp failed");
-    }
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using testing::ReadFile;
+using testing::WriteFile;
 
 // Multipart receive with a deadline; nullopt if nothing arrived in time.
 std::optional<std::vector<zmq::message_t>> Receive(zmq::socket_t& socket, milliseconds timeout) {
@@ -98,11 +71,11 @@ class CurveKeysTest : public ::testing::Test {
     if (!zmq_has("curve")) {
       GTEST_SKIP() << "libzmq built without CURVE";
     }
-    keys_ = temp_.path() / "keys";
+    keys_ = fs::path(temp_.path()) / "keys";
     GenerateKeyDirectory(keys_);
   }
 
-  TempDir temp_;
+  testing::TempDir temp_;
   fs::path keys_;
 };
 
@@ -125,7 +98,7 @@ TEST_F(CurveKeysTest, GenerateKeyDirectoryRefusesToOverwrite) {
   EXPECT_EQ(ReadFile(keys_ / "master.secret"), secret);
 
   // A single leftover file is enough to refuse, and nothing else is written.
-  const fs::path partial = temp_.path() / "partial";
+  const fs::path partial = fs::path(temp_.path()) / "partial";
   fs::create_directory(partial);
   WriteFile(partial / "worker.public", "leftover\n");
   EXPECT_THROW(GenerateKeyDirectory(partial), std::runtime_error);

@@ -5,9 +5,8 @@ add_executable(dca_serve_tests
   live_test.cpp
   ../query/fixture.cpp
   ../support/devtools.cpp
-  ../support/process.cpp
 )
-target_link_libraries(dca_serve_tests PRIVATE dca_master_lib GTest::gtest_main)
+target_link_libraries(dca_serve_tests PRIVATE dca_master_lib dca_test_support GTest::gtest_main)
 target_compile_definitions(dca_serve_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"

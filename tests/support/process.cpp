@@ -1,22 +1,35 @@
 #include "tests/support/process.h"
 
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
-#include <cstdio>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
+
+extern char** environ;
 
 namespace dca::testing {
 
-TempDir::TempDir() {
-  std::string pattern = (std::filesystem::temp_directory_path() / "dca-test-XXXXXX").string();
+std::string MakeTempDir(const std::string& prefix) {
+  const std::filesystem::path temp = std::filesystem::temp_directory_path();
+  std::string pattern = (temp / (prefix + "-XXXXXX")).string();
   if (mkdtemp(pattern.data()) == nullptr) {
-    throw std::runtime_error("mkdtemp failed");
+    throw std::runtime_error("cannot create a directory under " + temp.string() + ": " +
+                             std::strerror(errno));
   }
-  path_ = pattern;
+  return pattern;
 }
 
 TempDir::~TempDir() {
@@ -32,7 +45,11 @@ std::string ReadFile(const std::string& path) {
 }
 
 void WriteFile(const std::string& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  if (!out) {
+    throw std::runtime_error("cannot write " + path);
+  }
 }
 
 CommandResult RunCommand(const std::string& command) {
@@ -46,22 +63,8 @@ CommandResult RunCommand(const std::string& command) {
   return result;
 }
 
-}  // namespace dca::testing
-
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
-#include <thread>
-
-extern char** environ;
-
-namespace dca::testing {
-
-ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::string& log_file)
+ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::string& log_file,
+                           const std::vector<std::string>& extra_env)
     : log_file_(log_file) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
@@ -74,7 +77,26 @@ ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::stri
     argv.push_back(a.data());
   }
   argv.push_back(nullptr);
-  const int rc = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
+  // extra_env's names replace the inherited ones: a variable set twice is read as either.
+  std::vector<std::string> environment;
+  for (char** variable = environ; *variable != nullptr; ++variable) {
+    const std::string entry = *variable;
+    const std::string name = entry.substr(0, entry.find('=') + 1);
+    bool replaced = false;
+    for (const std::string& extra : extra_env) {
+      replaced = replaced || extra.rfind(name, 0) == 0;
+    }
+    if (!replaced) {
+      environment.push_back(entry);
+    }
+  }
+  environment.insert(environment.end(), extra_env.begin(), extra_env.end());
+  std::vector<char*> envp;
+  for (std::string& e : environment) {
+    envp.push_back(e.data());
+  }
+  envp.push_back(nullptr);
+  const int rc = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) {
     throw std::runtime_error("cannot start " + args[0]);
@@ -98,16 +120,26 @@ bool ChildProcess::Running() {
     return false;
   }
   int status = 0;
-  const pid_t done = waitpid(pid_, &status, WNOHANG);
-  if (done == pid_) {
-    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    return false;
+  rusage usage{};
+  if (wait4(pid_, &status, WNOHANG, &usage) != pid_) {
+    return true;
   }
-  return true;
+  exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  cpu_seconds_ = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                 static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec) * 1e-6;
+  max_rss_kib_ = usage.ru_maxrss;
+  return false;
 }
 
 int ChildProcess::Wait(std::chrono::milliseconds timeout) {
-  WaitFor([&] { return !Running(); }, timeout);
+  // Polled every 5 ms, not WaitFor's 20: the benchmarks time commands that take 20 ms.
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (Running()) {
+    if (std::chrono::steady_clock::now() >= deadline) {
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   return exit_code_;
 }
 
@@ -117,9 +149,12 @@ int FreeTcpPort() {
   address.sin_family = AF_INET;
   address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   address.sin_port = 0;
-  bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address);
   socklen_t length = sizeof address;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
+  if (bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0 ||
+      getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) {
+    close(fd);
+    throw std::runtime_error("no free TCP port on 127.0.0.1");
+  }
   close(fd);
   return ntohs(address.sin_port);
 }

@@ -1,8 +1,14 @@
-// Runs a command line to completion for tests, capturing its exit code and output.
+// What the tests and the benchmarks share: child processes, scratch directories, whole files
+// and free ports.
 #pragma once
 
+#include <sys/types.h>
+
+#include <chrono>
+#include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace dca::testing {
 
@@ -15,10 +21,14 @@ struct CommandResult {
 // Runs `command` with /bin/sh; stdout and stderr are captured separately.
 CommandResult RunCommand(const std::string& command);
 
+// A new directory "<prefix>-XXXXXX" under the system's temporary directory; throws, naming it,
+// if it cannot be made.
+std::string MakeTempDir(const std::string& prefix);
+
 // A fresh empty directory under the system temp dir, removed by the destructor.
 class TempDir {
  public:
-  TempDir();
+  TempDir() : path_(MakeTempDir("dca-test")) {}
   ~TempDir();
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
@@ -29,23 +39,18 @@ class TempDir {
   std::string path_;
 };
 
+// The whole file; empty if it cannot be read.
 std::string ReadFile(const std::string& path);
+// Replaces the file's content; throws, naming the file, if it cannot be written.
 void WriteFile(const std::string& path, const std::string& text);
 
-}  // namespace dca::testing
-
-#include <sys/types.h>
-
-#include <chrono>
-#include <vector>
-
-namespace dca::testing {
-
-// A child process started without a shell, its stdout and stderr going to `log_file`. The
-// destructor kills it (SIGKILL) if it still runs, so a failing test leaves nothing behind.
+// A child process started without a shell, its stdout and stderr appended to `log_file`, its
+// environment this process's with `extra_env` ("NAME=value") over it. The destructor kills it
+// (SIGKILL) if it still runs, so a failing test leaves nothing behind.
 class ChildProcess {
  public:
-  ChildProcess(const std::vector<std::string>& args, const std::string& log_file);
+  ChildProcess(const std::vector<std::string>& args, const std::string& log_file,
+               const std::vector<std::string>& extra_env = {});
   ~ChildProcess();
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;
@@ -57,10 +62,15 @@ class ChildProcess {
   bool Running();
   // What it has written to its log file so far.
   std::string Log() const { return ReadFile(log_file_); }
+  // Its own CPU seconds and peak RSS, as wait4 reported them once it exited.
+  double cpu_seconds() const { return cpu_seconds_; }
+  int64_t max_rss_kib() const { return max_rss_kib_; }
 
  private:
   pid_t pid_ = -1;
   int exit_code_ = -1;
+  double cpu_seconds_ = 0;
+  int64_t max_rss_kib_ = 0;
   std::string log_file_;
 };
 

@@ -9,6 +9,7 @@
 #include "common/sequential.h"
 #include "common/surrogate.h"
 #include "master/evaluation/local_evaluator.h"
+#include "master/evaluation/sharding.h"
 #include "master/search/dca_search.h"
 #include "master/search/judge.h"
 #include "master/search/ledger.h"

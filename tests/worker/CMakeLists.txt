@@ -1,11 +1,10 @@
 # The real dca-worker binary against a fake master (a ROUTER socket in the test) on loopback.
 add_executable(dca_worker_tests
-  ../support/process.cpp
   ../rcss/rcss_test_support.cpp
   fake_master.cpp
   worker_test.cpp
 )
-target_link_libraries(dca_worker_tests PRIVATE dca_worker_lib GTest::gtest_main)
+target_link_libraries(dca_worker_tests PRIVATE dca_worker_lib dca_test_support GTest::gtest_main)
 target_include_directories(dca_worker_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(dca_worker_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1,4 +1,4 @@
-#include "master/tournament/tournament.h"
+#include "master/batch/tournament.h"
 
 #include <chrono>
 
