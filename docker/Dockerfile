@@ -40,6 +40,7 @@ WORKDIR /src
 # Only what the binaries are built from, so that a change to the docs, tests or configs keeps
 # the cached compile.
 COPY CMakeLists.txt ./
+COPY cmake/ cmake/
 COPY common/ common/
 COPY master/ master/
 COPY worker/ worker/
