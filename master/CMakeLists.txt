@@ -43,6 +43,11 @@ add_library(dca_master_lib
   serve/snapshot.cpp
   store/run_lock.cpp
   store/run_store.cpp
+  store/store_jobs.cpp
+  store/store_records.cpp
+  store/store_schema.cpp
+  store/store_summaries.cpp
+  store/store_support.cpp
   tournament/format.cpp
   tournament/nash.cpp
   tournament/results.cpp

@@ -27,7 +27,7 @@
 namespace dca {
 
 namespace sqlite {
-class Connection;  // the RAII connection of run_store.cpp
+class Connection;  // the RAII connection of store_support.h
 }  // namespace sqlite
 
 class RunLock;  // master/store/run_lock.h
