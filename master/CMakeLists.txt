@@ -26,6 +26,11 @@ dca_room(dca_store
   FILES
     store/run_lock.cpp
     store/run_store.cpp
+    store/store_jobs.cpp
+    store/store_records.cpp
+    store/store_schema.cpp
+    store/store_summaries.cpp
+    store/store_support.cpp
   ROOMS dca_common dca_records
   LIBRARIES SQLite::SQLite3
 )
