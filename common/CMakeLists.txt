@@ -1,5 +1,13 @@
 add_library(dca_common
   config.cpp
+  config_batch.cpp
+  config_effective.cpp
+  config_experiment.cpp
+  config_fields.cpp
+  config_operation.cpp
+  config_rcss.cpp
+  config_search.cpp
+  config_surrogate.cpp
   constraint.cpp
   design_point.cpp
   logging.cpp
