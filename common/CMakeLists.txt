@@ -1,6 +1,15 @@
 dca_room(dca_common
   FILES
     config.cpp
+    config_batch.cpp
+    config_effective.cpp
+    config_experiment.cpp
+    config_fields.cpp
+    config_operation.cpp
+    config_rcss.cpp
+    config_search.cpp
+    config_sections.h
+    config_surrogate.cpp
     constraint.cpp
     design_point.cpp
     logging.cpp
