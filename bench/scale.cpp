@@ -466,16 +466,10 @@ int Main(int argc, char** argv) {
                                               static_cast<double>(std::max<int64_t>(1, stored)),
                                           1)});
   std::cout << table.Text();
-  if (!csv.empty()) {
-    testing::WriteFile(csv, curve.Csv());
-  }
-  if (!json_file.empty()) {
-    testing::WriteFile(json_file, nlohmann::json{{"machine", machine},
-                                                 {"summary", table.Json()},
-                                                 {"games_played_by_simulators", games}}
-                                          .dump(2) +
-                                      "\n");
-  }
+  WriteIfAsked(csv, curve.Csv());
+  WriteJsonIfAsked(json_file, nlohmann::json{{"machine", machine},
+                                             {"summary", table.Json()},
+                                             {"games_played_by_simulators", games}});
   return 0;
 }
 

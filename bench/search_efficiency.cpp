@@ -545,15 +545,9 @@ int Main(int argc, char** argv) {
                 Exact(r.additive_share), Exact(row.share_phase1)});
     }
   }
-  if (!csv.empty()) {
-    testing::WriteFile(csv, rows.Csv());
-  }
-  if (!decisions_csv.empty()) {
-    testing::WriteFile(decisions_csv, DecisionRows(plan, results).Csv());
-  }
-  if (!tests_csv.empty()) {
-    testing::WriteFile(tests_csv, TestRows(plan, results).Csv());
-  }
+  WriteIfAsked(csv, rows.Csv());
+  WriteIfAsked(decisions_csv, DecisionRows(plan, results).Csv());
+  WriteIfAsked(tests_csv, TestRows(plan, results).Csv());
   if (!json_file.empty()) {
     json landscape_list = json::array();
     for (const LandscapeResult& r : results) {
@@ -584,7 +578,7 @@ int Main(int argc, char** argv) {
                       {"summary", summary.Json()},
                       {"reach", reach.Json()},
                       {"rows", rows.Json()}};
-    testing::WriteFile(json_file, out.dump(2) + "\n");
+    WriteJsonIfAsked(json_file, out);
   }
   return 0;
 }

@@ -258,15 +258,10 @@ int Run(int argc, char** argv) {
             << " pollers every " << o.poll_ms << " ms, " << o.rounds << " rounds of "
             << o.phase_seconds << " s each\n"
             << commits.Text();
-  if (!o.csv.empty()) {
-    testing::WriteFile(o.csv, reads.Csv() + "\n" + commits.Csv());
-  }
-  if (!o.json.empty()) {
-    testing::WriteFile(o.json, nlohmann::json{{"machine", MachineFacts()},
-                                              {"reads", reads.Json()},
-                                              {"commits", commits.Json()}}
-                                   .dump(2));
-  }
+  WriteIfAsked(o.csv, reads.Csv() + "\n" + commits.Csv());
+  WriteJsonIfAsked(o.json, nlohmann::json{{"machine", MachineFacts()},
+                                          {"reads", reads.Json()},
+                                          {"commits", commits.Json()}});
   fs::remove_all(scratch);
   return 0;
 }

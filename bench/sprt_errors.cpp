@@ -159,9 +159,7 @@ int Run(int argc, char** argv) {
     }
   }
   std::cout << table.Text();
-  if (!csv.empty()) {
-    testing::WriteFile(csv, table.Csv());
-  }
+  WriteIfAsked(csv, table.Csv());
   return 0;
 }
 

@@ -180,6 +180,16 @@ std::string Fixed(double value, int decimals) {
   return out.str();
 }
 
+void WriteIfAsked(const std::string& path, const std::string& text) {
+  if (!path.empty()) {
+    testing::WriteFile(path, text);
+  }
+}
+
+void WriteJsonIfAsked(const std::string& path, const nlohmann::json& json) {
+  WriteIfAsked(path, json.dump(2) + "\n");
+}
+
 int GuardedMain(int (*run)(int, char**), int argc, char** argv) {
   try {
     return run(argc, argv);

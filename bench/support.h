@@ -58,6 +58,11 @@ class Table {
 
 std::string Fixed(double value, int decimals);
 
+// What --csv and --json ask for: `text`, or `json` indented with a final newline, written to
+// `path`; nothing when `path` is empty (the option was not given).
+void WriteIfAsked(const std::string& path, const std::string& text);
+void WriteJsonIfAsked(const std::string& path, const nlohmann::json& json);
+
 // A benchmark's main: runs `run` and turns an exception into "error: ..." and exit code 1.
 int GuardedMain(int (*run)(int, char**), int argc, char** argv);
 

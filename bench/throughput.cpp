@@ -232,9 +232,7 @@ int Main(int argc, char** argv) {
             << "% of a core); workers CPU " << Fixed(run.workers_cpu, 2) << " s ("
             << per_1000(run.workers_cpu, run.games) << " s per 1,000 games)\n";
 
-  if (!csv.empty()) {
-    testing::WriteFile(csv, table.Csv());
-  }
+  WriteIfAsked(csv, table.Csv());
   if (!json_file.empty()) {
     const nlohmann::json out = {
         {"machine", machine},
@@ -266,7 +264,7 @@ int Main(int argc, char** argv) {
         {"ratio_to_sqlite", dca_rate / sql.rate()},
         {"ratio_to_lower_floor", dca_rate / lower},
         {"table", table.Json()}};
-    testing::WriteFile(json_file, out.dump(2) + "\n");
+    WriteJsonIfAsked(json_file, out);
   }
   return 0;
 }

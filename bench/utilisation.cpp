@@ -130,17 +130,11 @@ int Main(int argc, char** argv) {
   fs::remove_all(dir);
   std::cout << slots << " slots, games of " << game_ms << " ms, " << config_file << "\n\n"
             << table.Text();
-  if (!csv.empty()) {
-    testing::WriteFile(csv, table.Csv());
-  }
-  if (!json_file.empty()) {
-    testing::WriteFile(
-        json_file,
-        nlohmann::json{
-            {"machine", machine}, {"slots", slots}, {"game_ms", game_ms}, {"table", table.Json()}}
-                .dump(2) +
-            "\n");
-  }
+  WriteIfAsked(csv, table.Csv());
+  WriteJsonIfAsked(
+      json_file,
+      nlohmann::json{
+          {"machine", machine}, {"slots", slots}, {"game_ms", game_ms}, {"table", table.Json()}});
   return 0;
 }
 

@@ -22,6 +22,7 @@
 #include "common/config.h"
 #include "common/random.h"
 #include "common/wire/messages.h"
+#include "tests/support/jobs.h"
 
 namespace dca::bench {
 namespace {
@@ -110,16 +111,8 @@ int Main(int argc, char** argv) {
   std::map<int64_t, uint64_t> seed_of;
   int failures = 0;
   auto send_job = [&] {
-    wire::Job job;
-    job.job = next + 1;
-    job.attempt = 1;
-    job.lease = std::string(32, 'f');  // as long as the master's
-    job.match.test = 1;
-    job.match.opponent = 0;
-    job.match.game_index = next;
-    job.match.seed = GameSeed(config.seed, 0, next);
-    job.match.side = next % 2 == 0 ? Side::kLeft : Side::kRight;
-    job.match.design = config.initial;
+    // A lease as long as the master's.
+    const wire::Job job = testing::InitialDesignJob(config, next + 1, next, std::string(32, 'f'));
     seed_of[job.job] = job.match.seed;
     round_trip[job.match.seed].first = Clock::now();
     send(peer, job);
@@ -206,17 +199,11 @@ int Main(int argc, char** argv) {
   std::cout << "machine: " << MachineFacts().dump() << "\n"
             << overhead.size() << " games measured, " << failures << " failed\n"
             << table.Text();
-  if (!csv.empty()) {
-    testing::WriteFile(csv, per_game.Csv());
-  }
-  if (!json_file.empty()) {
-    testing::WriteFile(json_file, nlohmann::json{{"machine", MachineFacts()},
-                                                 {"games", overhead.size()},
-                                                 {"failures", failures},
-                                                 {"summary", table.Json()}}
-                                          .dump(2) +
-                                      "\n");
-  }
+  WriteIfAsked(csv, per_game.Csv());
+  WriteJsonIfAsked(json_file, nlohmann::json{{"machine", MachineFacts()},
+                                             {"games", overhead.size()},
+                                             {"failures", failures},
+                                             {"summary", table.Json()}});
   return failures == 0 ? 0 : 1;
 }
 

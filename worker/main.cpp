@@ -12,6 +12,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "common/command_line.h"
 #include "common/logging.h"
 #include "common/transport/curve.h"
 #include "worker/options.h"
@@ -71,13 +72,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn or error")
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
+  if (const std::optional<int> exit_code = dca::ParseCommandLine(app, argc, argv)) {
+    return *exit_code;
   }
   if (app.count("--slots") > 0) {
     options.slots = slots;
@@ -88,7 +84,7 @@ int main(int argc, char** argv) {
     dca::SetUpLogging(log_level);
   } catch (const std::invalid_argument& e) {
     std::cerr << "error: " << e.what() << "\n";
-    return 2;
+    return dca::kExitUsage;
   }
   std::optional<dca::transport::ClientKeys> client_keys;
   if (!keys.empty()) {
@@ -97,7 +93,7 @@ int main(int argc, char** argv) {
       client_keys = dca::transport::LoadClientKeys(keys);
     } catch (const std::exception& e) {
       spdlog::error("--keys {}: {}", keys, e.what());
-      return 2;
+      return dca::kExitUsage;
     }
   }
 
@@ -106,9 +102,9 @@ int main(int argc, char** argv) {
     return session.Run();
   } catch (const std::invalid_argument& e) {
     spdlog::error("{}", e.what());
-    return 2;
+    return dca::kExitUsage;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
-    return 1;
+    return dca::kExitFailure;
   }
 }

@@ -7,11 +7,13 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "common/command_line.h"
 #include "common/config.h"
 #include "common/logging.h"
 #include "common/surrogate.h"
@@ -273,13 +275,8 @@ int MasterMain(int argc, char** argv) {
                    {&g_stop_requested, &g_reload_requests, InstallStopHandlers,
                     CommandLine(argc, argv), &std::cout, &std::cerr});
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return kExitUsage;
+  if (const std::optional<int> exit_code = ParseCommandLine(app, argc, argv)) {
+    return *exit_code;
   }
   try {
     SetUpLogging("info");

@@ -1,6 +1,6 @@
-// What every dca-master command shares about errors: the exit codes (0 success, 1 a failure
-// while running, 2 bad usage or configuration, reported before anything is written), the
-// exception that means "bad usage", and the checks of arguments every command takes.
+// What every dca-master command shares about errors: the exit codes of common/command_line.h
+// (bad usage or configuration is reported before anything is written), the exception that
+// means "bad usage", and the checks of arguments every command takes.
 #pragma once
 
 #include <functional>
@@ -9,13 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "common/command_line.h"
 #include "common/config.h"
 #include "master/query/formats.h"
 
 namespace dca {
-
-inline constexpr int kExitFailure = 1;
-inline constexpr int kExitUsage = 2;
 
 // Exit code 2; the message names the option or JSON path and what was expected.
 class UsageError : public std::runtime_error {

@@ -1,5 +1,6 @@
 #include "master/query/matches.h"
 
+#include <initializer_list>
 #include <stdexcept>
 
 #include "master/query/text.h"
@@ -25,24 +26,30 @@ std::string SeedText(uint64_t seed) {
   return std::to_string(seed);
 }
 
+// The columns that name a match, the same in a person's table and a program's CSV: job, test,
+// opponent, game, seed and side, followed by `rest`.
+std::vector<std::string> WithKey(const JobRecord& job, const std::vector<std::string>& names,
+                                 std::initializer_list<std::string> rest) {
+  std::vector<std::string> cells = {std::to_string(job.id),
+                                    std::to_string(job.match.test),
+                                    OpponentName(names, job.match.opponent),
+                                    std::to_string(job.match.game_index),
+                                    SeedText(job.match.seed),
+                                    SideName(job.match.side)};
+  cells.insert(cells.end(), rest);
+  return cells;
+}
+
 std::vector<std::string> CsvFields(const JobRecord& job, const std::vector<std::string>& names) {
   const bool done = job.outcome.has_value();
-  return {std::to_string(job.id),
-          std::to_string(job.match.test),
-          OpponentName(names, job.match.opponent),
-          std::to_string(job.match.game_index),
-          SeedText(job.match.seed),
-          SideName(job.match.side),
-          done ? job.worker : "",
-          std::to_string(job.attempts),
-          job.state,
-          done ? std::to_string(job.outcome->goals_for) : "",
-          done ? std::to_string(job.outcome->goals_against) : "",
-          done ? std::to_string(job.outcome->goals_for - job.outcome->goals_against) : "",
-          done ? Shortest(job.outcome->duration_s) : "",
-          done ? job.finished_at : "",
-          job.last_failure ? job.last_failure->result : "",
-          job.last_failure ? job.last_failure->detail : ""};
+  return WithKey(job, names,
+                 {done ? job.worker : "", std::to_string(job.attempts), job.state,
+                  done ? std::to_string(job.outcome->goals_for) : "",
+                  done ? std::to_string(job.outcome->goals_against) : "",
+                  done ? std::to_string(job.outcome->goals_for - job.outcome->goals_against) : "",
+                  done ? Shortest(job.outcome->duration_s) : "", done ? job.finished_at : "",
+                  job.last_failure ? job.last_failure->result : "",
+                  job.last_failure ? job.last_failure->detail : ""});
 }
 
 Json JsonObject(const JobRecord& job, const std::vector<std::string>& names) {
@@ -85,21 +92,14 @@ const std::vector<Column>& MatchColumns() {
 
 std::vector<std::string> MatchCells(const JobRecord& job, const std::vector<std::string>& names) {
   const bool done = job.outcome.has_value();
-  return {std::to_string(job.id),
-          std::to_string(job.match.test),
-          OpponentName(names, job.match.opponent),
-          std::to_string(job.match.game_index),
-          SeedText(job.match.seed),
-          SideName(job.match.side),
-          done ? OneLine(job.worker) : "",
-          std::to_string(job.attempts),
-          job.state,
-          done ? std::to_string(job.outcome->goals_for) : "",
-          done ? std::to_string(job.outcome->goals_against) : "",
-          done ? Signed(job.outcome->goals_for - job.outcome->goals_against) : "",
-          done ? Fixed(job.outcome->duration_s, 1) : "",
-          done ? ToTheSecond(job.finished_at) : "",
-          job.last_failure ? OneLine(FailureReason(*job.last_failure)) : ""};
+  return WithKey(
+      job, names,
+      {done ? OneLine(job.worker) : "", std::to_string(job.attempts), job.state,
+       done ? std::to_string(job.outcome->goals_for) : "",
+       done ? std::to_string(job.outcome->goals_against) : "",
+       done ? Signed(job.outcome->goals_for - job.outcome->goals_against) : "",
+       done ? Fixed(job.outcome->duration_s, 1) : "", done ? ToTheSecond(job.finished_at) : "",
+       job.last_failure ? OneLine(FailureReason(*job.last_failure)) : ""});
 }
 
 std::vector<Format> MatchFormats() {

@@ -98,12 +98,19 @@ void TestLedger::Anticipate(const std::vector<Next>& next) {
   evaluator_.Anticipate(std::move(likely));
 }
 
-void TestLedger::AnticipateNewTest(int phase, const DesignPoint& design, int games) {
-  if (staging_) {
-    // The number the next new test gets: after the one evaluated but not yet published, if any.
-    const int index = static_cast<int>(tests_.size());
-    new_test_ = EvaluationRequest{index, design, std::min(staging_->first, games), phase, 0};
+void TestLedger::AnticipateNewTest(int phase, int games,
+                                   const std::function<std::optional<DesignPoint>()>& guess) {
+  if (!staging_) {
+    return;
   }
+  std::optional<DesignPoint> design = guess();
+  if (!design) {
+    return;
+  }
+  // The number the next new test gets: after the one evaluated but not yet published, if any.
+  const int index = static_cast<int>(tests_.size());
+  new_test_ =
+      EvaluationRequest{index, std::move(*design), std::min(staging_->first, games), phase, 0};
 }
 
 bool TestLedger::Extend(int index, int games) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <stdexcept>
@@ -78,10 +79,13 @@ class TestLedger {
     int games = 0;
   };
   void Anticipate(const std::vector<Next>& next);
-  // The design point the search will probably evaluate as its next new test (the scan's next
-  // rank, the next proposal), with the games it would ask for: its first stage is anticipated
-  // after every look until the next new test is evaluated, whatever design that turns out to be.
-  void AnticipateNewTest(int phase, const DesignPoint& design, int games);
+  // The search's guess of its next new test (the scan's next rank, the next proposal), with the
+  // games it would ask for: the first stage of the design `guess` names is anticipated after
+  // every look until the next new test is evaluated, whatever design that turns out to be.
+  // Only staged tests leave games to overlap, so `guess` is asked only with staging; when it
+  // names nothing, what was anticipated stays.
+  void AnticipateNewTest(int phase, int games,
+                         const std::function<std::optional<DesignPoint>()>& guess);
   // Games per opponent played so far, and the most the test may play.
   int GamesOf(int index) const { return static_cast<int>(tests_.at(index).scores.size()); }
   int CapOf(int index) const { return tests_.at(index).cap; }

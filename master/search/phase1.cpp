@@ -62,13 +62,9 @@ class Phase1 {
     std::optional<int> peak;
     bool rising = false;
     for (int r = 1; r <= n; ++r) {
-      path.push_back({r, TestOf(design.WithMoved(e, r), e, r)});
+      path.push_back(Look(design, e, r));
       if (r == 1) {
         continue;
-      }
-      if (judge_.sequential() && r < n && !ledger_.WasEvaluated(design.WithMoved(e, r + 1))) {
-        // While the judge compares, the scan's next rank is the likeliest new test.
-        ledger_.AnticipateNewTest(1, design.WithMoved(e, r + 1), config_.games);
       }
       const Judge::Step step = judge_.Compare(path[r - 2].test, path[r - 1].test);
       if (step == Judge::Step::kDrop && (rising || r - 1 == start_rank)) {
@@ -96,6 +92,19 @@ class Phase1 {
         InduceFrom(e, top, path[q - 1]);
       }
     }
+  }
+
+  // Rank r of e's scan and its test. While the judge compares it with the rank before, the
+  // likeliest next new test is the next rank, unless that was evaluated before (TestOf).
+  ScanStep Look(const DesignPoint& design, Element e, int r) {
+    const ScanStep step{r, TestOf(design.WithMoved(e, r), e, r)};
+    if (r > 1 && r < static_cast<int>(design.size())) {
+      ledger_.AnticipateNewTest(1, config_.games, [&]() -> std::optional<DesignPoint> {
+        DesignPoint next = design.WithMoved(e, r + 1);
+        return ledger_.WasEvaluated(next) ? std::nullopt : std::optional(std::move(next));
+      });
+    }
+    return step;
   }
 
   double Value(const ScanStep& step) const { return ledger_.Test(step.test).fitness.goal_diff; }

@@ -60,19 +60,19 @@ TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1
     } catch (const BudgetSpent&) {
       break;
     }
-    if (judge.sequential() && (plan || k + 1 < config.tests)) {
+    if (plan || k + 1 < config.tests) {
       // While the judge decides, the likeliest next candidate: the next proposal from X, should
       // this one be rejected, as the next round will draw it.
-      Rng next_rng(HashSeed(Stream::kProposal, {run_seed, static_cast<uint64_t>(index + 1)}));
-      const double next_t = plan ? t : config.t_start - (k + 1) * config.t_step;
-      const std::optional<Move> next = Propose(
-          ledger.Test(current).design, phase1.constraints,
-          MaxShift(shift_at_start, next_t, config.t_start),
-          [&](const DesignPoint& d) { return d == move->result || ledger.WasEvaluated(d); },
-          next_rng);
-      if (next) {
-        ledger.AnticipateNewTest(2, next->result, config.games);
-      }
+      ledger.AnticipateNewTest(2, config.games, [&]() -> std::optional<DesignPoint> {
+        Rng next_rng(HashSeed(Stream::kProposal, {run_seed, static_cast<uint64_t>(index + 1)}));
+        const double next_t = plan ? t : config.t_start - (k + 1) * config.t_step;
+        const std::optional<Move> next = Propose(
+            ledger.Test(current).design, phase1.constraints,
+            MaxShift(shift_at_start, next_t, config.t_start),
+            [&](const DesignPoint& d) { return d == move->result || ledger.WasEvaluated(d); },
+            next_rng);
+        return next ? std::optional(next->result) : std::nullopt;
+      });
     }
     const double u = UniformDraw(Stream::kAcceptance, {run_seed, static_cast<uint64_t>(index)});
     double p = 0.0;

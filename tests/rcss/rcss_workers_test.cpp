@@ -17,6 +17,7 @@
 #include "common/random.h"
 #include "common/wire/messages.h"
 #include "tests/rcss/rcss_test_support.h"
+#include "tests/support/jobs.h"
 #include "tests/support/process.h"
 #include "tests/worker/fake_master.h"
 
@@ -69,17 +70,8 @@ TEST(RcssWorkersTest, TwoWorkersOfFourSlotsPlayFortyGamesWithoutAClash) {
     }
     for (auto& [id, slots] : credit) {
       while (slots > 0 && next < kGames) {
-        wire::Job job;
-        job.job = next;
-        job.attempt = 1;
-        job.lease = "lease" + std::to_string(next);
-        job.match.test = 1;
-        job.match.opponent = 0;
-        job.match.game_index = next;
-        job.match.seed = GameSeed(config.seed, 0, next);
-        job.match.side = next % 2 == 0 ? Side::kLeft : Side::kRight;
-        job.match.design = config.initial;
-        master.Send(id, job);
+        master.Send(id,
+                    testing::InitialDesignJob(config, next, next, "lease" + std::to_string(next)));
         --slots;
         ++next;
       }

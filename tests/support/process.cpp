@@ -63,8 +63,7 @@ CommandResult RunCommand(const std::string& command) {
   return result;
 }
 
-ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::string& log_file,
-                           const std::vector<std::string>& extra_env)
+ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::string& log_file)
     : log_file_(log_file) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
@@ -77,26 +76,7 @@ ChildProcess::ChildProcess(const std::vector<std::string>& args, const std::stri
     argv.push_back(a.data());
   }
   argv.push_back(nullptr);
-  // extra_env's names replace the inherited ones: a variable set twice is read as either.
-  std::vector<std::string> environment;
-  for (char** variable = environ; *variable != nullptr; ++variable) {
-    const std::string entry = *variable;
-    const std::string name = entry.substr(0, entry.find('=') + 1);
-    bool replaced = false;
-    for (const std::string& extra : extra_env) {
-      replaced = replaced || extra.rfind(name, 0) == 0;
-    }
-    if (!replaced) {
-      environment.push_back(entry);
-    }
-  }
-  environment.insert(environment.end(), extra_env.begin(), extra_env.end());
-  std::vector<char*> envp;
-  for (std::string& e : environment) {
-    envp.push_back(e.data());
-  }
-  envp.push_back(nullptr);
-  const int rc = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), envp.data());
+  const int rc = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) {
     throw std::runtime_error("cannot start " + args[0]);

@@ -44,13 +44,12 @@ std::string ReadFile(const std::string& path);
 // Replaces the file's content; throws, naming the file, if it cannot be written.
 void WriteFile(const std::string& path, const std::string& text);
 
-// A child process started without a shell, its stdout and stderr appended to `log_file`, its
-// environment this process's with `extra_env` ("NAME=value") over it. The destructor kills it
-// (SIGKILL) if it still runs, so a failing test leaves nothing behind.
+// A child process started without a shell, with this process's environment, its stdout and
+// stderr appended to `log_file`. The destructor kills it (SIGKILL) if it still runs, so a
+// failing test leaves nothing behind.
 class ChildProcess {
  public:
-  ChildProcess(const std::vector<std::string>& args, const std::string& log_file,
-               const std::vector<std::string>& extra_env = {});
+  ChildProcess(const std::vector<std::string>& args, const std::string& log_file);
   ~ChildProcess();
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;

@@ -2,6 +2,7 @@
 // in few games where the difference is clear, never play beyond a test's game count, keep the
 // two tests of a comparison on the same game indices, and the whole search needs a fraction of
 // the paper's games.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -160,6 +161,76 @@ TEST(SequentialSearch, TheBestOfASequentialPhaseIsItsLastStar) {
     test.stopped.clear();  // the same numbers from fixed samples: the highest fitness
   }
   EXPECT_EQ(BestOfLatestPhase(tests)->index, 2);
+}
+
+// Plays what LocalEvaluator plays and keeps, for each look-ahead, the guess at the next new test
+// (a request from game 0 under the number no test has yet) beside the designs evaluated so far.
+class LookAheadEvaluator : public Evaluator {
+ public:
+  explicit LookAheadEvaluator(Evaluator& inner) : inner_(inner) {}
+
+  Evaluation Evaluate(const EvaluationRequest& request) override {
+    if (request.first_game == 0) {
+      evaluated.push_back(request.design);
+    }
+    return inner_.Evaluate(request);
+  }
+  void Anticipate(std::vector<EvaluationRequest> likely) override {
+    ++anticipations;
+    for (const EvaluationRequest& request : likely) {
+      if (request.first_game == 0 && request.test == static_cast<int>(evaluated.size())) {
+        guesses.push_back({request, evaluated});
+      }
+    }
+  }
+
+  struct Guess {
+    EvaluationRequest request;
+    std::vector<DesignPoint> evaluated_before;
+  };
+  std::vector<DesignPoint> evaluated;  // the design of each new test, by index
+  std::vector<Guess> guesses;
+  int anticipations = 0;
+
+ private:
+  Evaluator& inner_;
+};
+
+// The search's look-ahead: with stages, while a decision plays, the first stage of the likeliest
+// next new test is anticipated; a phase-1 guess is never a design evaluated before, most guesses
+// are right, and fixed samples (the paper) anticipate nothing at all.
+TEST(SequentialSearch, GuessesItsNextNewTestWhileDecisionsPlay) {
+  for (const bool sequential : {true, false}) {
+    SCOPED_TRACE(sequential ? "sequential" : "fixed samples");
+    Config config = StagedDemoConfig(1);
+    config.sequential.enabled = sequential;
+    const SurrogateModel model(config.surrogate, config.opponents);
+    CountingRunner runner(model);
+    LocalEvaluator local(config, runner);
+    LookAheadEvaluator evaluator(local);
+    RecordingObserver observer;
+    RunDcaSearch(config, evaluator, observer);
+    if (!sequential) {
+      EXPECT_EQ(evaluator.anticipations, 0);
+      continue;
+    }
+    ASSERT_FALSE(evaluator.guesses.empty());
+    int right = 0;
+    for (const LookAheadEvaluator::Guess& guess : evaluator.guesses) {
+      const EvaluationRequest& request = guess.request;
+      EXPECT_EQ(request.games, config.sequential.first_stage) << "test " << request.test;
+      if (request.phase == 1) {
+        EXPECT_EQ(std::count(guess.evaluated_before.begin(), guess.evaluated_before.end(),
+                             request.design),
+                  0)
+            << "test " << request.test << " guessed " << request.design.ToString();
+      }
+      const size_t index = static_cast<size_t>(request.test);
+      right += index < evaluator.evaluated.size() && evaluator.evaluated[index] == request.design;
+    }
+    EXPECT_GT(right * 2, static_cast<int>(evaluator.guesses.size()))
+        << right << " of " << evaluator.guesses.size() << " guesses right";
+  }
 }
 
 // The whole search: a fraction of the paper's games, every test within its game count, and

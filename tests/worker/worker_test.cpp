@@ -23,6 +23,7 @@
 #include "common/surrogate.h"
 #include "common/wire/messages.h"
 #include "tests/rcss/rcss_test_support.h"
+#include "tests/support/jobs.h"
 #include "tests/support/process.h"
 #include "tests/worker/fake_master.h"
 #include "worker/cores.h"
@@ -718,17 +719,7 @@ class WorkerRcssCancelTest : public WorkerTest {
   }
 
   wire::Job RcssJob(int64_t id, int game) const {
-    wire::Job job;
-    job.job = id;
-    job.attempt = 1;
-    job.lease = "lease" + std::to_string(id);
-    job.match.test = 1;
-    job.match.opponent = 0;
-    job.match.game_index = game;
-    job.match.seed = GameSeed(rcss_config_.seed, 0, game);
-    job.match.side = game % 2 == 0 ? Side::kLeft : Side::kRight;
-    job.match.design = rcss_config_.initial;
-    return job;
+    return testing::InitialDesignJob(rcss_config_, id, game, "lease" + std::to_string(id));
   }
 
   // True once the game of `job` runs with its server and both teams.
