@@ -1,6 +1,6 @@
 dca_room(dca_common
   FILES
-    command_line.cpp
+    command_line.h
     config.cpp
     config_batch.cpp
     config_effective.cpp
@@ -21,6 +21,6 @@ dca_room(dca_common
     surrogate.cpp
     transport/curve.cpp
     wire/messages.cpp
-  LIBRARIES CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog cppzmq PkgConfig::ZMQ Threads::Threads
+  LIBRARIES nlohmann_json::nlohmann_json spdlog::spdlog cppzmq PkgConfig::ZMQ Threads::Threads
 )
 target_include_directories(dca_common PUBLIC ${PROJECT_SOURCE_DIR})

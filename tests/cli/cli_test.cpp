@@ -19,6 +19,7 @@ using testing::TempDir;
 using testing::WriteFile;
 
 const std::string kMaster = DCA_MASTER_BINARY;
+const std::string kWorker = DCA_WORKER_BINARY;
 const std::string kSource = DCA_SOURCE_DIR;
 
 CommandResult Master(const std::string& args) {
@@ -221,6 +222,33 @@ TEST(Cli, ConfigErrorsExitWithCode2AndWriteNothing) {
     EXPECT_NE(budget.err.find("search.budget.games"), std::string::npos) << budget.err;
     EXPECT_FALSE(std::filesystem::exists(db));
   }
+}
+
+// Both binaries read their command line alike (common/command_line.h): --help prints and exits
+// 0, an unknown or missing option is named on stderr with exit code 2, and nothing runs.
+TEST(Cli, BothBinariesNameABadOptionAndExitWithCode2) {
+  TempDir dir;
+  const std::string db = dir.File("run.db");
+  // Each binary with its required options, so that only the unknown one is wrong.
+  for (const std::string& binary :
+       {kMaster + " run --config " + kSource + "/configs/demo.json --db " + db,
+        kWorker + " --connect tcp://127.0.0.1:1"}) {
+    SCOPED_TRACE(binary);
+    const CommandResult help = RunCommand(binary + " --help");
+    EXPECT_EQ(help.exit_code, 0) << help.err;
+    EXPECT_NE(help.out.find("--help"), std::string::npos) << help.out;
+    const CommandResult unknown = RunCommand(binary + " --no-such-option");
+    EXPECT_EQ(unknown.exit_code, 2);
+    EXPECT_NE(unknown.err.find("not expected: --no-such-option"), std::string::npos) << unknown.err;
+    EXPECT_EQ(unknown.out, "");
+  }
+  const CommandResult no_config = Master("run --db " + db);
+  EXPECT_EQ(no_config.exit_code, 2);
+  EXPECT_NE(no_config.err.find("--config is required"), std::string::npos) << no_config.err;
+  const CommandResult no_master = RunCommand(kWorker + " --slots 1");
+  EXPECT_EQ(no_master.exit_code, 2);
+  EXPECT_NE(no_master.err.find("--connect is required"), std::string::npos) << no_master.err;
+  EXPECT_FALSE(std::filesystem::exists(db)) << "nothing ran";
 }
 
 TEST(Cli, UnknownFormatIsAUsageError) {
