@@ -39,7 +39,14 @@ dca_room(dca_store
 dca_room(dca_outliers FILES broker/outliers.cpp ROOMS dca_store)
 
 # The ZeroMQ ROUTER the workers connect to.
-dca_room(dca_broker FILES broker/broker.cpp ROOMS dca_common dca_store dca_outliers)
+dca_room(dca_broker
+  FILES
+    broker/broker.cpp
+    broker/broker_internal.h
+    broker/broker_messages.cpp
+    broker/broker_speculation.cpp
+    broker/broker_workers.cpp
+  ROOMS dca_common dca_store dca_outliers)
 
 # The Evaluator's implementations, and the sharding of a test into games they all use.
 dca_room(dca_evaluation

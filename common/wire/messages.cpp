@@ -1,3 +1,7 @@
+// The whole codec in one file, over 700 lines on purpose: the direct writers and reader of the
+// hot path must give byte for byte what the JSON tree gives (tests/unit/wire_test.cpp holds them
+// to it), so each message's fields are read and written side by side here, and a change to a
+// message is made to both at once.
 #include "common/wire/messages.h"
 
 #include <algorithm>
