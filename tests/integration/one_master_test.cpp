@@ -128,6 +128,11 @@ TEST(OneMaster, AMasterKilledWithKillMinus9LetsTheLockGoAndItsLeasesAreEndedFirs
     ASSERT_TRUE(
         WaitFor([&] { return first.Log().find("test   2 phase 1") != std::string::npos; }, 60s))
         << first.Log();
+    // The kill lands while leases are out: on a loaded machine the log line can come before
+    // the next test's first leases are in the store.
+    ASSERT_TRUE(WaitFor(
+        [&] { return Count(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL") > 0; }, 30s))
+        << first.Log();
     first.Signal(SIGKILL);
     first.Wait(60s);
   }
