@@ -1,5 +1,6 @@
 dca_room(dca_common
   FILES
+    command_line.h
     config.cpp
     config_batch.cpp
     config_effective.cpp
