@@ -82,8 +82,8 @@ class TestLedger {
   // The search's guess of its next new test (the scan's next rank, the next proposal), with the
   // games it would ask for: the first stage of the design `guess` names is anticipated after
   // every look until the next new test is evaluated, whatever design that turns out to be.
-  // Only staged tests leave games to overlap, so `guess` is asked only with staging; when it
-  // names nothing, what was anticipated stays.
+  // Only staged tests leave games to overlap, so `guess` is asked (at once, never kept) only
+  // with staging; when it names nothing, what was anticipated stays.
   void AnticipateNewTest(int phase, int games,
                          const std::function<std::optional<DesignPoint>()>& guess);
   // Games per opponent played so far, and the most the test may play.

@@ -103,7 +103,9 @@ std::vector<std::string> RoomViolations(const fs::path& source_dir, const std::s
         if (!allowed.contains(target_room->second)) {
           violations.push_back(file + ":" + std::to_string(number) + " includes " + target +
                                " of " + target_room->second + ", but " + room->second +
-                               " may include only " + Join(allowed));
+                               " may include only " + Join(allowed) +
+                               ": move the code, or add the arrow to the room's ROOMS where "
+                               "docs/architecture.md allows it");
         }
       }
     }
@@ -112,7 +114,8 @@ std::vector<std::string> RoomViolations(const fs::path& source_dir, const std::s
   for (const auto& [name, room] : rooms) {
     for (const std::string& linked : room.rooms) {
       if (rooms.contains(linked) && !included[name].contains(linked)) {
-        violations.push_back(name + " links " + linked + " but includes nothing of it");
+        violations.push_back(name + " links " + linked +
+                             " but includes nothing of it: drop it from the room's ROOMS");
       }
     }
   }
@@ -148,8 +151,10 @@ TEST(Rooms, AnIncludeAcrossAForbiddenArrowIsNamedWithItsLine) {
       "dca_store: master/store/store.h | dca_common\n"
       "dca_search: master/search/phase.cpp master/search/phase.h | dca_common\n";
   EXPECT_EQ(RoomViolations(tree, table),
-            std::vector<std::string>{"master/search/phase.cpp:3 includes master/store/store.h of "
-                                     "dca_store, but dca_search may include only dca_common"});
+            std::vector<std::string>{
+                "master/search/phase.cpp:3 includes master/store/store.h of dca_store, but "
+                "dca_search may include only dca_common: move the code, or add the arrow to the "
+                "room's ROOMS where docs/architecture.md allows it"});
 }
 
 TEST(Rooms, AFileInNoRoomAndAnArrowNothingUsesAreNamed) {
@@ -161,10 +166,10 @@ TEST(Rooms, AFileInNoRoomAndAnArrowNothingUsesAreNamed) {
   const std::string table =
       "dca_common: common/config.h | \n"
       "dca_worker_lib: worker/session.cpp | dca_common\n";
-  EXPECT_EQ(
-      RoomViolations(tree, table),
-      (std::vector<std::string>{"worker/stray.h is in no room: list it in a dca_room's FILES",
-                                "dca_worker_lib links dca_common but includes nothing of it"}));
+  EXPECT_EQ(RoomViolations(tree, table),
+            (std::vector<std::string>{"worker/stray.h is in no room: list it in a dca_room's FILES",
+                                      "dca_worker_lib links dca_common but includes nothing of "
+                                      "it: drop it from the room's ROOMS"}));
 }
 
 }  // namespace
