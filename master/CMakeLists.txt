@@ -46,6 +46,7 @@ dca_room(dca_broker
     broker/broker_messages.cpp
     broker/broker_speculation.cpp
     broker/broker_workers.cpp
+    broker/poison.cpp
   ROOMS dca_common dca_store dca_outliers)
 
 # The Evaluator's implementations, and the sharding of a test into games they all use.

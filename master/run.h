@@ -31,6 +31,8 @@ struct RunOptions {
   std::chrono::milliseconds lock_wait{0};
   // SIGHUPs so far, for reloading authorized_workers (BrokerOptions::reload_requests).
   const std::atomic<int>* reload_requests = nullptr;
+  // Give the jobs that failed for good new attempts (once their cause is fixed).
+  bool retry_failed = false;
 };
 
 struct RunSummary {

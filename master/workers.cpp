@@ -45,6 +45,15 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
   if (const int64_t ended = store.EndOpenLeases("lost", "the master stopped"); ended > 0) {
     spdlog::info("ended {} leases the last master left open (lost: the master stopped)", ended);
   }
+  if (options.retry_failed) {
+    const int64_t retried = store.RetryFailedJobs();
+    const std::string message =
+        fmt::format("--retry-failed: {} jobs that had failed for good get new attempts", retried);
+    spdlog::info("{}", message);
+    if (retried > 0) {
+      store.LogEvent("info", message);
+    }
+  }
 
   zmq::context_t context;
   Broker broker(context, broker_options, store);

@@ -8,6 +8,7 @@ add_executable(dca_unit_tests
   unit/outliers_test.cpp
   unit/phase1_test.cpp
   unit/phase2_test.cpp
+  unit/poison_test.cpp
   unit/query_test.cpp
   unit/rooms_test.cpp
   unit/sequential_test.cpp

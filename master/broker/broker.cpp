@@ -19,6 +19,7 @@
 #include <spdlog/spdlog.h>
 
 #include "master/broker/broker_internal.h"
+#include "master/broker/poison.h"
 
 namespace dca {
 
@@ -108,6 +109,7 @@ Broker::Broker(zmq::context_t& context, BrokerOptions options, RunStore& store)
   if (options_.reload_requests != nullptr) {
     reloads_seen_ = options_.reload_requests->load();
   }
+  losses_ = store_.LoadLeaseLosses();
 }
 
 Broker::~Broker() = default;
@@ -212,11 +214,13 @@ void Broker::Poll(std::chrono::milliseconds timeout) {
   }
 }
 
-void Broker::Requeue(OpenJob& job, Session* session, const std::string& why, bool counts) {
+void Broker::Requeue(OpenJob& job, Session* session, const std::string& why, bool counts,
+                     const std::string& death) {
   JobRecord& record = job.record;
   const std::string kind = why.substr(0, why.find(':'));
   pending_.ended.push_back(
       Ended(record.id, record.attempts, record.leased_to[record.attempts], kind, why, counts));
+  NoteLeaseEnded(record, death);
   if (session != nullptr) {
     stats_.busy -= static_cast<int>(session->leased.erase(record.id));
     NoteCredit(*session);
@@ -229,15 +233,45 @@ void Broker::Requeue(OpenJob& job, Session* session, const std::string& why, boo
     return;  // not retried on speculation: the search plays it if it asks for it
   }
   if (record.failures >= options_.max_attempts) {
-    record.state = "failed";
-    pending_.failed.push_back(record.id);
-    --open_;
-    spdlog::error("job {} (test {}, opponent {}, game {}) failed {} times; last: {}", record.id,
-                  record.match.test, record.match.opponent, record.match.game_index,
-                  record.failures, why);
+    Fail(record, "failed " + std::to_string(record.failures) + " times; last: " + why);
     return;
   }
+  if (!death.empty()) {
+    if (const PoisonVerdict verdict = JudgePoison(losses_, record); verdict.poison) {
+      Fail(record, verdict.Describe());
+      return;
+    }
+  }
   queue_.push_front(record.id);  // retries first, so a test is not held up by its last games
+}
+
+void Broker::NoteLeaseEnded(JobRecord& record, const std::string& death) {
+  const bool lost_before = !record.losses.empty();
+  ++losses_.leases;
+  if (lost_before) {
+    ++losses_.re_leases;
+    ++record.leases_after_first_loss;
+  }
+  if (death.empty()) {
+    return;
+  }
+  ++losses_.lost;
+  if (lost_before) {
+    ++losses_.re_lost;
+    ++losses_.re_lost_by_death[death];
+  } else {
+    ++losses_.jobs_lost;
+  }
+  record.losses.push_back({record.leased_to[record.attempts], death});
+}
+
+void Broker::Fail(JobRecord& record, const std::string& why) {
+  record.state = "failed";
+  pending_.failed.push_back(record.id);
+  --open_;
+  failed_why_[record.id] = why;
+  spdlog::error("job {} (test {}, opponent {}, game {}) {}", record.id, record.match.test,
+                record.match.opponent, record.match.game_index, why);
 }
 
 void Broker::ExpireSilentSessions() {
@@ -251,8 +285,10 @@ void Broker::ExpireSilentSessions() {
     }
     spdlog::warn("worker {} silent for more than {} ms: re-queueing its {} games",
                  session.Describe(), limit.count(), session.leased.size());
+    // Not the games' fault, however often it happens: workers die and stop on any cluster.
     stats_.lost_leases +=
-        TakeBackLeases(session, "lost: worker " + session.identity + " went silent", true);
+        TakeBackLeases(session, "lost: worker " + session.identity + " went silent",
+                       session.identity + "#" + std::to_string(++deaths_));
     for (const int64_t id : session.leased) {
       cancelled_.erase(id);
     }
@@ -376,8 +412,12 @@ void Broker::Lease(Session& session, OpenJob& job,
 }
 
 bool Broker::MayTake(const Session& session, const OpenJob& job) const {
+  // A worker that died holding it may be a flaky node, or the job poison: another one first.
   const auto failed_there = [&job](const std::string& identity) {
-    return std::find(job.failed_on.begin(), job.failed_on.end(), identity) != job.failed_on.end();
+    const std::vector<JobLoss>& losses = job.record.losses;
+    return std::find(job.failed_on.begin(), job.failed_on.end(), identity) != job.failed_on.end() ||
+           std::any_of(losses.begin(), losses.end(),
+                       [&identity](const JobLoss& loss) { return loss.worker == identity; });
   };
   if (!failed_there(session.identity)) {
     return true;
@@ -498,17 +538,23 @@ std::vector<JobRecord> Broker::Play(
   std::string failures;
   for (const JobRecord& record : records_) {
     if (record.state == "failed") {
+      const auto why = failed_why_.find(record.id);
       failures += "\n  job " + std::to_string(record.id) + " (opponent " +
                   std::to_string(record.match.opponent) + ", game " +
-                  std::to_string(record.match.game_index) + ")";
+                  std::to_string(record.match.game_index) + ")" +
+                  (why != failed_why_.end() ? ": " + why->second : ": failed before");
     }
   }
+  failed_why_.clear();
   std::vector<JobRecord> finished = std::move(records_);
   records_.clear();  // a moved-from vector is valid but unspecified
   if (!failures.empty() && !options_.allow_failed_games) {
-    throw BrokerError("games failed " + std::to_string(options_.max_attempts) +
-                      " times each (see `dca-master` log and the attempts table):" + failures +
-                      "\nset transport.allow_failed_games to evaluate tests without them");
+    throw BrokerError(
+        "games failed for good (transport.max_attempts failures, or the poison rule; see the "
+        "`dca-master` log and the attempts table):" +
+        failures +
+        "\nonce the cause is fixed, the same command with --retry-failed gives them new attempts; "
+        "transport.allow_failed_games evaluates tests without them");
   }
   return finished;
 }

@@ -165,7 +165,15 @@ class Broker {
   void KeepSessionsAlive();
   void ExpireSilentSessions();
   void SendHeartbeats();
-  void Requeue(OpenJob& job, Session* session, const std::string& why, bool counts);
+  // Ends the job's lease with `why` ("kind: detail") and queues it again, unless its failures
+  // that `counts` reach max_attempts or, for a lease lost to the death of its worker (`death`
+  // names that death), the poison rule fails it.
+  void Requeue(OpenJob& job, Session* session, const std::string& why, bool counts,
+               const std::string& death = "");
+  // Adds an ended lease of `record` to the run's losses and the job's (the poison rule's books).
+  void NoteLeaseEnded(JobRecord& record, const std::string& death);
+  // Marks a job of the current Play failed for good, `why` going into the run's error.
+  void Fail(JobRecord& record, const std::string& why);
   // Whether `session` may take `job` now: not a job that failed on its worker while a worker
   // it has not failed on is connected, nor within kBackToTheSameWorkerAfter of that failure.
   bool MayTake(const Session& session, const OpenJob& job) const;
@@ -189,9 +197,9 @@ class Broker {
   void ReloadKeysIfDue();
   void Revoke(Session& session);
   // Takes back the leases of a connection that is going (silent, revoked): re-queues them and
-  // ends its speculative ones carried over, `why` being "kind: detail". Returns how many were
-  // re-queued.
-  int TakeBackLeases(Session& session, const std::string& why, bool counts);
+  // ends its speculative ones carried over, `why` being "kind: detail", `death` naming the
+  // death of its worker if it died. Returns how many were re-queued.
+  int TakeBackLeases(Session& session, const std::string& why, const std::string& death = "");
   void CommitIfDue(bool force);
   // After a stop: true while the games in progress may still end (BrokerOptions::drain), with
   // nothing leased meanwhile; false once they all have or the time is over (log says which).
@@ -263,6 +271,11 @@ class Broker {
   std::set<std::string> outliers_warned_;
   std::optional<Clock::time_point> drain_until_;  // set once a stop began to drain
   std::unique_ptr<LeaseTokens> tokens_;
+  // The run's leases and the deaths of their workers, for the poison rule: from the store when
+  // the broker starts, then kept up here. Deaths in this master's life are "identity#n".
+  LeaseLosses losses_;
+  int64_t deaths_ = 0;
+  std::map<int64_t, std::string> failed_why_;  // the current Play's failed jobs, by id
   BrokerStats stats_;
 };
 

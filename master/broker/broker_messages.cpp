@@ -188,6 +188,7 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
     record->worker = session.identity;
     pending_.ended.push_back(Ended(result.job, result.attempt, session.identity, "ok", "", false));
     pending_.done.push_back({result.job, result.attempt, session.identity, *result.outcome});
+    NoteLeaseEnded(*record, "");
     ++stats_.results;
     NoteResult(session, true, nullptr);
     if (it != jobs_.end()) {

@@ -122,8 +122,12 @@ void Broker::CheckOutliers() {
   if (now < next_outlier_check_) {
     return;
   }
-  next_outlier_check_ = now + kOutlierCheckEvery;
-  for (const WorkerOutlier& worker : FindOutliers(store_.SumGamesByWorker())) {
+  const std::vector<WorkerOutlier> outliers = FindOutliers(store_.LoadWorkerGames());
+  store_.PutInfo("outliers", OutliersJson(outliers));
+  // The check reads every game: however long the run, it takes at most 0.5% of the master.
+  next_outlier_check_ =
+      std::max(now + kOutlierCheckEvery, Clock::now() + (Clock::now() - now) * 200);
+  for (const WorkerOutlier& worker : outliers) {
     if (!worker.flagged() || !outliers_warned_.insert(worker.worker).second) {
       continue;
     }
@@ -182,14 +186,14 @@ void Broker::ReloadKeysIfDue() {
   }
 }
 
-int Broker::TakeBackLeases(Session& session, const std::string& why, bool counts) {
+int Broker::TakeBackLeases(Session& session, const std::string& why, const std::string& death) {
   int taken = 0;
   for (int64_t id : std::set<int64_t>(session.leased)) {
     auto job = jobs_.find(id);
     if (job != jobs_.end() && job->second.leased_peer == session.peer &&
         job->second.record.state == "queued") {
       ++taken;
-      Requeue(job->second, &session, why, counts);
+      Requeue(job->second, &session, why, false, death);
     }
   }
   for (auto carried = carried_.begin(); carried != carried_.end();) {
@@ -199,7 +203,7 @@ int Broker::TakeBackLeases(Session& session, const std::string& why, bool counts
     }
     const JobRecord& record = carried->second.record;
     pending_.ended.push_back(Ended(record.id, record.attempts, session.identity,
-                                   why.substr(0, why.find(':')), why, counts));
+                                   why.substr(0, why.find(':')), why, false));
     carried = carried_.erase(carried);
   }
   return taken;
@@ -211,10 +215,8 @@ void Broker::Revoke(Session& session) {
       "worker {}: its key was removed from authorized_workers; its {} games go back to "
       "the queue and it is refused",
       session.Describe(), session.leased.size());
-  TakeBackLeases(
-      session,
-      "revoked: the key of worker " + session.identity + " was removed from authorized_workers",
-      false);
+  TakeBackLeases(session, "revoked: the key of worker " + session.identity +
+                              " was removed from authorized_workers");
   const std::string peer = session.peer;
   Send(peer, wire::Refuse{"this worker's key was removed from the master's authorized_workers"});
   EraseSession(sessions_.find(peer));

@@ -1,14 +1,16 @@
-// Workers whose games are out of line: a healthy worker's games of a test look like the other
-// workers' games of the same test (same design point, opponents and seeds drawn alike), so its
-// mean goal difference less theirs, game by game, is near 0. A worker with another rcssserver or
-// team build, or too loaded to keep up in synch mode, drifts away. docs/protocol.md states the
-// rule; status shows every worker's z and the master warns of those past kOutlierZ.
+// Workers whose games are out of line: a healthy worker's games look like the other workers'
+// games of the same test, opponent and game index, so its goal differences less theirs are near
+// 0. A worker with another rcssserver or team build, or too loaded to keep up in synch mode,
+// drifts away. docs/protocol.md states the rule; the broker checks it about once a minute and
+// keeps the result in the store's info "outliers", which `status` shows.
 #pragma once
 
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "master/store/run_store.h"
 
@@ -21,18 +23,27 @@ inline constexpr int64_t kOutlierMinGames = 30;
 
 struct WorkerOutlier {
   std::string worker;
-  int64_t games = 0;           // its games of tests and opponents other workers played too
-  double mean_residual = 0.0;  // mean of (its goal difference - the others' mean there)
-  std::optional<double> z;     // mean_residual / its standard error; none below 2 games
+  int64_t games = 0;           // its games of tests that other workers played too
+  int64_t seeds = 0;           // the (opponent, game index) they are spread over
+  double mean_residual = 0.0;  // mean of (its goal difference - what the others' games say)
+  std::optional<double> z;     // mean_residual / its standard error; none below 2 seeds
   bool flagged() const {
     return games >= kOutlierMinGames && z && (*z > kOutlierZ || *z < -kOutlierZ);
   }
 };
 
-// One entry per worker of `sums` (RunStore::SumGamesByWorker), by name: each game of the
-// worker is compared with the mean of the other workers' games of the same test and opponent,
-// leaving out of those means the workers found out of line (worst first, while at least two
-// others are left), so that one bad worker does not make the healthy ones look bad.
-std::vector<WorkerOutlier> FindOutliers(const std::vector<WorkerGameSums>& sums);
+// One entry per worker of `games` (RunStore::LoadWorkerGames), by name. Each game of a worker
+// is compared with what the other workers' games say of it: the mean of their games of its test
+// and opponent, plus the effect of its common seed, which is the mean over their games of the
+// same opponent and game index (of any test) of each game less its own test's mean, where other
+// workers played that seed. Games share their seed's effect across tests, so the residuals of
+// one seed are not independent: the standard error is clustered by (opponent, game index). The
+// workers found out of line leave the references (worst first, while at least two others are left),
+// so that one bad worker does not make the healthy ones look bad.
+std::vector<WorkerOutlier> FindOutliers(const WorkerGames& games);
+
+// The result as the store's info "outliers" keeps it, and back.
+nlohmann::json OutliersJson(const std::vector<WorkerOutlier>& outliers);
+std::vector<WorkerOutlier> OutliersFromJson(const nlohmann::json& json);
 
 }  // namespace dca

@@ -92,9 +92,16 @@ void AddRunOptions(CLI::App* command, Options& o) {
   command->add_option("--keys", o.keys, "CURVE key directory from dca-master keygen");
   command->add_flag("--insecure", o.run.insecure, "allow binding beyond loopback without keys");
   AddStopOptions(command, o.drain_s, o.lock_wait_s);
+  AddRetryOption(command, o.run.retry_failed);
 }
 
 }  // namespace
+
+void AddRetryOption(CLI::App* command, bool& retry_failed) {
+  command->add_flag("--retry-failed", retry_failed,
+                    "give the jobs that failed for good new attempts (once their cause is "
+                    "fixed): the run goes on as if they had never failed");
+}
 
 void AddStopOptions(CLI::App* command, double& drain_s, double& lock_wait_s) {
   command

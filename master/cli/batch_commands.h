@@ -32,6 +32,8 @@ void AddBatchCommands(CLI::App& app, std::function<int()>& action, BatchContext 
 // --drain-s and --lock-wait-s, which every command that plays games on workers takes, into
 // `drain_s` and `lock_wait_s` (seconds).
 void AddStopOptions(CLI::App* command, double& drain_s, double& lock_wait_s);
+// --retry-failed, likewise, into `retry_failed` (RunOptions::retry_failed).
+void AddRetryOption(CLI::App* command, bool& retry_failed);
 
 // Seconds as the milliseconds RunOptions keeps.
 std::chrono::milliseconds Milliseconds(double seconds);

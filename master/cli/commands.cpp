@@ -219,6 +219,7 @@ int MasterMain(int argc, char** argv) {
                 "allow binding beyond loopback without keys (anyone who can reach the port "
                 "can send results)");
   AddStopOptions(run, drain_s, lock_wait_s);
+  AddRetryOption(run, run_options.retry_failed);
   run->callback([&] {
     if (!keys_dir.empty()) {
       run_options.keys = keys_dir;

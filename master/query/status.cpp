@@ -419,6 +419,7 @@ nlohmann::ordered_json StatusToJson(const RunStatus& s) {
   for (const WorkerOutlier& w : s.outliers) {
     o["outliers"].push_back({{"worker", w.worker},
                              {"games", w.games},
+                             {"seeds", w.seeds},
                              {"mean_residual", w.mean_residual},
                              {"z", OptionalNumber(w.z)},
                              {"flagged", w.flagged()}});
@@ -608,7 +609,12 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
         s.quarantined.push_back(std::move(w));
       }
     }
-    s.outliers = FindOutliers(store.SumGamesByWorker());
+    // The master's latest check; a file of a master that never made one is checked here.
+    if (std::optional<nlohmann::json> outliers = store.Info("outliers")) {
+      s.outliers = OutliersFromJson(*outliers);
+    } else {
+      s.outliers = FindOutliers(store.LoadWorkerGames());
+    }
     std::vector<std::string> since;
     for (int minutes : kRateWindowsMin) {
       since.push_back(FormatTimestamp(window_start(minutes)));

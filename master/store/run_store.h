@@ -51,8 +51,21 @@ struct AttemptRecord {
   bool counts = false;  // when ended: the attempt counts against transport.max_attempts
 };
 
+// A lease of a job that ended with its worker's death: the worker went silent while holding
+// it. `death` tells the deaths apart, so that the games lost together are known.
+struct JobLoss {
+  std::string worker;
+  std::string death;
+};
+
+// Whether an ended attempt was lost to its worker's death (the broker's "lost: worker W went
+// silent"), not to a master that stopped; and the same as SQL over the attempts table.
+bool IsWorkerDeath(const std::string& result, const std::string& detail);
+inline constexpr const char* kWorkerDeathSql = "result = 'lost' AND detail LIKE 'lost: worker %'";
+
 // One game of a test as the store keeps it. Attempts and failures are derived from the
-// attempts table: the number of leases, and of those that failed or were lost.
+// attempts table: the number of leases, and of those that failed. Lost leases never count as
+// failures; they are the job's losses, which the poison rule reads (master/broker/poison.h).
 struct JobRecord {
   int64_t id = 0;
   MatchJob match;
@@ -66,6 +79,22 @@ struct JobRecord {
   std::string finished_at;                  // when done: when its result was stored
   // The latest attempt that ended without a result (lost, abandoned or a failure kind).
   std::optional<AttemptRecord> last_failure;
+  // Attempts up to this one came before `dca-master run --retry-failed` gave the job new ones:
+  // neither their failures nor their losses count any more.
+  int retried_after = 0;
+  std::vector<JobLoss> losses;      // since then, oldest first
+  int leases_after_first_loss = 0;  // ended leases after losses[0], cancelled ones aside
+};
+
+// The run's leases and the deaths of the workers that held them, what the poison rule weighs a
+// job's losses against: every ended lease (cancelled ones aside) and those lost to a death;
+// the same for re-leases (leases of jobs lost before), with those lost in each death; and how
+// many jobs were ever lost.
+struct LeaseLosses {
+  int64_t leases = 0, lost = 0;
+  int64_t re_leases = 0, re_lost = 0;
+  std::map<std::string, int64_t> re_lost_by_death;
+  int64_t jobs_lost = 0;
 };
 
 // Which jobs LoadJobs returns; an empty field matches everything.
@@ -138,6 +167,20 @@ struct WorkerGameSums {
   int64_t games = 0;
   double sum = 0.0;     // of goals_for - goals_against
   double sum_sq = 0.0;  // of its square
+};
+
+// Every done game of the run's tests with the worker whose result counts, what the outlier
+// check of docs/protocol.md reads: workers by index into `workers`.
+struct WorkerGames {
+  struct Game {
+    int64_t test = 0;
+    int opponent = 0;
+    int game = 0;
+    int worker = 0;
+    int goal_diff = 0;  // goals_for - goals_against
+  };
+  std::vector<std::string> workers;  // by name
+  std::vector<Game> games;
 };
 
 // One line of the run's event log.
@@ -233,7 +276,8 @@ class RunStore {
   // worker_outcomes, worker_totals, recent_activity) and an index of the failed attempts. A
   // read-write open upgrades an older file; a read-only one reads it as it is, scanning the jobs
   // and attempts where a newer file has summaries.
-  static constexpr int kSchemaVersion = 4;
+  // 5 added jobs.retried_after (dca-master run --retry-failed).
+  static constexpr int kSchemaVersion = 5;
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
   // How long the per-second activity of schema 4 is kept (recent_activity).
   static constexpr int kRecentMinutes = 15;
@@ -371,6 +415,12 @@ class RunStore {
   int64_t EndOpenLeases(const std::string& result, const std::string& detail);
   // Every lease still open.
   int64_t CountOpenLeases() const;
+  // Gives every failed job new attempts: queued again, its attempts so far counting no more.
+  // Returns how many there were.
+  int64_t RetryFailedJobs();
+  // The run's leases and deaths, from the attempts (LeaseLosses); deaths of earlier masters are
+  // told apart by their worker and the time their leases ended.
+  LeaseLosses LoadLeaseLosses() const;
 
   // The workers table, by identity; empty for a file older than schema 3.
   std::vector<WorkerRecord> LoadWorkers() const;
@@ -379,6 +429,8 @@ class RunStore {
   bool ReleaseWorker(const std::string& worker);
   // Done games summed per (test, opponent, worker), ordered so; parked games left out.
   std::vector<WorkerGameSums> SumGamesByWorker() const;
+  // Every done game of the run's tests (parked ones aside), by test, opponent and game.
+  WorkerGames LoadWorkerGames() const;
 
   // Whether any lease or counted result carries this worker name.
   bool HasWorker(const std::string& name) const;

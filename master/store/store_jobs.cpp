@@ -173,9 +173,14 @@ class SummaryChanges {
   std::map<std::string, WorkerDelta> workers_;
 };
 
-constexpr const char* kSelectJobs =
-    "SELECT j.job, j.test, j.opponent, j.game, j.seed, j.side, j.assignment, j.state, j.worker, "
-    "j.goals_for, j.goals_against, j.duration_s, j.finished_at FROM jobs j";
+// The job columns ReadJob reads, of the jobs table as `j` (a file before version 5 was never
+// retried).
+std::string SelectJobs(int schema_version) {
+  return std::string(
+             "SELECT j.job, j.test, j.opponent, j.game, j.seed, j.side, j.assignment, j.state, "
+             "j.worker, j.goals_for, j.goals_against, j.duration_s, j.finished_at, ") +
+         (schema_version >= 5 ? "j.retried_after" : "NULL") + " FROM jobs j";
+}
 
 JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
   JobRecord job;
@@ -193,20 +198,25 @@ JobRecord ReadJob(const std::filesystem::path& path, const Statement& row) {
         GameOutcome{static_cast<int>(row.Int(9)), static_cast<int>(row.Int(10)), row.Real(11)};
     job.finished_at = row.Text(12);
   }
+  if (!row.IsNull(13)) {
+    job.retried_after = static_cast<int>(row.Int(13));
+  }
   return job;
 }
 
 // The attempt columns AddAttempt reads, of the attempts table as `a`: job, attempt, worker,
-// result, detail, lease, counts. A file before version 3 has no tokens, and its counts follow
-// the rule it was written by.
+// result, detail, lease, counts, ended_at. A file before version 3 has no tokens, and its counts
+// follow the rule it was written by.
 std::string AttemptColumns(int schema_version) {
-  return schema_version >= 3 ? "a.job, a.attempt, a.worker, a.result, a.detail, a.lease, a.counts"
-                             : "a.job, a.attempt, a.worker, a.result, a.detail, NULL, "
-                               "(a.result NOT IN ('ok', 'abandoned', 'cancelled'))";
+  return schema_version >= 3
+             ? "a.job, a.attempt, a.worker, a.result, a.detail, a.lease, a.counts, a.ended_at"
+             : "a.job, a.attempt, a.worker, a.result, a.detail, NULL, "
+               "(a.result NOT IN ('ok', 'abandoned', 'cancelled')), a.ended_at";
 }
 
-// Adds one attempt row (AttemptColumns) to its job: the attempt count, the failures that count
-// against it, who held each lease with which token, and the latest failure.
+// Adds one attempt row (AttemptColumns) to its job, in the order of the attempts: the attempt
+// count, who held each lease with which token, and since the last retry the failures that count
+// against it, its losses and the latest failure.
 void AddAttempt(const Statement& row, JobRecord& job) {
   const int attempt = static_cast<int>(row.Int(1));
   job.leased_to[attempt] = row.Text(2);
@@ -214,17 +224,28 @@ void AddAttempt(const Statement& row, JobRecord& job) {
     job.lease_tokens[attempt] = row.Text(5);
   }
   job.attempts = std::max(job.attempts, attempt);
-  if (row.IsNull(3)) {
-    return;  // still leased
+  if (row.IsNull(3) || attempt <= job.retried_after) {
+    return;  // still leased, or before a retry
   }
   const std::string result = row.Text(3);
-  if (result == "ok" || result == "cancelled") {
+  if (result == "cancelled") {
     return;  // a cancelled speculative game was the master's choice, not the job's failure
   }
-  const bool counts = !row.IsNull(6) && row.Int(6) != 0;
+  if (!job.losses.empty()) {
+    ++job.leases_after_first_loss;
+  }
+  if (result == "ok") {
+    return;
+  }
+  const std::string detail = row.Text(4);
+  if (IsWorkerDeath(result, detail)) {
+    job.losses.push_back({row.Text(2), row.Text(2) + "@" + row.Text(7)});
+  }
+  // A lost lease counted in files of before: it never counts now, whatever the file says.
+  const bool counts = result != "lost" && !row.IsNull(6) && row.Int(6) != 0;
   job.failures += counts;
   if (!job.last_failure || job.last_failure->attempt < attempt) {
-    job.last_failure = AttemptRecord{job.id, attempt, row.Text(2), result, row.Text(4), "", counts};
+    job.last_failure = AttemptRecord{job.id, attempt, row.Text(2), result, detail, "", counts};
   }
 }
 
@@ -305,7 +326,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
                    "INSERT OR IGNORE INTO jobs(test, opponent, game, seed, side, assignment, "
                    "state) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued')");
   Statement select(
-      *db_, (std::string(kSelectJobs) + " WHERE j.test = ?1 AND j.opponent = ?2 AND j.game = ?3")
+      *db_, (SelectJobs(schema_version_) + " WHERE j.test = ?1 AND j.opponent = ?2 AND j.game = ?3")
                 .c_str());
   Statement attempts(*db_, SelectAttemptsOfJob(schema_version_).c_str());
   std::vector<JobRecord> records;
@@ -395,7 +416,7 @@ void RunStore::ForEachJob(const JobFilter& filter,
   // SQLite sorts nothing, and one snapshot keeps the two in step while the master writes.
   const std::string where = JobFilterSql(filter);
   const std::string order = " ORDER BY j.test, j.opponent, j.game";
-  std::string jobs_sql = kSelectJobs + where + order;
+  std::string jobs_sql = SelectJobs(schema_version_) + where + order;
   std::string attempts_sql = "SELECT " + AttemptColumns(schema_version_) +
                              " FROM jobs j JOIN attempts a ON a.job = j.job" + where + order +
                              ", a.attempt";
@@ -424,7 +445,7 @@ void RunStore::ForEachJob(const JobFilter& filter,
 }
 
 std::optional<JobRecord> RunStore::LoadJob(int64_t id) const {
-  Statement select(*db_, (std::string(kSelectJobs) + " WHERE j.job = ?1").c_str());
+  Statement select(*db_, (SelectJobs(schema_version_) + " WHERE j.job = ?1").c_str());
   select.Bind(1, id);
   if (!select.Step()) {
     return std::nullopt;
@@ -638,6 +659,72 @@ int64_t RunStore::EndOpenLeases(const std::string& result, const std::string& de
 int64_t RunStore::CountOpenLeases() const {
   Statement count(*db_, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL");
   return SingleInt(count);
+}
+
+bool IsWorkerDeath(const std::string& result, const std::string& detail) {
+  return result == "lost" && detail.rfind("lost: worker ", 0) == 0;
+}
+
+int64_t RunStore::RetryFailedJobs() {
+  RequireWritable("retry failed jobs");
+  Transaction transaction(*db_);
+  Statement failed(*db_,
+                   "SELECT j.job, j.test, j.opponent, "
+                   "(SELECT COALESCE(MAX(a.attempt), 0) FROM attempts a WHERE a.job = j.job) "
+                   "FROM jobs j WHERE j.state = 'failed'");
+  struct Failed {
+    int64_t job = 0, test = 0;
+    int opponent = 0;
+    int64_t last_attempt = 0;
+  };
+  std::vector<Failed> jobs;
+  while (failed.Step()) {
+    jobs.push_back({failed.Int(0), failed.Int(1), static_cast<int>(failed.Int(2)), failed.Int(3)});
+  }
+  Statement retry(*db_, "UPDATE jobs SET state = 'queued', retried_after = ?2 WHERE job = ?1");
+  SummaryChanges summaries;
+  for (const Failed& job : jobs) {
+    retry.Bind(1, job.job).Bind(2, job.last_attempt).Run();
+    retry.Reset();
+    summaries.AddFailed(job.test, job.opponent, -1);
+  }
+  if (!jobs.empty()) {
+    summaries.Write(*db_, db_->Now());
+    Touch(*db_);
+  }
+  transaction.Commit();
+  return static_cast<int64_t>(jobs.size());
+}
+
+LeaseLosses RunStore::LoadLeaseLosses() const {
+  // In the order of the attempts' primary key: SQLite sorts nothing.
+  Statement select(*db_, (std::string("SELECT job, worker, ended_at, ") + kWorkerDeathSql +
+                          " FROM attempts WHERE ended_at IS NOT NULL AND result <> 'cancelled' "
+                          "ORDER BY job, attempt")
+                             .c_str());
+  LeaseLosses losses;
+  int64_t job = -1;
+  bool lost_before = false;
+  while (select.Step()) {
+    if (select.Int(0) != job) {
+      job = select.Int(0);
+      lost_before = false;
+    }
+    const bool death = select.Int(3) != 0;
+    ++losses.leases;
+    losses.lost += death;
+    if (lost_before) {
+      ++losses.re_leases;
+      if (death) {
+        ++losses.re_lost;
+        ++losses.re_lost_by_death[select.Text(1) + "@" + select.Text(2)];
+      }
+    } else if (death) {
+      lost_before = true;
+      ++losses.jobs_lost;
+    }
+  }
+  return losses;
 }
 
 }  // namespace dca

@@ -323,6 +323,10 @@ void UpgradeSchema(Connection& db) {
   if (version < 4) {
     UpgradeToVersion4(db);
   }
+  if (version < 5) {
+    // The last attempt before `dca-master run --retry-failed` gave a failed job new ones.
+    db.Exec("ALTER TABLE jobs ADD COLUMN retried_after INTEGER");
+  }
   db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
   transaction.Commit();
 }

@@ -80,6 +80,31 @@ std::vector<WorkerGameSums> RunStore::SumGamesByWorker() const {
   return sums;
 }
 
+WorkerGames RunStore::LoadWorkerGames() const {
+  Statement select(*db_,
+                   "SELECT test, opponent, game, worker, goals_for - goals_against FROM jobs "
+                   "WHERE state = 'done' AND test >= 0");
+  std::map<std::string, int> index;
+  std::vector<WorkerGames::Game> games;
+  while (select.Step()) {
+    const auto [it, added] = index.try_emplace(select.Text(3), static_cast<int>(index.size()));
+    games.push_back({select.Int(0), static_cast<int>(select.Int(1)),
+                     static_cast<int>(select.Int(2)), it->second, static_cast<int>(select.Int(4))});
+  }
+  // By name, as the outliers are listed.
+  WorkerGames by_name;
+  std::vector<int> renamed(index.size());
+  for (const auto& [name, i] : index) {
+    renamed[static_cast<size_t>(i)] = static_cast<int>(by_name.workers.size());
+    by_name.workers.push_back(name);
+  }
+  for (WorkerGames::Game& g : games) {
+    g.worker = renamed[static_cast<size_t>(g.worker)];
+  }
+  by_name.games = std::move(games);
+  return by_name;
+}
+
 int64_t RunStore::CountJobs(const std::string& state) const {
   Statement count(*db_, "SELECT COUNT(*) FROM jobs WHERE state = ?1");
   count.Bind(1, state);

@@ -1,6 +1,7 @@
 # Master and real dca-worker processes over real ZeroMQ sockets on loopback.
 add_executable(dca_integration_tests
   disk_full_test.cpp
+  chaos_test.cpp
   distributed_test.cpp
   one_master_test.cpp
   resume_test.cpp

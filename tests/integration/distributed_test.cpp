@@ -356,18 +356,31 @@ namespace {
 class ScriptedWorker {
  public:
   ScriptedWorker(int port, std::function<bool(const wire::Job&)> fails,
-                 std::string failure_kind = "runner_error")
+                 std::string failure_kind = "runner_error", std::string name = "scripted")
       : socket_(context_, zmq::socket_type::dealer),
         fails_(std::move(fails)),
         failure_kind_(std::move(failure_kind)) {
     socket_.set(zmq::sockopt::linger, 0);
     socket_.set(zmq::sockopt::rcvtimeo, 100);
     socket_.connect("tcp://127.0.0.1:" + std::to_string(port));
-    Send(wire::Hello{wire::kProtocolVersion, "scripted", "test", 1, {"surrogate"}});
+    Send(wire::Hello{wire::kProtocolVersion, std::move(name), "test", 1, {"surrogate"}});
   }
 
   // Serves until the master says stop or `timeout` passes; returns the failures it sent.
-  int Serve(std::chrono::seconds timeout) {
+  int Serve(std::chrono::seconds timeout) { return Serve(timeout, nullptr); }
+
+  // Serves as Serve does until it is given a job that `kills` picks: then it dies on the spot,
+  // as a worker whose game brings its node down (no result, no heartbeat, and its socket closes
+  // with the object). Returns whether it died.
+  bool ServeUntilKilledBy(const std::function<bool(const wire::Job&)>& kills,
+                          std::chrono::seconds timeout) {
+    bool died = false;
+    Serve(timeout, [&](const wire::Job& job) { return died = kills(job); });
+    return died;
+  }
+
+ private:
+  int Serve(std::chrono::seconds timeout, const std::function<bool(const wire::Job&)>& kills) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     int failures = 0;
     while (std::chrono::steady_clock::now() < deadline) {
@@ -380,6 +393,9 @@ class ScriptedWorker {
       if (const auto* welcome = std::get_if<wire::Welcome>(&message)) {
         Welcomed(*welcome, 2);
       } else if (const auto* job = std::get_if<wire::Job>(&message)) {
+        if (kills && kills(*job)) {
+          break;
+        }
         if (fails_(*job)) {
           ++failures;
           Send(wire::Result{job->job, job->attempt, job->lease, std::nullopt,
@@ -395,6 +411,7 @@ class ScriptedWorker {
     return failures;
   }
 
+ public:
   // Takes `slots` + `prefetch` games and then falls silent, as a worker stopped by SIGSTOP does:
   // no result, no heartbeat. Returns the jobs it holds.
   std::vector<wire::Job> TakeJobsAndFallSilent(int slots, int prefetch = 0) {
@@ -473,16 +490,71 @@ TEST(Distributed, APrefetchingWorkerIsLeasedItsSlotsAndPrefetchAndNoMore) {
   run.ExpectTheInProcessResult();
 }
 
-TEST(Distributed, AJobFailingMaxAttemptsStopsTheRunWithItsReasons) {
+// A job that fails max_attempts times stops the run, and so does every start of the same
+// command; once the cause is fixed, --retry-failed gives it new attempts and the run ends as if
+// it had never failed.
+TEST(Distributed, AJobFailingMaxAttemptsStopsTheRunUntilRetryFailedGivesItNewAttempts) {
   BoundRun run(0.0);
-  ScriptedWorker worker(run.port(), [](const wire::Job& job) {
-    return job.match.opponent == 0 && job.match.game_index == 7;
-  });
-  EXPECT_EQ(worker.Serve(60s), 3);  // transport.max_attempts
+  {
+    ScriptedWorker broken(run.port(), [](const wire::Job& job) {
+      return job.match.opponent == 0 && job.match.game_index == 7;
+    });
+    EXPECT_EQ(broken.Serve(60s), 3);  // transport.max_attempts
+  }
   EXPECT_EQ(run.master().Wait(30s), 1) << run.log();
-  EXPECT_TRUE(run.LogSays("games failed 3 times each")) << run.log();
-  EXPECT_TRUE(run.LogSays("game 7)")) << run.log();
+  EXPECT_TRUE(run.LogSays("games failed for good")) << run.log();
+  EXPECT_TRUE(run.LogSays("game 7): failed 3 times; last: runner_error: scripted failure"))
+      << run.log();
+  EXPECT_TRUE(run.LogSays("--retry-failed")) << run.log();
   EXPECT_TRUE(run.LogSays("allow_failed_games")) << run.log();
+
+  run.Start();
+  EXPECT_EQ(run.master().Wait(30s), 1) << "the job stays failed without --retry-failed\n"
+                                       << run.log();
+  EXPECT_TRUE(run.LogSays("game 7): failed before")) << run.log();
+
+  run.Start({"--retry-failed"});
+  auto fixed = run.Worker("fixed", 2);
+  run.ExpectTheInProcessResult();
+  EXPECT_TRUE(run.LogSays("--retry-failed: 1 jobs that had failed for good get new attempts"))
+      << run.log();
+}
+
+// A game that brings down every worker it goes to is caught by the poison rule alone, after as
+// many deaths as docs/protocol.md says a calm run needs, and the run's other games are played.
+TEST(Distributed, AGameThatKillsItsWorkersIsFailedByThePoisonRule) {
+  BoundRun run(0.0);
+  const auto poison = [](const wire::Job& job) {
+    return job.match.test == 0 && job.match.opponent == 1 && job.match.game_index == 5;
+  };
+  int deaths = 0;
+  while (deaths < 20 && run.master().Wait(0ms) == -1) {
+    ScriptedWorker node(
+        run.port(), [](const wire::Job&) { return false; }, "runner_error",
+        "node" + std::to_string(deaths));
+    if (!node.ServeUntilKilledBy(poison, 60s)) {
+      break;
+    }
+    ++deaths;
+  }
+  EXPECT_EQ(run.master().Wait(30s), 1) << run.log();
+  EXPECT_GE(deaths, 3) << "never before three distinct workers died";
+  EXPECT_LE(deaths, 6) << "a calm run needs 3 to 6 deaths (docs/protocol.md)";
+  EXPECT_TRUE(run.LogSays("game 5): poison: " + std::to_string(deaths) + " distinct workers"))
+      << run.log();
+  const RunStore store = RunStore::Open(run.dir().File("run.db"), RunStore::Mode::kReadOnly);
+  const std::vector<JobRecord> jobs = store.LoadJobs({});
+  int failed = 0;
+  for (const JobRecord& job : jobs) {
+    failed += job.state == "failed";
+    EXPECT_EQ(job.failures, 0) << "job " << job.id << ": a death is nobody's failed attempt";
+    if (job.state == "failed") {
+      EXPECT_EQ(job.match.game_index, 5);
+      EXPECT_EQ(static_cast<int>(job.losses.size()), deaths);
+    }
+  }
+  EXPECT_EQ(failed, 1) << "the other games of the test were played";
+  EXPECT_EQ(store.CountJobs("done"), static_cast<int64_t>(jobs.size()) - 1);
 }
 
 TEST(Distributed, AConfigurationErrorOnAWorkerStopsTheRunAtOnce) {

@@ -32,7 +32,8 @@ void MakeOlderSchema(const std::filesystem::path& from, const std::filesystem::p
   std::filesystem::copy_file(from, to);
   Exec(to,
        "DROP TABLE job_totals; DROP TABLE worker_outcomes; DROP TABLE worker_totals; "
-       "DROP TABLE recent_activity; DROP INDEX attempts_unsuccessful;");
+       "DROP TABLE recent_activity; DROP INDEX attempts_unsuccessful; "
+       "ALTER TABLE jobs DROP COLUMN retried_after;");
   if (version == 2) {
     Exec(to,
          "ALTER TABLE attempts DROP COLUMN lease; ALTER TABLE attempts DROP COLUMN counts; "

@@ -585,3 +585,48 @@ TEST(BrokerQuarantine, NobodyIsQuarantinedWhenEveryWorkerFails) {
 
 }  // namespace
 }  // namespace dca
+
+namespace dca {
+namespace {
+
+// Workers that die holding a job are the normal weather of a cluster, not the job's failure: a
+// game lost with three workers in a row goes back to the queue every time and is played by the
+// fourth, its losses in the books and none of its attempts counted against it.
+TEST(BrokerLeases, AJobLostOnThreeWorkersInARowIsRequeuedNotFailed) {
+  LoopbackBroker loopback(100, 3);
+  Broker& broker = loopback.broker;
+  RunStore& store = loopback.store;
+  std::atomic<bool> stop{false};
+  std::atomic<bool> played{false};
+  // Each of three workers takes the game and dies with it; a fourth one plays it.
+  std::thread cluster([&] {
+    for (int life = 1; life <= 3 && !played; ++life) {
+      auto doomed = std::make_unique<ScriptedWorker>(loopback.context, broker.endpoint(), 1, 0,
+                                                     "doomed" + std::to_string(life));
+      ASSERT_TRUE(testing::WaitFor([&] { return !doomed->Received().empty(); }, 10s));
+      doomed.reset();                      // silent from now on: it died
+      std::this_thread::sleep_for(500ms);  // more than liveness x heartbeat_ms
+    }
+    ScriptedWorker survivor(loopback.context, broker.endpoint(), 1, 0, "survivor");
+    survivor.Release(0);
+    testing::WaitFor([&] { return played.load(); }, 20s);
+  });
+  const std::vector<JobRecord> done = broker.Play(store.EnsureJobs(Games(1)), {}, stop, nullptr);
+  played = true;
+  cluster.join();
+  ASSERT_EQ(done.size(), 1u);
+  EXPECT_EQ(done[0].state, "done");
+  EXPECT_EQ(broker.stats().lost_leases, 3);
+  const JobRecord stored = store.LoadJobs({}).at(0);
+  EXPECT_EQ(stored.state, "done");
+  EXPECT_EQ(stored.worker, "survivor");
+  EXPECT_EQ(stored.failures, 0) << "a lost lease never counts against the job";
+  ASSERT_EQ(stored.losses.size(), 3u);
+  for (int life = 1; life <= 3; ++life) {
+    EXPECT_EQ(stored.losses[static_cast<size_t>(life - 1)].worker, "doomed" + std::to_string(life));
+  }
+  EXPECT_EQ(stored.leases_after_first_loss, 3) << "two more losses and the survivor's result";
+}
+
+}  // namespace
+}  // namespace dca

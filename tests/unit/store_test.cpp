@@ -424,10 +424,12 @@ TEST_F(RunStoreTest, RefusesAFileOfANewerSchemaUntouched) {
   }
   {
     RawDatabase raw(db_path_);
-    raw.Exec("PRAGMA user_version = 5");
+    raw.Exec("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion + 1));
   }
-  ExpectRefusedUntouched(db_path_,
-                         "was written by a newer dca (schema 5, this build reads up to 4)");
+  ExpectRefusedUntouched(db_path_, "was written by a newer dca (schema " +
+                                       std::to_string(RunStore::kSchemaVersion + 1) +
+                                       ", this build reads up to " +
+                                       std::to_string(RunStore::kSchemaVersion) + ")");
 }
 
 TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
@@ -436,11 +438,12 @@ TEST_F(RunStoreTest, RefusesANewerSchemaWhileItsWriterHasTheFileOpen) {
   RawDatabase raw(db_path_);
   raw.Exec("PRAGMA journal_mode=WAL");
   raw.Exec("PRAGMA wal_autocheckpoint=0");
-  raw.Exec("PRAGMA user_version = 5");
+  const std::string newer = std::to_string(RunStore::kSchemaVersion + 1);
+  raw.Exec("PRAGMA user_version = " + newer);
   for (Mode mode : {Mode::kReadWrite, Mode::kReadOnly}) {
     EXPECT_THROW(RunStore::Open(db_path_, mode), StoreError);
   }
-  EXPECT_EQ(raw.Text("PRAGMA user_version"), "5");
+  EXPECT_EQ(raw.Text("PRAGMA user_version"), newer);
 }
 
 TEST_F(RunStoreTest, SaveConfigStoresTextAndHashOnce) {
@@ -514,6 +517,7 @@ TEST_F(RunStoreTest, AVersion1FileIsReadAsItIsAndUpgradedByTheMaster) {
         "DROP TABLE worker_outcomes; DROP INDEX attempts_unsuccessful");
     raw.Exec("ALTER TABLE attempts DROP COLUMN lease");
     raw.Exec("ALTER TABLE attempts DROP COLUMN counts");
+    raw.Exec("ALTER TABLE jobs DROP COLUMN retried_after");
     raw.Exec("DROP TABLE workers");
     raw.Exec("PRAGMA user_version = 1");
   }
@@ -852,7 +856,11 @@ TEST_F(RunStoreTest, LoadJobsGathersEveryAttemptOfEveryJob) {
   EXPECT_EQ(eight.state, "done");
   EXPECT_EQ(eight.worker, "w1");
   EXPECT_EQ(eight.attempts, 5);
-  EXPECT_EQ(eight.failures, 2);  // lost and runner_error; abandoned and cancelled do not count
+  // runner_error; lost (its worker died), abandoned and cancelled do not count
+  EXPECT_EQ(eight.failures, 1);
+  ASSERT_EQ(eight.losses.size(), 1u);
+  EXPECT_EQ(eight.losses[0].worker, "w2");
+  EXPECT_EQ(eight.leases_after_first_loss, 3);  // abandoned, runner_error and ok
   EXPECT_EQ(eight.leased_to,
             (std::map<int, std::string>{{1, "w2"}, {2, "w1"}, {3, "w3"}, {4, "w2"}, {5, "w1"}}));
   ASSERT_TRUE(eight.last_failure.has_value());
@@ -1053,6 +1061,7 @@ TEST_F(RunStoreTest, AVersion2FileKeepsItsFailureCountsThroughTheUpgrade) {
     RawDatabase raw(db_path_);
     raw.Exec("ALTER TABLE attempts DROP COLUMN lease");
     raw.Exec("ALTER TABLE attempts DROP COLUMN counts");
+    raw.Exec("ALTER TABLE jobs DROP COLUMN retried_after");
     raw.Exec("DROP TABLE workers");
     raw.Exec(
         "DROP TABLE job_totals; DROP TABLE worker_totals; DROP TABLE recent_activity; "
@@ -1069,13 +1078,14 @@ TEST_F(RunStoreTest, AVersion2FileKeepsItsFailureCountsThroughTheUpgrade) {
   };
   {
     const RunStore reader = RunStore::Open(db_path_, Mode::kReadOnly);
-    EXPECT_EQ(failures(reader), (std::vector<int>{2, 0}));
+    // The runner_error; the lost lease counted by the rule of version 2 counts no more.
+    EXPECT_EQ(failures(reader), (std::vector<int>{1, 0}));
     EXPECT_TRUE(reader.LoadWorkers().empty());
   }
   EXPECT_EQ(RawDatabase(db_path_).Text("PRAGMA user_version"), "2") << "a query changed it";
   {
     RunStore store = RunStore::Open(db_path_, Mode::kReadWrite);
-    EXPECT_EQ(failures(store), (std::vector<int>{2, 0}));
+    EXPECT_EQ(failures(store), (std::vector<int>{1, 0}));
     EXPECT_TRUE(store.LoadWorkers().empty());
     EXPECT_EQ(store.CountOpenLeases(), 1);
   }
