@@ -29,5 +29,7 @@ endforeach()
 # The search-efficiency benchmark runs everything in process on the surrogate: no binaries.
 add_executable(dca-bench-search search_efficiency.cpp landscape.cpp searches.cpp)
 target_link_libraries(dca-bench-search PRIVATE dca_bench_support CLI11::CLI11)
+add_executable(dca-bench-outliers outliers.cpp)
+target_link_libraries(dca-bench-outliers PRIVATE dca_bench_support CLI11::CLI11)
 add_executable(dca-bench-sprt sprt_errors.cpp landscape.cpp)
 target_link_libraries(dca-bench-sprt PRIVATE dca_bench_support CLI11::CLI11)

@@ -51,7 +51,7 @@ void MakeSchema3Copy(const fs::path& from, const fs::path& to) {
   sqlite3* db = nullptr;
   if (sqlite3_open(to.c_str(), &db) != SQLITE_OK ||
       sqlite3_exec(db,
-                   "DROP TABLE job_totals; DROP TABLE worker_outcomes; DROP TABLE worker_totals; "
+                   "DROP TABLE job_totals; DROP TABLE worker_totals; "
                    "DROP TABLE recent_activity; DROP INDEX attempts_unsuccessful; "
                    "PRAGMA user_version = 3; VACUUM;",
                    nullptr, nullptr, nullptr) != SQLITE_OK) {

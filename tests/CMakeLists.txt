@@ -22,7 +22,8 @@ add_executable(dca_unit_tests
 target_link_libraries(dca_unit_tests PRIVATE dca_master_lib dca_test_support GTest::gtest_main)
 target_compile_definitions(dca_unit_tests PRIVATE
   DCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DCA_ROOMS_FILE="${PROJECT_BINARY_DIR}/rooms.txt")
-gtest_discover_tests(dca_unit_tests DISCOVERY_TIMEOUT 60)
+# The quick tier (`ctest -L quick`, about a minute): unit, query and command-line tests.
+gtest_discover_tests(dca_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS quick)
 
 # The tag of the container images this build tree's tests make (tests/docker) and use
 # (tests/slurm): a tree of its own, so that two trees on one machine never test each other's.

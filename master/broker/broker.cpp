@@ -539,10 +539,12 @@ std::vector<JobRecord> Broker::Play(
   for (const JobRecord& record : records_) {
     if (record.state == "failed") {
       const auto why = failed_why_.find(record.id);
+      const std::string last =
+          record.last_failure ? " (last: " + record.last_failure->detail + ")" : "";
       failures += "\n  job " + std::to_string(record.id) + " (opponent " +
                   std::to_string(record.match.opponent) + ", game " +
-                  std::to_string(record.match.game_index) + ")" +
-                  (why != failed_why_.end() ? ": " + why->second : ": failed before");
+                  std::to_string(record.match.game_index) +
+                  "): " + (why != failed_why_.end() ? why->second : "failed before" + last);
     }
   }
   failed_why_.clear();

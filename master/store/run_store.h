@@ -158,17 +158,6 @@ struct WorkerRecord {
   bool quarantined() const { return !quarantined_at.empty() && released_at < quarantined_at; }
 };
 
-// Per (test, opponent, worker): the done games and the sums of their goal differences, what the
-// outlier check of docs/protocol.md needs.
-struct WorkerGameSums {
-  int64_t test = 0;
-  int opponent = 0;
-  std::string worker;
-  int64_t games = 0;
-  double sum = 0.0;     // of goals_for - goals_against
-  double sum_sq = 0.0;  // of its square
-};
-
 // Every done game of the run's tests with the worker whose result counts, what the outlier
 // check of docs/protocol.md reads: workers by index into `workers`.
 struct WorkerGames {
@@ -273,10 +262,9 @@ class RunStore {
 
   // PRAGMA user_version. 2 added tests.stopped, 3 the lease tokens and counts of attempts and
   // the workers table, 4 the summaries the master keeps as it commits (job_totals,
-  // worker_outcomes, worker_totals, recent_activity) and an index of the failed attempts. A
-  // read-write open upgrades an older file; a read-only one reads it as it is, scanning the jobs
-  // and attempts where a newer file has summaries.
-  // 5 added jobs.retried_after (dca-master run --retry-failed).
+  // worker_totals, recent_activity) and an index of the failed attempts, 5 jobs.retried_after
+  // (dca-master run --retry-failed). A read-write open upgrades an older file; a read-only one
+  // reads it as it is, scanning the jobs and attempts where a newer file has summaries.
   static constexpr int kSchemaVersion = 5;
   static constexpr uint32_t kApplicationId = 0x44434131;  // PRAGMA application_id, "DCA1"
   // How long the per-second activity of schema 4 is kept (recent_activity).
@@ -428,7 +416,6 @@ class RunStore {
   // quarantine, so there is nothing to release.
   bool ReleaseWorker(const std::string& worker);
   // Done games summed per (test, opponent, worker), ordered so; parked games left out.
-  std::vector<WorkerGameSums> SumGamesByWorker() const;
   // Every done game of the run's tests (parked ones aside), by test, opponent and game.
   WorkerGames LoadWorkerGames() const;
 

@@ -36,20 +36,13 @@ class SummaryChanges {
  public:
   void AddJobs(int64_t test, int opponent, int64_t jobs) { jobs_[{test, opponent}].jobs += jobs; }
   // `sign` -1 takes a job's state out again (a parked job leaves its test).
-  void AddDone(int64_t test, int opponent, const std::string& worker, int goals_for,
-               int goals_against, int sign = 1) {
+  void AddDone(int64_t test, int opponent, int goals_for, int goals_against, int sign = 1) {
     JobDelta& d = jobs_[{test, opponent}];
     const int64_t diff = goals_for - goals_against;
     d.done += sign;
     (diff > 0 ? d.wins : diff == 0 ? d.draws : d.losses) += sign;
     d.goal_diff_sum += sign * diff;
     d.goal_diff_squares += sign * diff * diff;
-    if (test >= 0) {  // parked games stay out of the outlier check
-      OutcomeDelta& o = outcomes_[{test, opponent, worker}];
-      o.games += sign;
-      o.goal_diff_sum += sign * diff;
-      o.goal_diff_squares += sign * diff * diff;
-    }
   }
   void AddFailed(int64_t test, int opponent, int sign = 1) {
     jobs_[{test, opponent}].failed += sign;
@@ -89,26 +82,6 @@ class SummaryChanges {
             .Bind(10, d.goal_diff_squares)
             .Run();
         jobs.Rewind();
-      }
-    }
-    if (!outcomes_.empty()) {
-      Statement outcomes(db,
-                         "INSERT INTO worker_outcomes(test, opponent, worker, games, "
-                         "goal_diff_sum, goal_diff_squares) VALUES (?1, ?2, ?3, ?4, ?5, ?6) "
-                         "ON CONFLICT(test, opponent, worker) DO UPDATE SET "
-                         "games = games + excluded.games, "
-                         "goal_diff_sum = goal_diff_sum + excluded.goal_diff_sum, "
-                         "goal_diff_squares = goal_diff_squares + excluded.goal_diff_squares",
-                         sqlite::Cached{});
-      for (const auto& [key, o] : outcomes_) {
-        outcomes.Bind(1, std::get<0>(key))
-            .Bind(2, std::get<1>(key))
-            .BindStatic(3, std::get<2>(key))
-            .Bind(4, o.games)
-            .Bind(5, o.goal_diff_sum)
-            .Bind(6, o.goal_diff_squares)
-            .Run();
-        outcomes.Rewind();
       }
     }
     if (workers_.empty()) {
@@ -158,9 +131,6 @@ class SummaryChanges {
     int64_t jobs = 0, done = 0, failed = 0, wins = 0, draws = 0, losses = 0;
     int64_t goal_diff_sum = 0, goal_diff_squares = 0;
   };
-  struct OutcomeDelta {
-    int64_t games = 0, goal_diff_sum = 0, goal_diff_squares = 0;
-  };
   struct WorkerDelta {
     int64_t leases = 0, games = 0;
     bool leased = false;
@@ -169,7 +139,6 @@ class SummaryChanges {
   WorkerDelta& Worker(const std::string& name) { return workers_[name]; }
 
   std::map<std::pair<int64_t, int>, JobDelta> jobs_;
-  std::map<std::tuple<int64_t, int, std::string>, OutcomeDelta> outcomes_;
   std::map<std::string, WorkerDelta> workers_;
 };
 
@@ -383,7 +352,7 @@ std::vector<JobRecord> RunStore::EnsureJobs(const std::vector<MatchJob>& jobs,
       for (const auto& [test, sign] : {std::pair{record.match.test, -1}, {-record.id, 1}}) {
         summaries.AddJobs(test, record.match.opponent, sign);
         if (record.outcome) {
-          summaries.AddDone(test, record.match.opponent, record.worker, record.outcome->goals_for,
+          summaries.AddDone(test, record.match.opponent, record.outcome->goals_for,
                             record.outcome->goals_against, sign);
         } else if (record.state == "failed") {
           summaries.AddFailed(test, record.match.opponent, sign);
@@ -585,7 +554,7 @@ void RunStore::Commit(const JobWrites& writes) {
           .Bind(6, d.outcome.duration_s)
           .BindStatic(7, now);
       if (done.Step()) {
-        summaries.AddDone(done.Int(0), static_cast<int>(done.Int(1)), d.worker, d.outcome.goals_for,
+        summaries.AddDone(done.Int(0), static_cast<int>(done.Int(1)), d.outcome.goals_for,
                           d.outcome.goals_against);
         summaries.AddGame(d.worker);
         done.Run();

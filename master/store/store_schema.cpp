@@ -66,7 +66,6 @@ using sqlite::Statement;
 using sqlite::Transaction;
 using store::kOutcomeTotalsFromJobs;
 using store::kSummariesVersion;
-using store::kWorkerOutcomesFromJobs;
 using store::kWorkerTotalsFromRows;
 using store::RecentActivityCutoff;
 
@@ -263,15 +262,6 @@ CREATE TABLE job_totals (
   goal_diff_squares INTEGER NOT NULL,
   PRIMARY KEY (test, opponent)
 ) WITHOUT ROWID;
-CREATE TABLE worker_outcomes (
-  test INTEGER NOT NULL,
-  opponent INTEGER NOT NULL,
-  worker TEXT NOT NULL,
-  games INTEGER NOT NULL,
-  goal_diff_sum INTEGER NOT NULL,
-  goal_diff_squares INTEGER NOT NULL,
-  PRIMARY KEY (test, opponent, worker)
-) WITHOUT ROWID;
 CREATE TABLE worker_totals (
   worker TEXT PRIMARY KEY,
   slots INTEGER,
@@ -295,7 +285,6 @@ CREATE INDEX attempts_unsuccessful ON attempts(ended_at, result, worker)
 void UpgradeToVersion4(Connection& db) {
   db.Exec(kCreateSummaries);
   db.Exec((std::string("INSERT INTO job_totals ") + kOutcomeTotalsFromJobs).c_str());
-  db.Exec((std::string("INSERT INTO worker_outcomes ") + kWorkerOutcomesFromJobs).c_str());
   db.Exec((std::string("INSERT INTO worker_totals ") + kWorkerTotalsFromRows).c_str());
   Statement recent(db,
                    "INSERT INTO recent_activity(second, worker, leases, games) "
@@ -324,8 +313,10 @@ void UpgradeSchema(Connection& db) {
     UpgradeToVersion4(db);
   }
   if (version < 5) {
-    // The last attempt before `dca-master run --retry-failed` gave a failed job new ones.
+    // The last attempt before `dca-master run --retry-failed` gave a failed job new ones; the
+    // outlier check reads the games themselves now (paired by seed), not these sums.
     db.Exec("ALTER TABLE jobs ADD COLUMN retried_after INTEGER");
+    db.Exec("DROP TABLE IF EXISTS worker_outcomes");
   }
   db.Exec(("PRAGMA user_version = " + std::to_string(RunStore::kSchemaVersion)).c_str());
   transaction.Commit();
@@ -389,8 +380,8 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
     std::vector<std::string> tables;
     if (check == Check::kStatusTables &&
         sqlite::PragmaInt(*db, "PRAGMA user_version") >= kSummariesVersion) {
-      tables = {"meta",       "tests",           "constraints",   "workers",
-                "job_totals", "worker_outcomes", "worker_totals", "recent_activity"};
+      tables = {"meta",       "tests",         "constraints",    "workers",
+                "job_totals", "worker_totals", "recent_activity"};
     }
     sqlite::RefuseIfCorrupt(*db, tables);
   }

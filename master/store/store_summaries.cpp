@@ -21,7 +21,6 @@ using sqlite::Statement;
 using sqlite::Transaction;
 using store::kOutcomeTotalsFromJobs;
 using store::kSummariesVersion;
-using store::kWorkerOutcomesFromJobs;
 using store::kWorkerTotalsFromRows;
 using store::SecondOf;
 
@@ -63,21 +62,6 @@ bool RunStore::ReleaseWorker(const std::string& worker) {
   const bool released = sqlite3_changes(db_->handle()) == 1;
   transaction.Commit();
   return released;
-}
-
-std::vector<WorkerGameSums> RunStore::SumGamesByWorker() const {
-  const std::string sql =
-      schema_version_ >= kSummariesVersion
-          ? "SELECT test, opponent, worker, games, goal_diff_sum, goal_diff_squares FROM "
-            "worker_outcomes WHERE games > 0 ORDER BY test, opponent, worker"
-          : std::string(kWorkerOutcomesFromJobs) + " ORDER BY test, opponent, worker";
-  Statement select(*db_, sql.c_str());
-  std::vector<WorkerGameSums> sums;
-  while (select.Step()) {
-    sums.push_back({select.Int(0), static_cast<int>(select.Int(1)), select.Text(2), select.Int(3),
-                    select.Real(4), select.Real(5)});
-  }
-  return sums;
 }
 
 WorkerGames RunStore::LoadWorkerGames() const {

@@ -287,7 +287,7 @@ int64_t SingleInt(Statement& statement);
 // What more than one file of the store needs beside SQLite itself (store_support.cpp).
 namespace store {
 
-// The first version with the summaries (job_totals, worker_outcomes, worker_totals,
+// The first version with the summaries (job_totals, worker_totals,
 // recent_activity), which the queries read instead of scanning the jobs and attempts.
 inline constexpr int kSummariesVersion = 4;
 
@@ -301,13 +301,6 @@ inline constexpr const char* kOutcomeTotalsFromJobs =
     "SUM(CASE WHEN state = 'done' THEN goals_for - goals_against ELSE 0 END), "
     "SUM(CASE WHEN state = 'done' THEN (goals_for - goals_against) * (goals_for - goals_against) "
     "ELSE 0 END) FROM jobs GROUP BY test, opponent";
-
-// Likewise for worker_outcomes: the done games per (test, opponent, worker), parked ones aside,
-// which the outlier check reads (SumGamesByWorker).
-inline constexpr const char* kWorkerOutcomesFromJobs =
-    "SELECT test, opponent, worker, COUNT(*), SUM(goals_for - goals_against), "
-    "SUM((goals_for - goals_against) * (goals_for - goals_against)) FROM jobs "
-    "WHERE state = 'done' AND test >= 0 GROUP BY test, opponent, worker";
 
 // Likewise for worker_totals (the slots a worker offered were not stored before version 4).
 // A lease that was lost or cancelled was the master's doing, not a sign of its worker.

@@ -6,4 +6,4 @@ target_compile_definitions(dca_cli_tests PRIVATE
   DCA_MASTER_BINARY="$<TARGET_FILE:dca-master>"
   DCA_WORKER_BINARY="$<TARGET_FILE:dca-worker>")
 add_dependencies(dca_cli_tests dca-master dca-worker)
-gtest_discover_tests(dca_cli_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(dca_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS quick)

@@ -68,7 +68,8 @@ class Chaos {
   int Play() {
     const auto deadline = std::chrono::steady_clock::now() + kDeadline;
     std::uniform_int_distribution<int> pause_ms(1000, 3000), stop_ms(1200, 3000);
-    std::uniform_int_distribution<int> worker(0, kWorkers - 1), action(0, 2);
+    std::uniform_int_distribution<int> worker(0, kWorkers - 1);
+    std::bernoulli_distribution coin(0.5);
     while (std::chrono::steady_clock::now() < deadline) {
       const auto next =
           std::chrono::steady_clock::now() + std::chrono::milliseconds(pause_ms(random_));
@@ -84,8 +85,9 @@ class Chaos {
           return code;
         }
       }
-      // The master's kills are spread over the run: one action in three until there were ten.
-      const int what = master_kills_ < kMasterKills ? action(random_) : 1 + action(random_) % 2;
+      // 0: kill the master (one action in two until it was killed ten times), 1: kill a
+      // worker, 2: stop a worker.
+      const int what = master_kills_ < kMasterKills && coin(random_) ? 0 : 1 + coin(random_);
       const int w = worker(random_);
       if (what == 0) {
         master_->Signal(SIGKILL);
@@ -172,36 +174,44 @@ class Chaos {
   int master_kills_ = 0, worker_kills_ = 0, worker_stops_ = 0;
 };
 
-TEST(Chaos, KillsAndStopsOfMasterAndWorkersEndWithTheInProcessTable) {
+// One run of the weather, with or without speculative games; ends with the in-process table.
+void ExpectTheWeatherChangesNothing(bool speculate, uint64_t seed) {
   TempDir dir;
-  const std::string config = integration::WriteSmallSequentialConfig(dir, 0.02);
+  const std::string config = integration::WriteSmallSequentialConfig(dir, 0.01);
   const std::string reference = integration::ReferenceCsv(dir, config);
-  for (const bool speculate : {true, false}) {
-    SCOPED_TRACE(speculate ? "speculating" : "--no-speculation");
-    const std::string db = dir.File(speculate ? "speculating.db" : "not-speculating.db");
-    Chaos chaos(dir, config, db, speculate, speculate ? 26 : 27);
-    ASSERT_EQ(chaos.Play(), 0) << chaos.MasterLogs();
-    EXPECT_EQ(chaos.master_kills(), kMasterKills);
-    EXPECT_GT(chaos.worker_kills(), 0);
-    EXPECT_GT(chaos.worker_stops(), 0);
-    EXPECT_EQ(integration::TestsCsv(db), reference) << chaos.MasterLogs();
-    integration::ExpectEveryTestHasExactlyItsGames(db);
-    EXPECT_EQ(Count(db, "SELECT COUNT(*) FROM jobs WHERE state = 'failed'"), 0);
-    EXPECT_EQ(Count(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL"), 0)
-        << "leases the finished run never ended";
-    EXPECT_GT(Count(db,
-                    "SELECT COUNT(*) FROM attempts WHERE result = 'lost' AND detail LIKE "
-                    "'lost: worker %'"),
-              0)
-        << "the weather cost leases, or it was no weather";
-    // No honest worker is out of line, in the log or in status.
-    EXPECT_EQ(chaos.MasterLogs().find("out of line"), std::string::npos) << chaos.MasterLogs();
-    const CommandResult status = RunCommand(kMaster + " status --db " + db + " --format json");
-    ASSERT_EQ(status.exit_code, 0) << status.err;
-    for (const nlohmann::json& o : nlohmann::json::parse(status.out)["outliers"]) {
-      EXPECT_FALSE(o["flagged"].get<bool>()) << o.dump();
-    }
+  const std::string db = dir.File("run.db");
+  Chaos chaos(dir, config, db, speculate, seed);
+  ASSERT_EQ(chaos.Play(), 0) << chaos.MasterLogs();
+  EXPECT_EQ(chaos.master_kills(), kMasterKills);
+  EXPECT_GT(chaos.worker_kills(), 0);
+  EXPECT_GT(chaos.worker_stops(), 0);
+  EXPECT_EQ(integration::TestsCsv(db), reference) << chaos.MasterLogs();
+  integration::ExpectEveryTestHasExactlyItsGames(db);
+  EXPECT_EQ(Count(db, "SELECT COUNT(*) FROM jobs WHERE state = 'failed'"), 0);
+  EXPECT_EQ(Count(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL"), 0)
+      << "leases the finished run never ended";
+  EXPECT_GT(Count(db,
+                  "SELECT COUNT(*) FROM attempts WHERE result = 'lost' AND detail LIKE "
+                  "'lost: worker %'"),
+            0)
+      << "the weather cost leases, or it was no weather";
+  // No honest worker is out of line, in the log or in status.
+  EXPECT_EQ(chaos.MasterLogs().find("out of line"), std::string::npos) << chaos.MasterLogs();
+  const CommandResult status = RunCommand(kMaster + " status --db " + db + " --format json");
+  ASSERT_EQ(status.exit_code, 0) << status.err;
+  const nlohmann::json outliers = nlohmann::json::parse(status.out)["outliers"];
+  EXPECT_EQ(outliers.size(), static_cast<size_t>(kWorkers)) << status.out;
+  for (const nlohmann::json& o : outliers) {
+    EXPECT_FALSE(o["flagged"].get<bool>()) << o.dump();
   }
+}
+
+TEST(Chaos, KillsAndStopsWithSpeculationEndWithTheInProcessTable) {
+  ExpectTheWeatherChangesNothing(true, 26);
+}
+
+TEST(Chaos, KillsAndStopsWithoutSpeculationEndWithTheInProcessTable) {
+  ExpectTheWeatherChangesNothing(false, 27);
 }
 
 }  // namespace

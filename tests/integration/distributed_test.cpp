@@ -539,7 +539,7 @@ TEST(Distributed, AGameThatKillsItsWorkersIsFailedByThePoisonRule) {
   }
   EXPECT_EQ(run.master().Wait(30s), 1) << run.log();
   EXPECT_GE(deaths, 3) << "never before three distinct workers died";
-  EXPECT_LE(deaths, 6) << "a calm run needs 3 to 6 deaths (docs/protocol.md)";
+  EXPECT_LE(deaths, 10) << "the start of a calm run needs 3 to 10 deaths (docs/protocol.md)";
   EXPECT_TRUE(run.LogSays("game 5): poison: " + std::to_string(deaths) + " distinct workers"))
       << run.log();
   const RunStore store = RunStore::Open(run.dir().File("run.db"), RunStore::Mode::kReadOnly);

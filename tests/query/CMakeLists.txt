@@ -7,4 +7,4 @@ add_executable(dca_query_tests
   summaries_test.cpp
 )
 target_link_libraries(dca_query_tests PRIVATE dca_master_lib dca_test_support SQLite::SQLite3 GTest::gtest_main)
-gtest_discover_tests(dca_query_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(dca_query_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS quick)

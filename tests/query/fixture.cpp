@@ -31,7 +31,7 @@ void MakeOlderSchema(const std::filesystem::path& from, const std::filesystem::p
                      int version) {
   std::filesystem::copy_file(from, to);
   Exec(to,
-       "DROP TABLE job_totals; DROP TABLE worker_outcomes; DROP TABLE worker_totals; "
+       "DROP TABLE job_totals; DROP TABLE worker_totals; "
        "DROP TABLE recent_activity; DROP INDEX attempts_unsuccessful; "
        "ALTER TABLE jobs DROP COLUMN retried_after;");
   if (version == 2) {

@@ -1,4 +1,4 @@
-// The summaries of schema 4 (job_totals, worker_outcomes, worker_totals, recent_activity, the
+// The summaries of schema 4 (job_totals, worker_totals, recent_activity, the
 // index of failed attempts): what the master keeps as it commits must be what the rows
 // themselves add up to. A copy of the database turned back into schema 3 or 2 reads the same
 // numbers by scanning the rows; opened read-write it is upgraded to schema 4 with the same
@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 
@@ -68,9 +69,14 @@ std::string Summary(const fs::path& db) {
   for (const auto& [result, count] : store.CountFailedAttempts()) {
     out << result << " " << count << "\n";
   }
-  for (const WorkerGameSums& w : store.SumGamesByWorker()) {
-    out << "by worker " << w.test << " " << w.opponent << " " << w.worker << ": " << w.games << " "
-        << w.sum << " " << w.sum_sq << "\n";
+  const WorkerGames games = store.LoadWorkerGames();
+  std::map<std::string, std::pair<int64_t, int64_t>> by_worker;  // games, goal differences
+  for (const WorkerGames::Game& g : games.games) {
+    by_worker[games.workers[static_cast<size_t>(g.worker)]].first += 1;
+    by_worker[games.workers[static_cast<size_t>(g.worker)]].second += g.goal_diff;
+  }
+  for (const auto& [worker, sums] : by_worker) {
+    out << "by worker " << worker << ": " << sums.first << " " << sums.second << "\n";
   }
   return out.str();
 }
@@ -134,10 +140,6 @@ TEST_F(SummariesTest, AnOlderFileIsUpgradedWithTheSameSummaries) {
             << t.goal_diff_sum << " " << t.goal_diff_squares << "\n";
       }
       out << WorkersWithoutSlots(store);
-      for (const WorkerGameSums& w : store.SumGamesByWorker()) {
-        out << w.test << " " << w.opponent << " " << w.worker << " " << w.games << " " << w.sum
-            << "\n";
-      }
       return out.str();
     };
     EXPECT_EQ(totals(old), totals(db_)) << "from schema " << version;

@@ -514,7 +514,7 @@ TEST_F(RunStoreTest, AVersion1FileIsReadAsItIsAndUpgradedByTheMaster) {
     raw.Exec("ALTER TABLE tests DROP COLUMN stopped");
     raw.Exec(
         "DROP TABLE job_totals; DROP TABLE worker_totals; DROP TABLE recent_activity; "
-        "DROP TABLE worker_outcomes; DROP INDEX attempts_unsuccessful");
+        "DROP INDEX attempts_unsuccessful");
     raw.Exec("ALTER TABLE attempts DROP COLUMN lease");
     raw.Exec("ALTER TABLE attempts DROP COLUMN counts");
     raw.Exec("ALTER TABLE jobs DROP COLUMN retried_after");
@@ -1065,7 +1065,7 @@ TEST_F(RunStoreTest, AVersion2FileKeepsItsFailureCountsThroughTheUpgrade) {
     raw.Exec("DROP TABLE workers");
     raw.Exec(
         "DROP TABLE job_totals; DROP TABLE worker_totals; DROP TABLE recent_activity; "
-        "DROP TABLE worker_outcomes; DROP INDEX attempts_unsuccessful");
+        "DROP INDEX attempts_unsuccessful");
     raw.Exec("PRAGMA user_version = 2");
   }
   const auto failures = [](const RunStore& store) {
