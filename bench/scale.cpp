@@ -335,7 +335,7 @@ int Main(int argc, char** argv) {
   const std::string bind = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
   const Clock::time_point start = Clock::now();
   testing::ChildProcess master_process(
-      {master, "run", "--config", config_file, "--db", db, "--bind", bind},
+      {master, "run", "--config", config_file, "--db", db, "--bind", bind, "--insecure"},
       (d / "master.log").string());
   std::vector<std::unique_ptr<testing::ChildProcess>> sims;
   const std::string self = fs::read_symlink("/proc/self/exe").string();

@@ -121,7 +121,7 @@ DcaRun RunDca(const std::string& master, const std::string& worker, const fs::pa
   DcaRun run;
   const Clock::time_point start = Clock::now();
   testing::ChildProcess master_process(
-      {master, "run", "--config", config_file, "--db", db, "--bind", endpoint},
+      {master, "run", "--config", config_file, "--db", db, "--bind", endpoint, "--insecure"},
       (dir / "master.log").string());
   std::vector<std::unique_ptr<testing::ChildProcess>> worker_processes;
   for (int w = 0; w < workers; ++w) {

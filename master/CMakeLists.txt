@@ -92,6 +92,7 @@ dca_room(dca_tournament
 dca_room(dca_runs
   FILES
     local_workers.cpp
+    private_link.cpp
     run.cpp
     workers.cpp
   ROOMS dca_common dca_records dca_search dca_evaluation dca_broker dca_store dca_query
@@ -110,6 +111,7 @@ dca_room(dca_batch
 # `dca-master serve`: the live dashboard, read only.
 dca_room(dca_serve
   FILES
+    serve/access.cpp
     serve/api.cpp
     serve/assets.cpp
     serve/catalog.cpp

@@ -19,9 +19,10 @@ struct RunOptions {
   bool in_process = false;  // inside the master, no workers (the table kind always is)
   int local_workers = 1;    // dca-worker processes the master starts on this machine
   int worker_slots = 0;     // slots of each local worker; 0: the worker's default
-  std::string bind = "tcp://127.0.0.1:*";     // where workers connect
+  // Where workers connect; empty: an ipc socket only this user can reach (PrivateSocketDirectory).
+  std::string bind;
   std::optional<std::filesystem::path> keys;  // CURVE key directory (dca-master keygen)
-  bool insecure = false;                      // allow a non-local bind without keys
+  bool insecure = false;                      // allow a TCP bind without keys
   // Idle slots play the games a sequential search will probably ask for next (Broker::Play's
   // speculative games); they never change its results.
   bool speculate = true;

@@ -1,8 +1,11 @@
 #include "master/workers.h"
 
 #include <cmath>
+#include <optional>
 
 #include <spdlog/spdlog.h>
+
+#include "master/private_link.h"
 
 namespace dca {
 
@@ -24,7 +27,14 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
                  const nlohmann::json& runner, const std::string& finished,
                  const std::function<void(Broker&)>& play) {
   BrokerOptions broker_options;
-  broker_options.endpoint = options.bind;
+  // Declared before the broker, so that the socket's directory goes after the socket.
+  std::optional<PrivateSocketDirectory> private_link;
+  if (options.bind.empty()) {
+    private_link.emplace();
+    broker_options.endpoint = private_link->endpoint();
+  } else {
+    broker_options.endpoint = options.bind;
+  }
   if (options.keys) {
     broker_options.keys = transport::LoadServerKeys(*options.keys);
   }
@@ -57,7 +67,8 @@ void WithWorkers(const Config& config, RunStore& store, const RunOptions& option
     }
     workers.Start(options.local_workers, broker.endpoint(), options.worker_slots, extra);
   } else {
-    spdlog::info("waiting for workers: start them with dca-worker --connect {}", broker.endpoint());
+    spdlog::info("waiting for workers: start them with dca-worker --connect {}{}",
+                 broker.endpoint(), options.keys ? " --keys " + options.keys->string() : "");
   }
   // Workers cancel their games in progress on a stop; give an rcss game the time to end
   // (SIGTERM, kill_grace_s, SIGKILL, the sweep) before a local worker is killed.

@@ -548,6 +548,12 @@ void ZapHandler::Serve(zmq::socket_t socket) {
   }
 }
 
+bool IsPrivateEndpoint(const std::string& endpoint) {
+  const std::string_view text(endpoint);
+  return (text.starts_with("ipc://") && text.size() > 6 && !text.starts_with("ipc://@")) ||
+         text.starts_with("inproc://");
+}
+
 bool IsLocalEndpoint(const std::string& endpoint) {
   const std::string_view text(endpoint);
   if (text.starts_with("ipc://") || text.starts_with("inproc://")) {

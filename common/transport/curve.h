@@ -102,7 +102,14 @@ class ZapHandler {
 };
 
 // True for endpoints only this machine can reach: tcp on 127.0.0.0/8, localhost or [::1],
-// ipc:// and inproc://. Binding anything else without keys needs --insecure.
+// ipc:// and inproc://.
 bool IsLocalEndpoint(const std::string& endpoint);
+
+// True for endpoints only this user can reach without keys: an ipc:// path (the kernel checks
+// the directories' and the socket file's permissions on connect; the master makes both
+// private) and inproc:// (this process). Not TCP: every user of a machine reaches its
+// loopback. Not an abstract ipc name (ipc://@name), which has no permissions at all. Binding
+// anything else without keys needs --insecure.
+bool IsPrivateEndpoint(const std::string& endpoint);
 
 }  // namespace dca::transport

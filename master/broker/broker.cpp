@@ -124,19 +124,35 @@ void Broker::Bind() {
     keys_stamp_ = KeyFileStamp{std::filesystem::last_write_time(file, error),
                                std::filesystem::file_size(file, error)};
     transport::MakeCurveServer(router_, options_.keys->master);
-  } else if (!transport::IsLocalEndpoint(options_.endpoint) && !options_.insecure) {
-    throw std::runtime_error("--bind " + options_.endpoint +
-                             ": binding beyond loopback without keys would let anyone on the "
-                             "network send results; give --keys DIR (see dca-master keygen) or "
-                             "--insecure");
+    stats_.link = "curve";
+  } else if (transport::IsPrivateEndpoint(options_.endpoint)) {
+    stats_.link = "private";
+  } else if (!options_.insecure) {
+    throw std::runtime_error(
+        "--bind " + options_.endpoint + ": " +
+        (transport::IsLocalEndpoint(options_.endpoint)
+             ? "every user of this machine can connect to its loopback, so without keys any "
+               "of them could join the run and send results; leave out --bind (an ipc socket "
+               "only you can reach), give --keys DIR (see dca-master keygen) or --insecure"
+             : "binding beyond loopback without keys would let anyone on the network send "
+               "results; give --keys DIR (see dca-master keygen) or --insecure"));
+  } else {
+    stats_.link = "insecure";
   }
   router_.bind(options_.endpoint);
   endpoint_ = router_.get(zmq::sockopt::last_endpoint);
-  spdlog::info("listening for workers on {}{}", endpoint_,
-               options_.keys
-                   ? " (CURVE, " + std::to_string(options_.keys->authorized_workers.size()) +
-                         " authorized worker keys)"
-                   : "");
+  stats_.endpoint = endpoint_;
+  if (stats_.link == "insecure") {
+    spdlog::warn("insecure: listening for workers on {} without keys: anyone who can reach it "
+                 "can join this run and send it results",
+                 endpoint_);
+  } else {
+    spdlog::info("listening for workers on {}{}", endpoint_,
+                 options_.keys ? " (CURVE, " +
+                                     std::to_string(options_.keys->authorized_workers.size()) +
+                                     " authorized worker keys)"
+                               : " (only this user can connect)");
+  }
 }
 
 void Broker::Send(const std::string& peer, wire::Message message) {
@@ -528,7 +544,9 @@ nlohmann::json StatusJson(const BrokerStats& stats) {
           {"speculative", stats.speculative},
           {"cancelled", stats.cancelled},
           {"slot_seconds", stats.slot_seconds},
-          {"busy_slot_seconds", stats.busy_slot_seconds}};
+          {"busy_slot_seconds", stats.busy_slot_seconds},
+          {"link", stats.link},
+          {"endpoint", stats.endpoint}};
 }
 
 bool Broker::Draining() {

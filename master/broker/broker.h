@@ -30,7 +30,7 @@ namespace dca {
 struct BrokerOptions {
   std::string endpoint = "tcp://127.0.0.1:*";
   std::optional<transport::ServerKeys> keys;
-  bool insecure = false;  // allow a non-local endpoint without keys
+  bool insecure = false;  // allow an endpoint other users can reach (TCP) without keys
   std::string run_name;
   nlohmann::json runner;  // sent in welcome
   std::string runner_kind = "surrogate";
@@ -87,6 +87,10 @@ struct BrokerStats {
   // pauses between tests, when the search decides, count as idle).
   double slot_seconds = 0.0;
   double busy_slot_seconds = 0.0;
+  // Who can join, for `status`: "curve" (allow-listed keys), "private" (an ipc socket only
+  // this user can reach) or "insecure" (anyone who can reach the endpoint), set by Bind.
+  std::string link;
+  std::string endpoint;
 };
 
 class LeaseTokens;  // broker.cpp: the random lease tokens
@@ -101,8 +105,8 @@ class Broker {
   Broker(const Broker&) = delete;
   Broker& operator=(const Broker&) = delete;
 
-  // Starts the ZAP handler (with keys) and binds. Throws std::runtime_error when a non-local
-  // endpoint is asked for without keys and without insecure.
+  // Starts the ZAP handler (with keys) and binds. Throws std::runtime_error when an endpoint
+  // other users can reach (TCP, loopback too) is asked for without keys and without insecure.
   void Bind();
   // The endpoint actually bound (with the port chosen for "tcp://127.0.0.1:*").
   std::string endpoint() const { return endpoint_; }

@@ -209,15 +209,16 @@ int MasterMain(int argc, char** argv) {
                   "games each local worker runs at once (default: the worker's own)")
       ->check(CLI::Range(0, 4096));
   run->add_option("--bind", run_options.bind,
-                  "endpoint for workers, e.g. tcp://*:5555 (default tcp://127.0.0.1:*)")
+                  "endpoint for workers, e.g. tcp://*:5555 with --keys (default: an ipc socket only "
+                  "you can reach)")
       ->each([&](const std::string&) { bind_given = true; });
   run->add_flag("!--no-speculation", run_options.speculate,
                 "with sequential stopping, leave idle slots idle instead of playing the next "
                 "stages of the tests being compared");
   run->add_option("--keys", keys_dir, "CURVE key directory from dca-master keygen");
   run->add_flag("--insecure", run_options.insecure,
-                "allow binding beyond loopback without keys (anyone who can reach the port "
-                "can send results)");
+                "allow a TCP --bind without keys (anyone who can reach the port can join and "
+                "send results)");
   AddStopOptions(run, drain_s, lock_wait_s);
   run->callback([&] {
     if (!keys_dir.empty()) {

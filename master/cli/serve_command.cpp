@@ -11,6 +11,7 @@
 
 #include "common/logging.h"
 #include "master/cli/usage.h"
+#include "master/serve/access.h"
 #include "master/serve/catalog.h"
 #include "master/serve/server.h"
 
@@ -23,6 +24,8 @@ struct Options {
   std::string runs;
   std::string listen = "127.0.0.1:8080";
   bool allow_remote = false;
+  std::string token_file;
+  bool no_auth = false;
   std::string log_level = "info";
 };
 
@@ -48,6 +51,17 @@ int Serve(const Options& o, const ServeContext& context) {
                      "can reach the port; add --allow-remote to do that, or keep 127.0.0.1 and "
                      "use an ssh tunnel");
   }
+  if (o.no_auth && !o.token_file.empty()) {
+    throw UsageError("--no-auth and --token-file: give one of them (--no-auth: no token at all)");
+  }
+  options.no_auth = o.no_auth;
+  if (!o.no_auth) {
+    try {
+      options.token = o.token_file.empty() ? serve::NewToken() : serve::TokenFromFile(o.token_file);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(e.what());
+    }
+  }
   std::unique_ptr<serve::RunCatalog> catalog;
   std::string source;
   try {
@@ -69,14 +83,23 @@ int Serve(const Options& o, const ServeContext& context) {
   const std::string address =
       (options.host.find(':') != std::string::npos ? "[" + options.host + "]" : options.host) +
       ":" + std::to_string(server.port());
-  *context.out << "serving " << source << " at http://" << address
-               << "/ (read-only; Ctrl-C stops)\n";
+  // The URL to open carries the token, as Jupyter prints one; the browser keeps it in a cookie.
+  const std::string query = o.no_auth ? "" : "?token=" + options.token;
+  *context.out << "serving " << source << " (read-only; Ctrl-C stops); open http://" << address
+               << "/" << query << "\n";
   if (loopback) {
     *context.out << "from a laptop: ssh -N -L " << server.port() << ":localhost:" << server.port()
-                 << " " << HostName() << ", then open http://localhost:" << server.port() << "/\n";
-  } else {
+                 << " " << HostName() << ", then open http://localhost:" << server.port() << "/"
+                 << query << "\n";
+  }
+  if (o.no_auth) {
+    *context.out << "warning: --no-auth: anyone who can connect to " << address
+                 << (loopback ? " (every user of this machine)" : "")
+                 << " can read the runs, their API and metrics\n";
+  } else if (!loopback) {
     *context.out << "warning: listening on " << address
-                 << ": anyone who can reach this port can see the runs (read-only)\n";
+                 << ": anyone who can reach this port and learns the token can read the runs; "
+                    "the token travels in clear text (plain HTTP)\n";
   }
   context.out->flush();
 
@@ -108,7 +131,14 @@ void AddServeCommand(CLI::App& app, std::function<int()>& action, ServeContext c
   serve->add_option("--runs", o->runs, "a folder: show every run database in it, new ones too");
   serve->add_option("--listen", o->listen, "HOST:PORT to listen on (default 127.0.0.1:8080)");
   serve->add_flag("--allow-remote", o->allow_remote,
-                  "allow a non-loopback --listen address (anyone reaching it sees the runs)");
+                  "allow a non-loopback --listen address (anyone reaching it with the token reads the "
+                  "runs)");
+  serve->add_option("--token-file", o->token_file,
+                    "read the token from FILE (made, mode 0600, with a new token if missing): "
+                    "it outlives a restart and Prometheus can send it (default: a new token "
+                    "each start)");
+  serve->add_flag("--no-auth", o->no_auth,
+                  "no token: anyone who can connect reads the runs (a trusted network only)");
   serve->add_option("--log-level", o->log_level, "trace, debug (every request), info, warn, error");
   serve->callback([o, context, &action] {
     action = [o, context] { return Guarded([&] { return Serve(*o, context); }, *context.err); };

@@ -184,6 +184,20 @@ std::optional<double> SlotUtilisation(const nlohmann::json& broker) {
   return broker["busy_slot_seconds"].get<double>() / available;
 }
 
+// Who can join the run, from the link the broker reported (Broker::Bind).
+std::string LinkText(const std::string& link, const std::string& endpoint) {
+  if (link == "curve") {
+    return endpoint + " (CURVE: only workers with an authorized key can join)";
+  }
+  if (link == "private") {
+    return endpoint + " (only this user can connect)";
+  }
+  if (link == "insecure") {
+    return endpoint + " INSECURE (no keys): anyone who can reach it can join and send results";
+  }
+  return endpoint + " (" + link + ")";
+}
+
 // A stored integer counter of info "broker", or 0.
 int64_t Counter(const nlohmann::json& broker, const char* key) {
   return broker.contains(key) && broker[key].is_number_integer() ? broker[key].get<int64_t>() : 0;
@@ -296,6 +310,10 @@ std::string StatusTable(const RunStatus& s) {
                             ? ", speculative " + std::to_string(Counter(b, "speculative")) +
                                   " (cancelled " + std::to_string(Counter(b, "cancelled")) + ")"
                             : ""));
+    if (b.contains("link") && b["link"].is_string() && b.contains("endpoint") &&
+        b["endpoint"].is_string()) {
+      line("link", LinkText(b["link"].get<std::string>(), b["endpoint"].get<std::string>()));
+    }
     if (const std::optional<double> utilisation = SlotUtilisation(b)) {
       line("slots", Fixed(100.0 * *utilisation, 1) + "% busy since the master started (" +
                         Fixed(b["busy_slot_seconds"].get<double>(), 0) + " of " +

@@ -20,6 +20,7 @@
 #include "master/query/status.h"
 #include "master/query/workers.h"
 #include "master/report/sections.h"
+#include "master/serve/access.h"
 #include "master/serve/api.h"
 #include "master/serve/assets.h"
 #include "master/serve/pages.h"
@@ -197,6 +198,9 @@ class DashboardServer::Handlers {
  public:
   Handlers(RunCatalog& catalog, const ServeOptions& options, std::string source)
       : catalog_(catalog), options_(options), source_(std::move(source)) {
+    if (!options.no_auth && options.token.empty()) {
+      throw std::invalid_argument("serve: a token is needed (or no_auth)");
+    }
     const int threads = options.threads;
     http.new_task_queue = [threads] {
       return new httplib::ThreadPool(static_cast<size_t>(threads));
@@ -222,7 +226,10 @@ class DashboardServer::Handlers {
          "img-src 'self' data:; connect-src 'self'; form-action 'self'; frame-ancestors 'none'; "
          "base-uri 'none'"},
     });
-    http.set_pre_routing_handler([](const Request& request, Response& response) {
+    http.set_pre_routing_handler([this](const Request& request, Response& response) {
+      if (Refused(request, response)) {
+        return httplib::Server::HandlerResponse::Handled;
+      }
       if (request.method == "GET" || request.method == "HEAD") {
         return httplib::Server::HandlerResponse::Unhandled;
       }
@@ -259,7 +266,45 @@ class DashboardServer::Handlers {
 
   httplib::Server http;
 
+  // Once the port is known (it names the cookie): from now on only requests with the token
+  // are answered, unless the options say no_auth.
+  void Protect(int port) {
+    if (!options_.no_auth) {
+      access_.emplace(options_.token, port);
+    }
+  }
+
  private:
+  // Answers a request without the token (401) or with it in the URL (the cookie and a
+  // redirect to the URL without it); true when the request is answered so.
+  bool Refused(const Request& request, Response& response) const {
+    if (!access_) {
+      return false;
+    }
+    std::optional<std::string_view> url_token;
+    if (request.has_param("token")) {
+      url_token = request.get_param_value("token");
+    }
+    switch (access_->Check(request.get_header_value("Authorization"),
+                           request.get_header_value("Cookie"), url_token)) {
+      case Access::kGranted:
+        return false;
+      case Access::kGrantedByUrl:
+        response.set_header("Set-Cookie", access_->SetCookie());
+        response.set_header("Cache-Control", "no-store");
+        response.set_redirect(AccessCheck::WithoutToken(request.target), 303);
+        return true;
+      case Access::kRefused:
+        break;
+    }
+    response.set_header("WWW-Authenticate", "Bearer realm=\"dca\"");
+    SendError(request, response,
+              {401, url_token ? "wrong token: open the URL dca-master serve printed"
+                              : "this needs the token: open the URL dca-master serve printed "
+                                "(it ends in ?token=...), or send Authorization: Bearer TOKEN"});
+    return true;
+  }
+
   // Wraps a handler: an HttpError or StoreError becomes its page or JSON.
   httplib::Server::Handler Guard(std::function<void(const Request&, Response&)> handler) {
     return [handler = std::move(handler)](const Request& request, Response& response) {
@@ -452,6 +497,7 @@ class DashboardServer::Handlers {
   RunCatalog& catalog_;
   ServeOptions options_;
   std::string source_;
+  std::optional<AccessCheck> access_;  // set by Protect, before the first request
   std::mutex graphs_mutex_;
   std::map<std::string, report::GraphvizSvg> graphs_;
 };
@@ -476,6 +522,7 @@ void DashboardServer::Bind() {
                              std::to_string(options_.port) +
                              (error != 0 ? std::string(": ") + std::strerror(error) : ""));
   }
+  handlers_->Protect(port_);
 }
 
 bool DashboardServer::Run() {

@@ -16,6 +16,10 @@ struct ServeOptions {
   int port = 8080;  // 0: a free port, chosen when binding
   std::string dot_program = "dot";
   int threads = 16;  // requests answered at once; more wait
+  // Every request must carry this token (access.h), unless no_auth: then anyone who can
+  // connect reads everything.
+  std::string token;
+  bool no_auth = false;
 };
 
 // "127.0.0.1:8080", "localhost:8080", "[::1]:8080", "0.0.0.0:8080" as host and port. Throws
@@ -27,6 +31,7 @@ bool IsLoopback(const std::string& host);
 class DashboardServer {
  public:
   // `source` says where the runs come from, for the runs page ("runs/*.db", "2 databases").
+  // Throws std::invalid_argument without a token unless no_auth.
   DashboardServer(RunCatalog& catalog, ServeOptions options, std::string source);
   ~DashboardServer();
   DashboardServer(const DashboardServer&) = delete;

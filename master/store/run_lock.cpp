@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -69,9 +70,14 @@ std::string RunLock::DescribeHolder(const std::filesystem::path& lock_file) {
 RunLock RunLock::Acquire(const std::filesystem::path& database, std::chrono::milliseconds wait,
                          const std::function<void(const std::string&)>& logged_wait) {
   const std::filesystem::path file = LockFileOf(database);
-  const int fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+  // 0600: a user who can open the file can flock it too, and so keep the run's master out.
+  const int fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
   if (fd < 0) {
     throw RunLockError(file.string() + ": cannot open the lock file: " + std::strerror(errno));
+  }
+  // One left readable by an older dca becomes private (best effort: it may be another's file).
+  if (struct stat info{}; ::fstat(fd, &info) == 0 && (info.st_mode & 077) != 0) {
+    ::fchmod(fd, 0600);
   }
   const auto deadline = std::chrono::steady_clock::now() + wait;
   bool told = false;

@@ -3,6 +3,8 @@
 #include "master/store/run_store.h"
 
 #include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -351,6 +353,23 @@ bool RunStore::IsRunDatabase(const std::filesystem::path& path) {
   }
 }
 
+namespace {
+
+// The database and its side files of an older dca (made 0644) become its owner's alone, like
+// every file a master makes now (the umask of dca-master). SQLite gives new -wal and -shm
+// files the main file's mode. Best effort: a file of another user stays as it is.
+void MakeOwnerOnly(const std::filesystem::path& path) {
+  for (const char* suffix : {"", "-wal", "-shm"}) {
+    const std::string file = path.string() + suffix;
+    if (struct stat info{}; ::stat(file.c_str(), &info) == 0 && (info.st_mode & 077) != 0 &&
+                            info.st_uid == ::geteuid()) {
+      ::chmod(file.c_str(), info.st_mode & 0700);
+    }
+  }
+}
+
+}  // namespace
+
 RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock clock,
                         std::chrono::milliseconds lock_wait, Check check) {
   const bool read_only = mode == Mode::kReadOnly;
@@ -372,6 +391,9 @@ RunStore RunStore::Open(const std::filesystem::path& path, Mode mode, StoreClock
                    static_cast<long long>(
                        std::chrono::duration_cast<std::chrono::seconds>(lock_wait).count()));
     }));
+  }
+  if (mode == Mode::kReadWrite) {
+    MakeOwnerOnly(path);
   }
   // A WAL-mode file without its -wal and -shm files has no writer and nothing outside the
   // main file; a read-only connection would still create both, so open it immutable instead.

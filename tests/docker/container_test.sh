@@ -283,7 +283,7 @@ rcss() {
 }
 EOF
   # A port the system picks (no race with other tests), read from the master's log.
-  "$master" run --config "$work/rcss.json" --db "$work/rcss.db" --bind 'tcp://127.0.0.1:*' \
+  "$master" run --config "$work/rcss.json" --db "$work/rcss.db" --bind 'tcp://127.0.0.1:*' --insecure \
     >"$work/master.out" 2>"$work/master.err" &
   master_pid=$!
   for _ in $(seq 100); do

@@ -78,6 +78,10 @@ class BoundRun {
     log_ = dir_.File("master" + std::to_string(++starts_) + ".log");
     std::vector<std::string> args = {"--bind", endpoint()};
     args.insert(args.end(), extra.begin(), extra.end());
+    // Plain TCP on loopback lets every user of the machine in: only with keys or --insecure.
+    if (std::find(extra.begin(), extra.end(), "--keys") == extra.end()) {
+      args.push_back("--insecure");
+    }
     master_ = std::make_unique<ChildProcess>(MasterArgs(config_, db_, args), log_);
   }
   std::unique_ptr<ChildProcess> Worker(const std::string& name, int slots,
@@ -190,7 +194,8 @@ TEST(Distributed, AWorkerStartedBeforeTheMasterJoins) {
   ChildProcess early(WorkerArgs(port, "early", 2), dir.File("early.log"));
   std::this_thread::sleep_for(1500ms);
   const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port)}),
+  ChildProcess master(MasterArgs(config, db,
+                                 {"--bind", "tcp://127.0.0.1:" + std::to_string(port), "--insecure"}),
                       master_log);
   ASSERT_EQ(master.Wait(120s), 0) << ReadFile(master_log);
   EXPECT_TRUE(LogHas(master_log, "worker early")) << ReadFile(master_log);
@@ -323,6 +328,18 @@ TEST(Distributed, BindingBeyondLoopbackWithoutKeysIsRefused) {
       RunCommand(kMaster + " run --config " + config + " --db " + dir.File("run.db") +
                  " --bind tcp://0.0.0.0:" + std::to_string(FreeTcpPort()));
   EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("--insecure"), std::string::npos) << r.err;
+}
+
+// Every user of the machine can connect to its loopback: plain TCP there needs --insecure too.
+TEST(Distributed, LoopbackTcpWithoutKeysIsRefused) {
+  TempDir dir;
+  const std::string config = WriteConfig(dir, 0.0);
+  const CommandResult r =
+      RunCommand(kMaster + " run --config " + config + " --db " + dir.File("run.db") +
+                 " --bind tcp://127.0.0.1:" + std::to_string(FreeTcpPort()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("every user of this machine"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("--insecure"), std::string::npos) << r.err;
 }
 
@@ -504,7 +521,8 @@ TEST(Distributed, FailedGamesAreLeftOutWhenTheConfigAllowsIt) {
   const int port = FreeTcpPort();
   const std::string db = dir.File("run.db");
   const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port)}),
+  ChildProcess master(MasterArgs(config, db,
+                                 {"--bind", "tcp://127.0.0.1:" + std::to_string(port), "--insecure"}),
                       master_log);
   ScriptedWorker worker(port, [](const wire::Job& job) {
     return job.match.test == 0 && job.match.opponent == 0 && job.match.game_index == 7;

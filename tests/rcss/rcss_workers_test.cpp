@@ -197,7 +197,7 @@ TEST(RcssWorkersTest, ABadNodeIsQuarantinedAndTheRunEndsWithTheTableOfTheGoodOne
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
   testing::ChildProcess master(
       {DCA_MASTER_BINARY, "evaluate", "--config", dir.File("config.json"), "--db",
-       dir.File("run.db"), "--bind", endpoint, "--local-workers", "0", "--format", "json"},
+       dir.File("run.db"), "--bind", endpoint, "--insecure", "--local-workers", "0", "--format", "json"},
       dir.File("master.log"));
   std::vector<std::unique_ptr<testing::ChildProcess>> workers;
   for (const std::string name : {"bad", "good1", "good2"}) {

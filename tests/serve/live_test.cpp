@@ -5,10 +5,12 @@
 // Screenshots of every page stay in build/artifacts to look at.
 #include <signal.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <regex>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -87,8 +89,21 @@ TEST(ServeLiveTest, ARunningSearchUpdatesItsPageWithoutAReload) {
                                std::chrono::seconds(30)))
       << serve.Log();
   const std::string base = "http://127.0.0.1:" + std::to_string(port);
+  // The URL serve prints carries its token; the browser keeps it in a cookie from then on.
+  std::smatch printed;
+  const std::string serve_log = serve.Log();
+  ASSERT_TRUE(std::regex_search(serve_log, printed,
+                                std::regex("open (" + base + "/\\?token=[0-9a-f]{32})\n")))
+      << serve_log;
 
   DevToolsBrowser browser(*chromium, 1280, 900);
+  browser.Open(base + "/runs/live-demo");
+  EXPECT_EQ(browser.Evaluate("document.getElementById('tests-table') === null"), true)
+      << "the page opened without the token";
+  browser.Open(printed[1].str());
+  EXPECT_EQ(browser.Evaluate("location.href"), base + "/") << "the token stays in the address";
+  EXPECT_EQ(
+      browser.Evaluate("document.querySelector('tr[data-run=\"live-demo\"]') !== null"), true);
   browser.Open(base + "/runs/live-demo");
   browser.Evaluate("window.dcaMarker = 'first load'");
   const std::string games = "Number(document.getElementById('games-done').dataset.value)";
@@ -164,6 +179,15 @@ TEST(ServeCommandTest, RefusesBadArgumentsBeforeServing) {
   EXPECT_NE(listen.err.find("--listen"), std::string::npos) << listen.err;
   EXPECT_EQ(serve("--runs " + dir.File("nowhere")).exit_code, 2);
   EXPECT_EQ(serve("--db x/a.db --db y/a.db").exit_code, 2);
+  const testing::CommandResult both =
+      serve("--db a.db --no-auth --token-file " + dir.File("serve.token"));
+  EXPECT_EQ(both.exit_code, 2);
+  EXPECT_NE(both.err.find("--no-auth and --token-file"), std::string::npos) << both.err;
+  testing::WriteFile(dir.File("open.token"), "0123456789abcdef0123\n");
+  ::chmod(dir.File("open.token").c_str(), 0644);
+  const testing::CommandResult open = serve("--db a.db --token-file " + dir.File("open.token"));
+  EXPECT_EQ(open.exit_code, 2);
+  EXPECT_NE(open.err.find("other users may read it"), std::string::npos) << open.err;
 
   // A port that is taken: exit 1, saying so.
   const int port = testing::FreeTcpPort();

@@ -4,6 +4,7 @@
 // `status --format json` of the same database; bad databases and bad requests get their status
 // codes while the server keeps serving.
 #include <arpa/inet.h>
+#include <sys/stat.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -25,6 +26,7 @@
 #include "master/query/matches.h"
 #include "master/query/status.h"
 #include "master/query/workers.h"
+#include "master/serve/access.h"
 #include "master/serve/catalog.h"
 #include "master/serve/server.h"
 #include "tests/query/fixture.h"
@@ -46,6 +48,15 @@ json StatusNow(const fs::path& db) {
     status.erase(moment);
   }
   return status;
+}
+
+// The token of the servers the tests start, and the header that carries it.
+const std::string& Token() {
+  static const std::string token = serve::NewToken();
+  return token;
+}
+std::string AuthorizationLine() {
+  return "Authorization: Bearer " + Token() + "\r\n";
 }
 
 // Sends `request` as it is and returns the status code of the answer (0 if none came).
@@ -172,6 +183,7 @@ class ServeTest : public ::testing::Test {
     catalog_ = new serve::RunCatalog(files);
     serve::ServeOptions options;
     options.port = 0;
+    options.token = Token();
     server_ = new serve::DashboardServer(*catalog_, options, "the fixtures");
     server_->Bind();
     thread_ = new std::thread([] { server_->Run(); });
@@ -191,6 +203,7 @@ class ServeTest : public ::testing::Test {
   static httplib::Result Get(const std::string& path, const httplib::Headers& headers = {}) {
     httplib::Client client("127.0.0.1", server_->port());
     client.set_read_timeout(30);
+    client.set_bearer_token_auth(Token());
     return client.Get(path, headers);
   }
 
@@ -441,18 +454,18 @@ TEST_F(ServeTest, BadDatabasesAndBadRequestsGetTheirStatusCodes) {
   EXPECT_EQ(Get("/runs/later")->get_header_value("Retry-After"), "5");
 
   const int port = server_->port();
-  EXPECT_EQ(RawStatus(port, "GET /runs/../../etc/passwd HTTP/1.1\r\nHost: x\r\n\r\n"), 404);
-  EXPECT_EQ(RawStatus(port, "GET /runs/..%2f..%2frunning.db HTTP/1.1\r\nHost: x\r\n\r\n"), 404);
-  EXPECT_EQ(RawStatus(port, "POST /api/runs HTTP/1.1\r\nHost: x\r\nContent-Length: 2\r\n\r\n{}"),
+  EXPECT_EQ(RawStatus(port, "GET /runs/../../etc/passwd HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"), 404);
+  EXPECT_EQ(RawStatus(port, "GET /runs/..%2f..%2frunning.db HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"), 404);
+  EXPECT_EQ(RawStatus(port, "POST /api/runs HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "Content-Length: 2\r\n\r\n{}"),
             405);
-  EXPECT_EQ(RawStatus(port, "DELETE /runs/running HTTP/1.1\r\nHost: x\r\n\r\n"), 405);
-  EXPECT_EQ(RawStatus(port, "GET /" + std::string(20000, 'a') + " HTTP/1.1\r\nHost: x\r\n\r\n"),
+  EXPECT_EQ(RawStatus(port, "DELETE /runs/running HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"), 405);
+  EXPECT_EQ(RawStatus(port, "GET /" + std::string(20000, 'a') + " HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"),
             414);
-  EXPECT_EQ(RawStatus(port, "GET / HTTP/1.1\r\nHost: x\r\nX-Big: " + std::string(20000, 'b') +
+  EXPECT_EQ(RawStatus(port, "GET / HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "X-Big: " + std::string(20000, 'b') +
                                 "\r\n\r\n"),
             400);
   EXPECT_EQ(
-      RawStatus(port, "PUT /runs/running HTTP/1.1\r\nHost: x\r\nContent-Length: 1000000\r\n\r\n" +
+      RawStatus(port, "PUT /runs/running HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "Content-Length: 1000000\r\n\r\n" +
                           std::string(100000, 'c')),
       405);
   EXPECT_EQ(RawStatus(port, "NONSENSE\r\n\r\n"), 400);
@@ -483,6 +496,83 @@ TEST_F(ServeTest, ManyConcurrentClientsAreAllAnswered) {
   EXPECT_EQ(ok.load(), kClients * 5);
   EXPECT_EQ(failed.load(), 0);
   EXPECT_EQ(Get("/")->status, 200);
+}
+
+// Every user of the machine can connect to 127.0.0.1: only the token opens anything, the
+// pages, the API, the metrics, the live updates and the assets alike.
+TEST_F(ServeTest, EveryUrlNeedsTheToken) {
+  httplib::Client client("127.0.0.1", server_->port());
+  client.set_read_timeout(30);
+  const std::string wrong = serve::NewToken();
+  for (const std::string path : {"/", "/live", "/api/runs", "/api/runs/running", "/metrics",
+                                 "/runs/running", "/runs/running/live", "/runs/running/tests/2",
+                                 "/assets/dca.js", "/no/such/page"}) {
+    const httplib::Result none = client.Get(path);
+    ASSERT_TRUE(none) << path;
+    EXPECT_EQ(none->status, 401) << path;
+    EXPECT_EQ(none->body.find("running.db"), std::string::npos) << path << ": " << none->body;
+    EXPECT_EQ(none->get_header_value("WWW-Authenticate"), "Bearer realm=\"dca\"") << path;
+    EXPECT_EQ(client.Get(path, {{"Authorization", "Bearer " + wrong}})->status, 401) << path;
+    EXPECT_EQ(client.Get(path, {{"Cookie", "dca-token-" + std::to_string(server_->port()) +
+                                               "=" + wrong}})
+                  ->status,
+              401)
+        << path;
+    EXPECT_EQ(client.Get(path + "?token=" + wrong)->status, 401) << path;
+  }
+  // A token meant for another server (another port's cookie) opens nothing here either.
+  EXPECT_EQ(client.Get("/api/runs", {{"Cookie", "dca-token-1=" + Token()}})->status, 401);
+  EXPECT_EQ(client.Get("/api/runs", {{"Authorization", "Bearer " + Token()}})->status, 200);
+}
+
+// The printed URL: its ?token= sets the cookie and leads to the same URL without the token,
+// which the cookie then opens, as do the links of the page.
+TEST_F(ServeTest, TheTokenInTheUrlBecomesACookie) {
+  httplib::Client client("127.0.0.1", server_->port());
+  client.set_read_timeout(30);
+  const httplib::Result first = client.Get("/runs/running/tests/2?status=failed&token=" + Token());
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->status, 303);
+  EXPECT_EQ(first->get_header_value("Location"), "/runs/running/tests/2?status=failed");
+  const std::string cookie = first->get_header_value("Set-Cookie");
+  const std::string pair = "dca-token-" + std::to_string(server_->port()) + "=" + Token();
+  EXPECT_TRUE(cookie.starts_with(pair + ";")) << cookie;
+  EXPECT_NE(cookie.find("HttpOnly"), std::string::npos) << cookie;
+  EXPECT_NE(cookie.find("SameSite=Strict"), std::string::npos) << cookie;
+  EXPECT_EQ(client.Get("/?token=" + Token())->get_header_value("Location"), "/");
+  for (const std::string path : {"/", "/runs/running", "/runs/running/live", "/metrics"}) {
+    const httplib::Result r = client.Get(path, {{"Cookie", "theme=dark; " + pair}});
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, 200) << path;
+  }
+}
+
+TEST(ServeTokenFileTest, IsMadePrivateOnceAndReadAfter) {
+  testing::TempDir dir;
+  const fs::path file = dir.File("serve.token");
+  const std::string made = serve::TokenFromFile(file);
+  EXPECT_TRUE(std::regex_match(made, std::regex("[0-9a-f]{32}"))) << made;
+  struct stat info{};
+  ASSERT_EQ(::stat(file.c_str(), &info), 0);
+  EXPECT_EQ(info.st_mode & 0777, 0600u);
+  EXPECT_EQ(serve::TokenFromFile(file), made);
+  EXPECT_NE(serve::NewToken(), serve::NewToken());
+
+  testing::WriteFile(dir.File("mine.token"), "a-token-of-my-own-42\n");
+  ::chmod(dir.File("mine.token").c_str(), 0600);
+  EXPECT_EQ(serve::TokenFromFile(dir.File("mine.token")), "a-token-of-my-own-42");
+  ::chmod(dir.File("mine.token").c_str(), 0644);
+  try {
+    serve::TokenFromFile(dir.File("mine.token"));
+    ADD_FAILURE() << "a token others can read was taken";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("mine.token: other users may read it (mode 644)"),
+              std::string::npos)
+        << e.what();
+  }
+  testing::WriteFile(dir.File("short.token"), "abc\n");
+  ::chmod(dir.File("short.token").c_str(), 0600);
+  EXPECT_THROW(serve::TokenFromFile(dir.File("short.token")), std::runtime_error);
 }
 
 TEST(ServeListenTest, AddressesAndTheirLoopbackness) {
@@ -517,6 +607,7 @@ class ServerThread {
   httplib::Client Client() const {
     httplib::Client client("127.0.0.1", server_.port());
     client.set_read_timeout(30);
+    client.set_bearer_token_auth(Token());
     return client;
   }
 
@@ -524,6 +615,7 @@ class ServerThread {
   static serve::ServeOptions Options() {
     serve::ServeOptions options;
     options.port = 0;
+    options.token = Token();
     return options;
   }
   serve::DashboardServer server_;

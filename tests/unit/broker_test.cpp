@@ -198,6 +198,7 @@ struct LoopbackBroker {
   }
   static BrokerOptions Options(int heartbeat_ms, int liveness, std::chrono::milliseconds drain) {
     BrokerOptions options;
+    options.insecure = true;  // plain TCP on loopback, the test's own workers
     options.heartbeat_ms = heartbeat_ms;
     options.liveness = liveness;
     options.runner = {{"kind", "surrogate"}};
