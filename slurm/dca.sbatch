@@ -63,6 +63,7 @@ set -euo pipefail
 # stopping (a requeued or resubmitted job that starts early); past it the job fails.
 : "${DCA_LOCK_WAIT_S:=120}"
 : "${DCA_SERVE:=}"                      # a port: dca-master serve on 127.0.0.1:PORT of the master's node
+: "${DCA_SERVE_TOKEN:=${HOME:-.}/.dca/serve.token}" # the dashboard's token (made 0600 if missing)
 # ---------------------------------------------------------------------------------------------
 
 log() { echo "[dca.sbatch $(date +%H:%M:%S)] $*"; }
@@ -265,15 +266,18 @@ copy_back() {
   log "copied the database back to $db"
 }
 
-# --- the link. One node: loopback, where the master needs no keys. Several (or
+# --- the link. One node: an ipc socket in this job's scratch directory (mode 0700), which no
+# other user of the node can connect to (TCP on loopback, every user can). Several (or
 # DCA_LINK=network): every interface, with CURVE keys unless DCA_INSECURE=yes.
 if [ "$DCA_PORT" = auto ]; then
   DCA_PORT=$((20000 + SLURM_JOB_ID % 20000))
 fi
 key_args=()
+link_dirs=()
 if [ "$nodes" -eq 1 ] && [ "$DCA_LINK" = auto ]; then
-  bind="tcp://127.0.0.1:$DCA_PORT"
-  connect="tcp://127.0.0.1:$DCA_PORT"
+  bind="ipc://$scratch/broker"
+  connect="$bind"
+  link_dirs=("$scratch")
 else
   # The address Slurm itself reaches the master's node by; DCA_MASTER_HOST overrides it.
   master_host=${DCA_MASTER_HOST:-$(scontrol show node "$master_node" -o | sed -nE 's/.*NodeAddr=([^ ]+).*/\1/p')}
@@ -282,7 +286,8 @@ else
   connect="tcp://$master_host:$DCA_PORT"
   if [ "$DCA_INSECURE" = yes ]; then
     key_args=(--insecure)
-    log "warning: DCA_INSECURE=yes: anyone who can reach port $DCA_PORT can send results"
+    log "warning: DCA_INSECURE=yes: anyone who can reach port $DCA_PORT (every user of every" \
+      "node, too) can join the run and send it results"
   else
     if [ ! -d "$DCA_KEYS" ]; then
       mkdir -p -- "$(dirname -- "$DCA_KEYS")"
@@ -333,7 +338,12 @@ master_out="$scratch/master.out"
 # The directories the master uses (and a worker, of those: the keys), for a container.
 key_dirs=()
 if [ "${key_args[0]:-}" = --keys ]; then key_dirs=("$DCA_KEYS"); fi
-dca_cmd dca-master "$(dirname -- "$config")" "$(dirname -- "$db")" "$scratch" "${key_dirs[@]}"
+serve_dirs=()
+if [ -n "$DCA_SERVE" ]; then
+  serve_dirs=("$(dirname -- "$DCA_SERVE_TOKEN")")
+  mkdir -p -- "${serve_dirs[0]}"
+fi
+dca_cmd dca-master "$(dirname -- "$config")" "$(dirname -- "$db")" "$scratch" "${key_dirs[@]}" "${serve_dirs[@]}"
 log "master: ${cmd[*]} run --config $config --db $run_db --bind $bind ${key_args[*]} ${stop_args[*]}"
 "${cmd[@]}" run --config "$config" --db "$run_db" --bind "$bind" "${key_args[@]}" "${stop_args[@]}" >"$master_out" &
 master_pid=$!
@@ -347,15 +357,28 @@ else
   log "watch: ${cmd[*]} status --db $db"
 fi
 
-# --- the dashboard (DCA_SERVE): read-only, on loopback, so it is reached through ssh.
+# --- the dashboard (DCA_SERVE): read-only, on loopback, so it is reached through ssh, and only
+# with its token (every user of the node reaches 127.0.0.1). The token stays in
+# DCA_SERVE_TOKEN (made 0600 on first use), the same for every job of the chain, and the file
+# Prometheus can send (docs/serve.md). The URL printed with it goes to this job's output,
+# which is therefore made private first; where that cannot be done, the token stays out of it.
 if [ -n "$DCA_SERVE" ]; then
-  "${cmd[@]}" serve --db "$run_db" --listen "127.0.0.1:$DCA_SERVE" >"$scratch/serve.out" 2>&1 &
+  "${cmd[@]}" serve --db "$run_db" --listen "127.0.0.1:$DCA_SERVE" --token-file "$DCA_SERVE_TOKEN" \
+    >"$scratch/serve.out" 2>&1 &
   serve_pid=$!
   sleep 1
   if kill -0 "$serve_pid" 2>/dev/null; then
-    log "dashboard: http://127.0.0.1:$DCA_SERVE/ on $master_node; from a laptop:" \
+    job_out=$(scontrol show job "$SLURM_JOB_ID" -o 2>/dev/null | sed -nE 's/.*StdOut=([^ ]+).*/\1/p')
+    query="?token=$(head -n 1 -- "$DCA_SERVE_TOKEN")"
+    if [ -n "$job_out" ] && [ -O "$job_out" ] && chmod go-rwx -- "$job_out"; then
+      private=""
+    else
+      query=""
+      private=" (add ?token= and the token in $DCA_SERVE_TOKEN: this output may be readable by others)"
+    fi
+    log "dashboard: http://127.0.0.1:$DCA_SERVE/$query on $master_node; from a laptop:" \
       "ssh -N -J ${USER:-you}@${SLURM_SUBMIT_HOST:-LOGIN-NODE} -L $DCA_SERVE:127.0.0.1:$DCA_SERVE" \
-      "${USER:-you}@$master_node, then open http://localhost:$DCA_SERVE/"
+      "${USER:-you}@$master_node, then open http://localhost:$DCA_SERVE/$query$private"
   else
     log "the dashboard did not start (the run goes on without it): $(tail -n 1 "$scratch/serve.out")"
     serve_pid=""
@@ -367,7 +390,7 @@ fi
 # master is gone (or the job is ending), and then a game not yet started has no one to go to.
 worker_key_args=()
 if [ "${key_args[0]:-}" = --keys ]; then worker_key_args=("${key_args[@]}"); fi
-dca_cmd dca-worker "${key_dirs[@]}"
+dca_cmd dca-worker "${key_dirs[@]}" "${link_dirs[@]}"
 log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}"
 srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 \
   "${cmd[@]}" --connect "$connect" --on-term abandon "${slot_args[@]}" "${worker_key_args[@]}" &

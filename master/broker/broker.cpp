@@ -143,15 +143,16 @@ void Broker::Bind() {
   endpoint_ = router_.get(zmq::sockopt::last_endpoint);
   stats_.endpoint = endpoint_;
   if (stats_.link == "insecure") {
-    spdlog::warn("insecure: listening for workers on {} without keys: anyone who can reach it "
-                 "can join this run and send it results",
-                 endpoint_);
+    spdlog::warn(
+        "insecure: listening for workers on {} without keys: anyone who can reach it "
+        "can join this run and send it results",
+        endpoint_);
   } else {
     spdlog::info("listening for workers on {}{}", endpoint_,
-                 options_.keys ? " (CURVE, " +
-                                     std::to_string(options_.keys->authorized_workers.size()) +
-                                     " authorized worker keys)"
-                               : " (only this user can connect)");
+                 options_.keys
+                     ? " (CURVE, " + std::to_string(options_.keys->authorized_workers.size()) +
+                           " authorized worker keys)"
+                     : " (only this user can connect)");
   }
 }
 

@@ -86,12 +86,14 @@ void AddRunOptions(CLI::App* command, Options& o) {
                    "games each local worker runs at once (default: the worker's own)")
       ->check(CLI::Range(0, 4096));
   command
-      ->add_option("--bind", o.run.bind,
-                   "endpoint for workers, e.g. tcp://*:5555 with --keys (default: an ipc socket only "
-                  "you can reach)")
+      ->add_option(
+          "--bind", o.run.bind,
+          "endpoint for workers, e.g. tcp://*:5555 with --keys (default: an ipc socket only "
+          "you can reach)")
       ->each([&o](const std::string&) { o.bind_given = true; });
   command->add_option("--keys", o.keys, "CURVE key directory from dca-master keygen");
-  command->add_flag("--insecure", o.run.insecure, "allow a TCP --bind without keys (anyone who can reach the port can join)");
+  command->add_flag("--insecure", o.run.insecure,
+                    "allow a TCP --bind without keys (anyone who can reach the port can join)");
   AddStopOptions(command, o.drain_s, o.lock_wait_s);
 }
 

@@ -208,9 +208,10 @@ int MasterMain(int argc, char** argv) {
   run->add_option("--worker-slots", run_options.worker_slots,
                   "games each local worker runs at once (default: the worker's own)")
       ->check(CLI::Range(0, 4096));
-  run->add_option("--bind", run_options.bind,
-                  "endpoint for workers, e.g. tcp://*:5555 with --keys (default: an ipc socket only "
-                  "you can reach)")
+  run->add_option(
+         "--bind", run_options.bind,
+         "endpoint for workers, e.g. tcp://*:5555 with --keys (default: an ipc socket only "
+         "you can reach)")
       ->each([&](const std::string&) { bind_given = true; });
   run->add_flag("!--no-speculation", run_options.speculate,
                 "with sequential stopping, leave idle slots idle instead of playing the next "

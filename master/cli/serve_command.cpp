@@ -130,9 +130,10 @@ void AddServeCommand(CLI::App& app, std::function<int()>& action, ServeContext c
   serve->add_option("--db", o->dbs, "a run database to show (repeat for more)");
   serve->add_option("--runs", o->runs, "a folder: show every run database in it, new ones too");
   serve->add_option("--listen", o->listen, "HOST:PORT to listen on (default 127.0.0.1:8080)");
-  serve->add_flag("--allow-remote", o->allow_remote,
-                  "allow a non-loopback --listen address (anyone reaching it with the token reads the "
-                  "runs)");
+  serve->add_flag(
+      "--allow-remote", o->allow_remote,
+      "allow a non-loopback --listen address (anyone reaching it with the token reads the "
+      "runs)");
   serve->add_option("--token-file", o->token_file,
                     "read the token from FILE (made, mode 0600, with a new token if missing): "
                     "it outlives a restart and Prometheus can send it (default: a new token "

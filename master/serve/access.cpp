@@ -72,8 +72,7 @@ std::string NewToken() {
 std::string TokenFromFile(const std::filesystem::path& file) {
   const std::string name = "--token-file " + file.string();
   // O_EXCL: made here, with mode 0600 from the start, or read as it is.
-  if (const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-      fd >= 0) {
+  if (const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600); fd >= 0) {
     const std::string line = NewToken() + "\n";
     const bool written = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size());
     const bool closed = ::close(fd) == 0;
@@ -84,7 +83,7 @@ std::string TokenFromFile(const std::filesystem::path& file) {
   } else if (errno != EEXIST) {
     throw std::runtime_error(name + ": cannot make the token file: " + std::strerror(errno));
   }
-  struct stat info{};
+  struct stat info {};
   if (::stat(file.c_str(), &info) != 0) {
     throw std::runtime_error(name + ": " + std::strerror(errno));
   }

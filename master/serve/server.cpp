@@ -281,7 +281,7 @@ class DashboardServer::Handlers {
     if (!access_) {
       return false;
     }
-    std::optional<std::string_view> url_token;
+    std::optional<std::string> url_token;
     if (request.has_param("token")) {
       url_token = request.get_param_value("token");
     }

@@ -194,9 +194,9 @@ TEST(Distributed, AWorkerStartedBeforeTheMasterJoins) {
   ChildProcess early(WorkerArgs(port, "early", 2), dir.File("early.log"));
   std::this_thread::sleep_for(1500ms);
   const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db,
-                                 {"--bind", "tcp://127.0.0.1:" + std::to_string(port), "--insecure"}),
-                      master_log);
+  ChildProcess master(
+      MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port), "--insecure"}),
+      master_log);
   ASSERT_EQ(master.Wait(120s), 0) << ReadFile(master_log);
   EXPECT_TRUE(LogHas(master_log, "worker early")) << ReadFile(master_log);
   EXPECT_EQ(TestsCsv(db), ReferenceCsv(dir, config));
@@ -521,9 +521,9 @@ TEST(Distributed, FailedGamesAreLeftOutWhenTheConfigAllowsIt) {
   const int port = FreeTcpPort();
   const std::string db = dir.File("run.db");
   const std::string master_log = dir.File("master.log");
-  ChildProcess master(MasterArgs(config, db,
-                                 {"--bind", "tcp://127.0.0.1:" + std::to_string(port), "--insecure"}),
-                      master_log);
+  ChildProcess master(
+      MasterArgs(config, db, {"--bind", "tcp://127.0.0.1:" + std::to_string(port), "--insecure"}),
+      master_log);
   ScriptedWorker worker(port, [](const wire::Job& job) {
     return job.match.test == 0 && job.match.opponent == 0 && job.match.game_index == 7;
   });

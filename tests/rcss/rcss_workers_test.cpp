@@ -195,10 +195,10 @@ TEST(RcssWorkersTest, ABadNodeIsQuarantinedAndTheRunEndsWithTheTableOfTheGoodOne
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
 
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
-  testing::ChildProcess master(
-      {DCA_MASTER_BINARY, "evaluate", "--config", dir.File("config.json"), "--db",
-       dir.File("run.db"), "--bind", endpoint, "--insecure", "--local-workers", "0", "--format", "json"},
-      dir.File("master.log"));
+  testing::ChildProcess master({DCA_MASTER_BINARY, "evaluate", "--config", dir.File("config.json"),
+                                "--db", dir.File("run.db"), "--bind", endpoint, "--insecure",
+                                "--local-workers", "0", "--format", "json"},
+                               dir.File("master.log"));
   std::vector<std::unique_ptr<testing::ChildProcess>> workers;
   for (const std::string name : {"bad", "good1", "good2"}) {
     std::vector<std::string> args = {DCA_WORKER_BINARY, "--connect", endpoint, "--slots", "2",

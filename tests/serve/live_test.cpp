@@ -102,8 +102,8 @@ TEST(ServeLiveTest, ARunningSearchUpdatesItsPageWithoutAReload) {
       << "the page opened without the token";
   browser.Open(printed[1].str());
   EXPECT_EQ(browser.Evaluate("location.href"), base + "/") << "the token stays in the address";
-  EXPECT_EQ(
-      browser.Evaluate("document.querySelector('tr[data-run=\"live-demo\"]') !== null"), true);
+  EXPECT_EQ(browser.Evaluate("document.querySelector('tr[data-run=\"live-demo\"]') !== null"),
+            true);
   browser.Open(base + "/runs/live-demo");
   browser.Evaluate("window.dcaMarker = 'first load'");
   const std::string games = "Number(document.getElementById('games-done').dataset.value)";

@@ -4,9 +4,9 @@
 // `status --format json` of the same database; bad databases and bad requests get their status
 // codes while the server keeps serving.
 #include <arpa/inet.h>
-#include <sys/stat.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -454,20 +454,27 @@ TEST_F(ServeTest, BadDatabasesAndBadRequestsGetTheirStatusCodes) {
   EXPECT_EQ(Get("/runs/later")->get_header_value("Retry-After"), "5");
 
   const int port = server_->port();
-  EXPECT_EQ(RawStatus(port, "GET /runs/../../etc/passwd HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"), 404);
-  EXPECT_EQ(RawStatus(port, "GET /runs/..%2f..%2frunning.db HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"), 404);
-  EXPECT_EQ(RawStatus(port, "POST /api/runs HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "Content-Length: 2\r\n\r\n{}"),
+  EXPECT_EQ(RawStatus(port, "GET /runs/../../etc/passwd HTTP/1.1\r\nHost: x\r\n" +
+                                AuthorizationLine() + "\r\n"),
+            404);
+  EXPECT_EQ(RawStatus(port, "GET /runs/..%2f..%2frunning.db HTTP/1.1\r\nHost: x\r\n" +
+                                AuthorizationLine() + "\r\n"),
+            404);
+  EXPECT_EQ(RawStatus(port, "POST /api/runs HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() +
+                                "Content-Length: 2\r\n\r\n{}"),
             405);
-  EXPECT_EQ(RawStatus(port, "DELETE /runs/running HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"), 405);
-  EXPECT_EQ(RawStatus(port, "GET /" + std::string(20000, 'a') + " HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "\r\n"),
+  EXPECT_EQ(RawStatus(port, "DELETE /runs/running HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() +
+                                "\r\n"),
+            405);
+  EXPECT_EQ(RawStatus(port, "GET /" + std::string(20000, 'a') + " HTTP/1.1\r\nHost: x\r\n" +
+                                AuthorizationLine() + "\r\n"),
             414);
-  EXPECT_EQ(RawStatus(port, "GET / HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "X-Big: " + std::string(20000, 'b') +
-                                "\r\n\r\n"),
+  EXPECT_EQ(RawStatus(port, "GET / HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() +
+                                "X-Big: " + std::string(20000, 'b') + "\r\n\r\n"),
             400);
-  EXPECT_EQ(
-      RawStatus(port, "PUT /runs/running HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() + "Content-Length: 1000000\r\n\r\n" +
-                          std::string(100000, 'c')),
-      405);
+  EXPECT_EQ(RawStatus(port, "PUT /runs/running HTTP/1.1\r\nHost: x\r\n" + AuthorizationLine() +
+                                "Content-Length: 1000000\r\n\r\n" + std::string(100000, 'c')),
+            405);
   EXPECT_EQ(RawStatus(port, "NONSENSE\r\n\r\n"), 400);
 
   // And the server goes on serving.
@@ -504,19 +511,20 @@ TEST_F(ServeTest, EveryUrlNeedsTheToken) {
   httplib::Client client("127.0.0.1", server_->port());
   client.set_read_timeout(30);
   const std::string wrong = serve::NewToken();
-  for (const std::string path : {"/", "/live", "/api/runs", "/api/runs/running", "/metrics",
-                                 "/runs/running", "/runs/running/live", "/runs/running/tests/2",
-                                 "/assets/dca.js", "/no/such/page"}) {
+  for (const std::string path :
+       {"/", "/live", "/api/runs", "/api/runs/running", "/metrics", "/runs/running",
+        "/runs/running/live", "/runs/running/tests/2", "/assets/dca.js", "/no/such/page"}) {
     const httplib::Result none = client.Get(path);
     ASSERT_TRUE(none) << path;
     EXPECT_EQ(none->status, 401) << path;
     EXPECT_EQ(none->body.find("running.db"), std::string::npos) << path << ": " << none->body;
     EXPECT_EQ(none->get_header_value("WWW-Authenticate"), "Bearer realm=\"dca\"") << path;
     EXPECT_EQ(client.Get(path, {{"Authorization", "Bearer " + wrong}})->status, 401) << path;
-    EXPECT_EQ(client.Get(path, {{"Cookie", "dca-token-" + std::to_string(server_->port()) +
-                                               "=" + wrong}})
-                  ->status,
-              401)
+    EXPECT_EQ(
+        client
+            .Get(path, {{"Cookie", "dca-token-" + std::to_string(server_->port()) + "=" + wrong}})
+            ->status,
+        401)
         << path;
     EXPECT_EQ(client.Get(path + "?token=" + wrong)->status, 401) << path;
   }
@@ -552,7 +560,7 @@ TEST(ServeTokenFileTest, IsMadePrivateOnceAndReadAfter) {
   const fs::path file = dir.File("serve.token");
   const std::string made = serve::TokenFromFile(file);
   EXPECT_TRUE(std::regex_match(made, std::regex("[0-9a-f]{32}"))) << made;
-  struct stat info{};
+  struct stat info {};
   ASSERT_EQ(::stat(file.c_str(), &info), 0);
   EXPECT_EQ(info.st_mode & 0777, 0600u);
   EXPECT_EQ(serve::TokenFromFile(file), made);

@@ -179,11 +179,20 @@ same_as_reference() {
 
 # --- 1. resubmit mode.
 db1=$work/resubmit.db
-job1=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit DCA_SERVE="$serve_port")
+job1=$(submit DCA_DB="$db1" DCA_ON_TIME_LIMIT=resubmit DCA_SERVE="$serve_port" DCA_SERVE_TOKEN="$work/serve.token")
 say "resubmit mode: job $job1 submitted"
 wait_tests "$db1" 5 "$job1"
 expect_in_output "$job1" "-L $serve_port:127.0.0.1:$serve_port"
-run_json=$(curl -sf "http://127.0.0.1:$serve_port/api/runs/resubmit") ||
+# One node: the workers' link is the job's private ipc socket, not TCP.
+expect_in_output "$job1" "--connect ipc://"
+# The printed URL carries the token; without it the dashboard answers 401.
+token=$(sed -n 's/.*then open http:[^ ]*?token=\([0-9a-f]*\).*/\1/p' "$work/slurm-$job1.out" | head -n 1)
+[ -n "$token" ] || fail "job $job1 printed no dashboard URL with a token"
+[ "$(stat -c %a "$work/slurm-$job1.out")" = 600 ] ||
+  fail "the output of job $job1, which holds the token, has mode $(stat -c %a "$work/slurm-$job1.out")"
+[ "$(curl -s -o /dev/null -w '%{http_code}' "http://127.0.0.1:$serve_port/api/runs/resubmit")" = 401 ] ||
+  fail "the dashboard of job $job1 answered without the token"
+run_json=$(curl -sf -H "Authorization: Bearer $token" "http://127.0.0.1:$serve_port/api/runs/resubmit") ||
   fail "the dashboard of job $job1 did not answer on port $serve_port"
 grep -Eq '"state": ?"running"' <<<"$run_json" ||
   fail "the dashboard's status of the running run: $(head -c 600 <<<"$run_json")"
