@@ -186,6 +186,22 @@ TEST(Distributed, TwoWorkersWithOneNameKeepTheirOwnLeases) {
   EXPECT_FALSE(run.LogSays("never leased")) << run.log();
 }
 
+// Plain TCP with --insecure: the log and `status` say that anyone who can reach it can join.
+TEST(Distributed, AnInsecureRunSaysSoInItsLogAndItsStatus) {
+  BoundRun run(0.0);
+  auto worker = run.Worker("w", 2);
+  run.ExpectTheInProcessResult();
+  EXPECT_TRUE(run.LogSays("insecure: listening for workers on " + run.endpoint() +
+                          " without keys: anyone who can reach it can join this run"))
+      << run.log();
+  const CommandResult status = RunCommand(kMaster + " status --db " + run.dir().File("run.db"));
+  EXPECT_NE(status.out.find("link      " + run.endpoint() +
+                            " INSECURE (no keys): anyone who can reach it can join and send "
+                            "results"),
+            std::string::npos)
+      << status.out;
+}
+
 TEST(Distributed, AWorkerStartedBeforeTheMasterJoins) {
   TempDir dir;
   const std::string config = WriteConfig(dir, 0.0);

@@ -442,6 +442,20 @@ TEST_F(CurveKeysTest, WithoutZapHandlerCurveAdmitsAnyKey) {
       << "libzmq now refuses without a handler; the fail-open note in curve.h is out of date";
 }
 
+// Without keys only what no other user can reach: an ipc path (permissions on connect) and
+// inproc. TCP on loopback is every user's, an abstract ipc name anyone's.
+TEST(IsPrivateEndpointTest, OnlyIpcPathsAndInprocArePrivate) {
+  for (const char* endpoint : {"ipc:///tmp/dca-Ab12Cd/broker", "ipc://runs/x.sock",
+                               "inproc://master"}) {
+    EXPECT_TRUE(IsPrivateEndpoint(endpoint)) << endpoint;
+  }
+  for (const char* endpoint : {"tcp://127.0.0.1:5555", "tcp://127.0.0.1:*", "tcp://localhost:1",
+                               "tcp://[::1]:5555", "tcp://*:5555", "ipc://@dca", "ipc://", "",
+                               "udp://127.0.0.1:5555"}) {
+    EXPECT_FALSE(IsPrivateEndpoint(endpoint)) << endpoint;
+  }
+}
+
 TEST(IsLocalEndpointTest, LoopbackIpcAndInprocAreLocal) {
   for (const char* endpoint : {"tcp://127.0.0.1:5555", "tcp://127.0.0.1:*", "tcp://127.1.2.3:80",
                                "tcp://localhost:5555", "tcp://[::1]:5555", "tcp://[::1]:*",

@@ -322,6 +322,9 @@ TEST_F(OtherUserTest, CannotJoinSendResultsOrReadARunStartedByHand) {
   EXPECT_NE(std::find(endpoints.begin(), endpoints.end(), bound[1].str()), endpoints.end())
       << "the log's endpoint is not among the sockets the master holds";
   const std::string socket_dir = fs::path(bound[1].str().substr(6)).parent_path().string();
+  // The owner's own worker, started by hand on the endpoint the log printed, is welcomed.
+  ChildProcess mine({kWorker, "--connect", bound[1].str(), "--name", "mine", "--slots", "2"},
+                    dir_.File("mine.log"));
 
   // A worker started by the second user, on every port and socket the master holds.
   std::vector<std::unique_ptr<ChildProcess>> intruders;
@@ -360,14 +363,17 @@ TEST_F(OtherUserTest, CannotJoinSendResultsOrReadARunStartedByHand) {
     EXPECT_EQ(intruders[i]->Log().find("welcome"), std::string::npos) << intruders[i]->Log();
   }
   ASSERT_EQ(master.Wait(120s), 0) << master.Log();
+  EXPECT_EQ(mine.Wait(30s), 0) << mine.Log();
+  EXPECT_NE(mine.Log().find("welcome to run"), std::string::npos) << mine.Log();
   EXPECT_EQ(master.Log().find("intruder"), std::string::npos) << master.Log();
   EXPECT_EQ(TestsCsv(db), TestsCsv(reference_db));
   const testing::CommandResult workers =
       RunCommand(kMaster + " workers --db " + db + " --format json");
   ASSERT_EQ(workers.exit_code, 0) << workers.err;
-  const nlohmann::json listed = nlohmann::json::parse(workers.out);
-  ASSERT_EQ(listed.size(), 1u) << workers.out;
-  EXPECT_EQ(listed[0]["worker"], "local-1") << workers.out;
+  for (const nlohmann::json& worker : nlohmann::json::parse(workers.out)) {
+    const std::string name = worker["worker"].get<std::string>();
+    EXPECT_TRUE(name == "local-1" || name.starts_with("mine")) << workers.out;
+  }
   EXPECT_FALSE(fs::exists(socket_dir)) << "the socket's directory outlived the master";
 }
 
