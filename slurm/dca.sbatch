@@ -366,10 +366,15 @@ if [ -n "$DCA_SERVE" ]; then
   "${cmd[@]}" serve --db "$run_db" --listen "127.0.0.1:$DCA_SERVE" --token-file "$DCA_SERVE_TOKEN" \
     >"$scratch/serve.out" 2>&1 &
   serve_pid=$!
-  sleep 1
-  if kill -0 "$serve_pid" 2>/dev/null; then
+  # serve makes a missing token file before it listens.
+  for _ in $(seq 20); do
+    if [ -s "$DCA_SERVE_TOKEN" ] || ! kill -0 "$serve_pid" 2>/dev/null; then break; fi
+    sleep 0.5
+  done
+  sleep 1 # a port that is taken ends it by then
+  if kill -0 "$serve_pid" 2>/dev/null && [ -s "$DCA_SERVE_TOKEN" ]; then
     job_out=$(scontrol show job "$SLURM_JOB_ID" -o 2>/dev/null | sed -nE 's/.*StdOut=([^ ]+).*/\1/p')
-    query="?token=$(head -n 1 -- "$DCA_SERVE_TOKEN")"
+    query="?token=$(head -n 1 -- "$DCA_SERVE_TOKEN" || true)"
     if [ -n "$job_out" ] && [ -O "$job_out" ] && chmod go-rwx -- "$job_out"; then
       private=""
     else
@@ -381,6 +386,7 @@ if [ -n "$DCA_SERVE" ]; then
       "${USER:-you}@$master_node, then open http://localhost:$DCA_SERVE/$query$private"
   else
     log "the dashboard did not start (the run goes on without it): $(tail -n 1 "$scratch/serve.out")"
+    kill -TERM "$serve_pid" 2>/dev/null || true
     serve_pid=""
   fi
 fi

@@ -445,13 +445,13 @@ TEST_F(CurveKeysTest, WithoutZapHandlerCurveAdmitsAnyKey) {
 // Without keys only what no other user can reach: an ipc path (permissions on connect) and
 // inproc. TCP on loopback is every user's, an abstract ipc name anyone's.
 TEST(IsPrivateEndpointTest, OnlyIpcPathsAndInprocArePrivate) {
-  for (const char* endpoint : {"ipc:///tmp/dca-Ab12Cd/broker", "ipc://runs/x.sock",
-                               "inproc://master"}) {
+  for (const char* endpoint :
+       {"ipc:///tmp/dca-Ab12Cd/broker", "ipc://runs/x.sock", "inproc://master"}) {
     EXPECT_TRUE(IsPrivateEndpoint(endpoint)) << endpoint;
   }
-  for (const char* endpoint : {"tcp://127.0.0.1:5555", "tcp://127.0.0.1:*", "tcp://localhost:1",
-                               "tcp://[::1]:5555", "tcp://*:5555", "ipc://@dca", "ipc://", "",
-                               "udp://127.0.0.1:5555"}) {
+  for (const char* endpoint :
+       {"tcp://127.0.0.1:5555", "tcp://127.0.0.1:*", "tcp://localhost:1", "tcp://[::1]:5555",
+        "tcp://*:5555", "ipc://@dca", "ipc://", "", "udp://127.0.0.1:5555"}) {
     EXPECT_FALSE(IsPrivateEndpoint(endpoint)) << endpoint;
   }
 }
