@@ -83,10 +83,13 @@ double TimeGet(httplib::Client& client, const std::string& path) {
 // A `dca-master serve` of `dbs` on a free port, up when this returns.
 struct Server {
   Server(const std::vector<fs::path>& dbs, const fs::path& log)
-      : port(testing::FreeTcpPort()), child(Command(dbs, port), log.string()) {
+      : port(testing::FreeTcpPort()),
+        token_file(log.string() + ".token"),
+        child(Command(dbs, port, token_file), log.string()) {
     for (int i = 0; i < 200; ++i) {
       httplib::Client probe("127.0.0.1", port);
       if (probe.Get("/api/runs")) {
+        token = testing::ReadFile(token_file.string()).substr(0, 32);
         return;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -97,16 +100,26 @@ struct Server {
     child.Signal(SIGTERM);
     child.Wait(std::chrono::seconds(10));
   }
-  static std::vector<std::string> Command(const std::vector<fs::path>& dbs, int port) {
-    std::vector<std::string> command = {DCA_MASTER_BINARY, "serve", "--listen",
-                                        "127.0.0.1:" + std::to_string(port)};
+  // A client that sends the server's token, as a script or Prometheus would.
+  httplib::Client Client() const {
+    httplib::Client client("127.0.0.1", port);
+    client.set_bearer_token_auth(token);
+    return client;
+  }
+  static std::vector<std::string> Command(const std::vector<fs::path>& dbs, int port,
+                                          const fs::path& token_file) {
+    std::vector<std::string> command = {DCA_MASTER_BINARY, "serve",
+                                        "--listen",        "127.0.0.1:" + std::to_string(port),
+                                        "--token-file",    token_file.string()};
     for (const fs::path& db : dbs) {
       command.insert(command.end(), {"--db", db.string()});
     }
     return command;
   }
   int port;
+  fs::path token_file;  // made by serve on its start
   testing::ChildProcess child;
+  std::string token;
 };
 
 void Reads(const Options& o, const fs::path& scratch, Table& table) {
@@ -114,7 +127,7 @@ void Reads(const Options& o, const fs::path& scratch, Table& table) {
   fs::copy_file(o.db, v4, fs::copy_options::overwrite_existing);
   MakeSchema3Copy(o.db, v3);
   Server server({v3, v4}, scratch / "serve-reads.log");
-  httplib::Client client("127.0.0.1", server.port);
+  httplib::Client client = server.Client();
   client.set_read_timeout(60);
   std::map<std::string, std::vector<double>> times;
   for (int round = 0; round < o.rounds; ++round) {
@@ -204,7 +217,7 @@ void Commits(const Options& o, const fs::path& scratch, Table& table) {
     std::vector<std::thread> pollers;
     for (int p = 0; p < o.pollers; ++p) {
       pollers.emplace_back([&, p] {
-        httplib::Client client("127.0.0.1", server.port);
+        httplib::Client client = server.Client();
         // Spread over the interval, as tabs opened at different moments are.
         std::this_thread::sleep_for(std::chrono::milliseconds(o.poll_ms * p / o.pollers));
         while (!stop) {
