@@ -57,7 +57,11 @@ class Chaos {
         db_(db),
         speculate_(speculate),
         random_(seed),
-        port_(FreeTcpPort()) {
+        port_(FreeTcpPort()),
+        keys_(dir.File(speculate ? "spec-keys" : "nospec-keys")) {
+    // Workers that outlive their master reconnect over TCP, as on a cluster: with keys.
+    const CommandResult keygen = RunCommand(kMaster + " keygen --out " + keys_);
+    EXPECT_EQ(keygen.exit_code, 0) << keygen.err;
     StartMaster();
     for (int w = 0; w < kWorkers; ++w) {
       StartWorker(w);
@@ -132,8 +136,9 @@ class Chaos {
   }
   void StartMaster() {
     std::vector<std::string> args = {
-        kMaster, "run", "--config", config_,
-        "--db",  db_,   "--bind",   "tcp://127.0.0.1:" + std::to_string(port_)};
+        kMaster,  "run", "--config", config_,
+        "--db",   db_,   "--bind",   "tcp://127.0.0.1:" + std::to_string(port_),
+        "--keys", keys_};
     if (!speculate_) {
       args.push_back("--no-speculation");
     }
@@ -142,7 +147,8 @@ class Chaos {
   void StartWorker(int w) {
     workers_[w] = std::make_unique<ChildProcess>(
         std::vector<std::string>{kWorker, "--connect", "tcp://127.0.0.1:" + std::to_string(port_),
-                                 "--name", "w" + std::to_string(w), "--slots", "2"},
+                                 "--name", "w" + std::to_string(w), "--slots", "2", "--keys",
+                                 keys_},
         dir_.File(Name("worker" + std::to_string(w) + "-", ++worker_starts_)));
   }
   void ContinueStoppedWorkersDue() {
@@ -167,6 +173,7 @@ class Chaos {
   const bool speculate_;
   std::mt19937_64 random_;
   const int port_;
+  const std::string keys_;
   std::unique_ptr<ChildProcess> master_;
   std::unique_ptr<ChildProcess> workers_[kWorkers];
   std::optional<std::chrono::steady_clock::time_point> stopped_until_[kWorkers];
