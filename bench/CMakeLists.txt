@@ -31,3 +31,11 @@ add_executable(dca-bench-search search_efficiency.cpp landscape.cpp searches.cpp
 target_link_libraries(dca-bench-search PRIVATE dca_bench_support CLI11::CLI11)
 add_executable(dca-bench-sprt sprt_errors.cpp landscape.cpp)
 target_link_libraries(dca-bench-sprt PRIVATE dca_bench_support CLI11::CLI11)
+
+# The process kind's throughput: game programs against the built-in surrogate.
+add_executable(dca-bench-echo-game programs/echo_game.cpp)
+add_executable(dca-bench-process process_games.cpp)
+target_link_libraries(dca-bench-process PRIVATE dca_bench_support dca_process CLI11::CLI11)
+target_compile_definitions(dca-bench-process PRIVATE ${DCA_BENCH_PATHS}
+  DCA_ECHO_GAME_BINARY="$<TARGET_FILE:dca-bench-echo-game>")
+add_dependencies(dca-bench-process dca-worker dca-bench-echo-game)

@@ -7,6 +7,7 @@ dca_room(dca_common
     config_experiment.cpp
     config_fields.cpp
     config_operation.cpp
+    config_process.cpp
     config_rcss.cpp
     config_search.cpp
     config_sections.h
@@ -24,3 +25,14 @@ dca_room(dca_common
   LIBRARIES nlohmann_json::nlohmann_json spdlog::spdlog cppzmq PkgConfig::ZMQ Threads::Threads
 )
 target_include_directories(dca_common PUBLIC ${PROJECT_SOURCE_DIR})
+
+# Child processes and the game programs of the process kind: what the worker's runners and the
+# master's in-process evaluator both start (docs/architecture.md).
+dca_room(dca_process
+  FILES
+    process/child_processes.cpp
+    process/game_failure.h
+    process/game_program.cpp
+    process/program_runner.cpp
+  ROOMS dca_common
+)

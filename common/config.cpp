@@ -24,6 +24,7 @@ using config_parsing::ParseEvaluate;
 using config_parsing::ParseEvaluation;
 using config_parsing::ParseLogging;
 using config_parsing::ParseOpponents;
+using config_parsing::ParseProcess;
 using config_parsing::ParseRcss;
 using config_parsing::ParseRun;
 using config_parsing::ParseSearch;
@@ -110,8 +111,8 @@ std::vector<double> Config::OpponentWeights() const {
 
 Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& base_dir) {
   const Section root(document, "",
-                     {"run", "design", "opponents", "evaluation", "surrogate", "rcss", "search",
-                      "transport", "store", "logging", "evaluate", "tournament"});
+                     {"run", "design", "opponents", "evaluation", "surrogate", "rcss", "process",
+                      "search", "transport", "store", "logging", "evaluate", "tournament"});
   const json empty = json::object();
   const json* surrogate = root.Find("surrogate");
   const json* search = root.Find("search");
@@ -125,7 +126,8 @@ Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& 
   ParseRun(root.Get("run", "an object {\"name\": ...}"), &config);
   ParseDesign(root.Get("design", "an object {\"initial\": [...]}"), &config);
   const std::string table = ParseEvaluation(
-      root.Get("evaluation", "an object {\"kind\": \"surrogate\", \"table\" or \"rcss\"}"),
+      root.Get("evaluation",
+               "an object {\"kind\": \"surrogate\", \"table\", \"rcss\" or \"process\"}"),
       base_dir, &config);
   ParseOpponents(root.Get("opponents", "a non-empty array of opponents"), &config);
   config.surrogate = ParseSurrogate(surrogate ? *surrogate : empty, config);
@@ -142,6 +144,17 @@ Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& 
     config.rcss = ParseRcss(*rcss, config);
   } else if (rcss != nullptr) {
     Fail("rcss", "only allowed when evaluation.kind is \"rcss\"");
+  }
+  const json* process = root.Find("process");
+  if (config.evaluation_kind == "process") {
+    if (process == nullptr) {
+      Fail("process",
+           "missing; expected an object {\"command\": [\"program\", \"argument\", ...]} "
+           "(required when evaluation.kind is \"process\")");
+    }
+    config.process = ParseProcess(*process);
+  } else if (process != nullptr) {
+    Fail("process", "only allowed when evaluation.kind is \"process\"");
   }
   ParseSearch(search ? *search : empty, &config);
   config.transport = ParseTransport(transport ? *transport : empty);

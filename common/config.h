@@ -147,6 +147,14 @@ struct RcssConfig {
 std::string ExpandPlaceholders(std::string_view text,
                                const std::map<std::string, std::string, std::less<>>& values);
 
+// Games played by a long-lived program of the user's that speaks JSON lines
+// (docs/evaluation.md "Games from a program"): one per slot, kept for many games.
+struct ProcessConfig {
+  std::vector<std::string> command;  // argv templates with {slot} and {run}; never a shell
+  double timeout_s = 10.0;           // the longest wait for one game's answer
+  double cores_per_game = 1.0;       // sets a worker's default slot count
+};
+
 // How games travel between master and workers (docs/protocol.md).
 struct TransportConfig {
   int heartbeat_ms = 1000;          // heartbeat interval, both ways
@@ -189,11 +197,12 @@ struct Config {
   std::vector<Element> elements;
   DesignPoint initial;
   std::vector<OpponentConfig> opponents;
-  std::string evaluation_kind;       // "surrogate", "table" or "rcss"
+  std::string evaluation_kind;       // "surrogate", "table", "rcss" or "process"
   std::filesystem::path table_file;  // for "table", resolved against the config's folder
   bool alternate_sides = true;
   SurrogateConfig surrogate;
-  RcssConfig rcss;  // for "rcss" only
+  RcssConfig rcss;        // for "rcss" only
+  ProcessConfig process;  // for "process" only
   Phase1Config phase1;
   Phase2Config phase2;
   SequentialConfig sequential;

@@ -138,7 +138,8 @@ nlohmann::json TournamentJson(const TournamentConfig& tournament) {
 
 void CheckTournament(const Config& config) {
   if (config.evaluation_kind == "table") {
-    Fail("evaluation.kind", "a tournament plays games: \"surrogate\" or \"rcss\", not \"table\"");
+    Fail("evaluation.kind",
+         "a tournament plays games: \"surrogate\", \"rcss\" or \"process\", not \"table\"");
   }
   if (config.opponents.size() < 2) {
     Fail("opponents",

@@ -103,6 +103,9 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
   if (config.evaluation_kind == "rcss") {
     out["rcss"] = RcssJson(config.rcss);
   }
+  if (config.evaluation_kind == "process") {
+    out["process"] = ProcessJson(config.process);
+  }
   // Likewise the batch sections, present only when the config has them.
   if (config.evaluate) {
     out["evaluate"] = EvaluateJson(*config.evaluate);

@@ -96,11 +96,12 @@ std::string ParseEvaluation(const json& value, const std::filesystem::path& base
                            {"kind", "table", "alternate_sides", "common_random_numbers"});
   const std::string kind_path = evaluation.PathOf("kind");
   config->evaluation_kind =
-      ReadString(evaluation.Get("kind", "\"surrogate\", \"table\" or \"rcss\""), kind_path);
+      ReadString(evaluation.Get("kind", "\"surrogate\", \"table\", \"rcss\" or \"process\""),
+                 kind_path);
   if (config->evaluation_kind != "surrogate" && config->evaluation_kind != "table" &&
-      config->evaluation_kind != "rcss") {
-    Fail(kind_path,
-         "expected \"surrogate\", \"table\" or \"rcss\", got \"" + config->evaluation_kind + "\"");
+      config->evaluation_kind != "rcss" && config->evaluation_kind != "process") {
+    Fail(kind_path, "expected \"surrogate\", \"table\", \"rcss\" or \"process\", got \"" +
+                        config->evaluation_kind + "\"");
   }
   config->alternate_sides = evaluation.BoolOr("alternate_sides", true);
   config->common_random_numbers = evaluation.BoolOr("common_random_numbers", true);

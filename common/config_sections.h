@@ -45,6 +45,10 @@ RcssTeam ParseOptimisedTeam(const json& value, RcssConfig* rcss,
 json CommandJson(const RcssCommand& command);
 json RcssJson(const RcssConfig& rcss);
 
+// process, games from a program of the user's (common/config_process.cpp).
+ProcessConfig ParseProcess(const json& value);
+json ProcessJson(const ProcessConfig& process);
+
 // evaluate and tournament (common/config_batch.cpp).
 EvaluateConfig ParseEvaluate(const json& value, const Config& config);
 TournamentConfig ParseTournament(const json& value);

@@ -11,7 +11,13 @@ namespace dca {
 
 enum class Side { kLeft, kRight };
 
+// Which games a run plays (the runner spec's "games"; docs/evaluation.md): a search's, a batch
+// evaluation's (the job's test index is the variant) or a tournament's (the job's test index is
+// the team of the pool that plays the job's opponent).
+enum class BatchGames { kSearch, kEvaluate, kTournament };
+
 struct MatchJob {
+  int64_t id = 0;           // the store's job id; 0 when the game has none (in process)
   int64_t test = 0;         // index of the test this game belongs to
   int opponent = 0;         // index into the config's opponent pool
   int game_index = 0;       // g: 0-based index of the game against this opponent

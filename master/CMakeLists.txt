@@ -95,6 +95,7 @@ dca_room(dca_runs
     run.cpp
     workers.cpp
   ROOMS dca_common dca_records dca_search dca_evaluation dca_broker dca_store dca_query
+        dca_process
 )
 
 # `evaluate` and `tournament`: fixed plans of games without a search.

@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/process/program_runner.h"
 #include "common/surrogate.h"
 #include "master/broker/broker.h"
 #include "master/evaluation/distributed_evaluator.h"
@@ -187,7 +188,8 @@ bool IsOperationalPath(const std::string& path) {
   // How games are carried out, not what they compute: ports, timeouts, logs, slots.
   for (const char* prefix :
        {"transport.", "logging.", "store", "rcss.cores_per_game", "rcss.host", "rcss.ports",
-        "rcss.lock_dir", "rcss.work_dir", "rcss.isolation", "rcss.timeouts.", "rcss.logs."}) {
+        "rcss.lock_dir", "rcss.work_dir", "rcss.isolation", "rcss.timeouts.", "rcss.logs.",
+        "process.timeout_s", "process.cores_per_game"}) {
     if (path.starts_with(prefix)) {
       return true;
     }
@@ -234,6 +236,11 @@ nlohmann::json RunnerSpec(const Config& config) {
   if (config.evaluation_kind == "rcss") {
     return {{"kind", "rcss"},
             {"cores_per_game", config.rcss.cores_per_game},
+            {"config", config.effective}};
+  }
+  if (config.evaluation_kind == "process") {
+    return {{"kind", "process"},
+            {"cores_per_game", config.process.cores_per_game},
             {"config", config.effective}};
   }
   // A surrogate game costs microseconds of CPU (or a sleep of game_seconds), so a worker runs
@@ -283,6 +290,12 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
     if (config.evaluation_kind == "table") {
       TableEvaluator table(config.table_file);
       search(table);
+    } else if (config.evaluation_kind == "process") {
+      // One program, kept for every game of the search, as a worker's slot keeps its own.
+      ProgramRunner runner(
+          std::make_shared<const ProgramGames>(MakeProgramGames(config, BatchGames::kSearch)), 0);
+      LocalEvaluator local(config, runner);
+      search(local);
     } else {
       const SurrogateModel model(config.surrogate, config.opponents);
       SurrogateRunner runner(model);

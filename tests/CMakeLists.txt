@@ -31,7 +31,7 @@ set(DCA_IMAGE_TAG "test-${DCA_TREE_HASH}")
 
 add_subdirectory(cli)
 add_subdirectory(integration)
-foreach(dir security worker fuzz query report serve fakes rcss slurm docker batch)
+foreach(dir security worker fuzz query report serve fakes rcss slurm docker batch process)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

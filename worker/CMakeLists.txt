@@ -13,15 +13,13 @@ dca_room(dca_worker_lib
     signals.cpp
     slot_pool.cpp
     runners/game_dir.cpp
-    runners/game_failure.h
     runners/game_logs.cpp
     runners/game_namespace.cpp
     runners/log_name.cpp
     runners/ports.cpp
-    runners/process.cpp
     runners/rcss_runner.cpp
     runners/server_output.cpp
-  ROOMS dca_common
+  ROOMS dca_common dca_process
 )
 target_link_libraries(dca_worker_lib PRIVATE ZLIB::ZLIB)
 

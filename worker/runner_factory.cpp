@@ -8,8 +8,9 @@
 #include <thread>
 
 #include "common/config.h"
+#include "common/process/game_failure.h"
+#include "common/process/program_runner.h"
 #include "common/surrogate.h"
-#include "worker/runners/game_failure.h"
 #include "worker/runners/rcss_runner.h"
 
 namespace dca::worker {
@@ -106,7 +107,7 @@ class SurrogateFactory : public RunnerFactory {
 
   const std::string& kind() const override { return kind_; }
   double cores_per_game() const override { return cores_per_game_; }
-  std::unique_ptr<MatchRunner> NewRunner() const override {
+  std::unique_ptr<MatchRunner> NewRunner(int /*slot*/) const override {
     return std::make_unique<PacedSurrogateRunner>(games_);
   }
 
@@ -169,7 +170,7 @@ class RcssFactory : public RunnerFactory {
 
   const std::string& kind() const override { return kind_; }
   double cores_per_game() const override { return cores_per_game_; }
-  std::unique_ptr<MatchRunner> NewRunner() const override {
+  std::unique_ptr<MatchRunner> NewRunner(int /*slot*/) const override {
     if (batch_ != BatchGames::kSearch) {
       return std::make_unique<BatchRcssRunner>(batch_, by_test_);
     }
@@ -182,6 +183,25 @@ class RcssFactory : public RunnerFactory {
   std::shared_ptr<const RcssGames> games_;
   BatchGames batch_;
   std::vector<std::shared_ptr<const RcssGames>> by_test_;
+};
+
+// Games from the config's program: one per slot, each started at its slot's first game.
+class ProgramFactory : public RunnerFactory {
+ public:
+  ProgramFactory(double cores_per_game, const Config& config, BatchGames batch)
+      : cores_per_game_(cores_per_game),
+        games_(std::make_shared<const ProgramGames>(MakeProgramGames(config, batch))) {}
+
+  const std::string& kind() const override { return kind_; }
+  double cores_per_game() const override { return cores_per_game_; }
+  std::unique_ptr<MatchRunner> NewRunner(int slot) const override {
+    return std::make_unique<ProgramRunner>(games_, slot);
+  }
+
+ private:
+  std::string kind_ = "process";
+  double cores_per_game_;
+  std::shared_ptr<const ProgramGames> games_;
 };
 
 // The effective config of the run; its file names mean nothing on this machine, so "." is
@@ -228,7 +248,7 @@ BatchGames ParseBatchGames(const json& spec) {
 }  // namespace
 
 std::vector<std::string> RunnerKinds() {
-  return {"surrogate", "rcss"};
+  return {"surrogate", "rcss", "process"};
 }
 
 std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const json& spec) {
@@ -263,7 +283,16 @@ std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const json& spec) {
       throw RunnerSpecError(std::string("runner.config: ") + e.what());
     }
   }
-  throw RunnerSpecError("runner.kind: this worker plays surrogate and rcss games, not \"" +
+  if (*kind == "process") {
+    const Config config = ParseRunConfig(spec);
+    if (config.evaluation_kind != "process") {
+      throw RunnerSpecError("runner.config: evaluation.kind is \"" + config.evaluation_kind +
+                            "\", not \"process\"");
+    }
+    return std::make_shared<ProgramFactory>(CoresPerGame(spec, config.process.cores_per_game),
+                                            config, batch);
+  }
+  throw RunnerSpecError("runner.kind: this worker plays surrogate, rcss and process games, not \"" +
                         kind->get<std::string>() + "\"");
 }
 

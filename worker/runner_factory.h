@@ -27,13 +27,9 @@ class RunnerFactory {
   virtual const std::string& kind() const = 0;
   // Cores one game occupies; sets the default slot count (worker/cores.h).
   virtual double cores_per_game() const = 0;
-  virtual std::unique_ptr<MatchRunner> NewRunner() const = 0;
+  // `slot`: the slot thread's index, 0-based (the process kind's {slot}).
+  virtual std::unique_ptr<MatchRunner> NewRunner(int slot) const = 0;
 };
-
-// Which games a run plays (the spec's "games"; docs/evaluation.md): a search's (absent), a batch
-// evaluation's (the job's test index is the variant) or a tournament's (the job's test index is
-// the team of the pool that plays the job's opponent).
-enum class BatchGames { kSearch, kEvaluate, kTournament };
 
 // The runner kinds this worker can play, for its hello.
 std::vector<std::string> RunnerKinds();
@@ -43,6 +39,9 @@ std::vector<std::string> RunnerKinds();
 // kind "surrogate": config is an experiment config (ParseConfig); games come from
 // SurrogateModel, and each takes surrogate.game_seconds of wall time (the runner sleeps out
 // the rest), so that orchestration benchmarks see games that last.
+//
+// kind "process": games from the config's process.command (common/process/program_runner.h),
+// one program per slot, started at the slot's first game and kept for the next ones.
 std::shared_ptr<const RunnerFactory> MakeRunnerFactory(const nlohmann::json& spec);
 
 }  // namespace dca::worker

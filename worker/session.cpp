@@ -9,7 +9,7 @@
 
 #include "worker/cores.h"
 #include "worker/eintr.h"
-#include "worker/runners/game_failure.h"
+#include "common/process/game_failure.h"
 #include "worker/signals.h"
 
 namespace dca::worker {

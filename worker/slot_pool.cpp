@@ -5,7 +5,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "worker/runners/game_failure.h"
+#include "common/process/game_failure.h"
 #include "worker/signals.h"
 
 namespace dca::worker {
@@ -21,7 +21,9 @@ std::string UniqueEndpoint() {
 wire::Result Play(MatchRunner& runner, const wire::Job& job) {
   wire::Result result = wire::ResultFor(job);
   try {
-    result.outcome = runner.Play(job.match);
+    MatchJob match = job.match;
+    match.id = job.job;  // the process kind's request names it
+    result.outcome = runner.Play(match);
   } catch (const GameFailure& e) {
     result.failure = wire::Failure{e.kind(), e.what()};  // its class, for the master's policy
   } catch (const std::exception& e) {
@@ -151,7 +153,7 @@ void SlotPool::Serve(int index) {
     wire::Result result;
     try {
       if (task.factory != factory || !runner) {
-        runner = task.factory->NewRunner();
+        runner = task.factory->NewRunner(index);
         factory = task.factory;
       }
       bool play = false;

@@ -19,7 +19,7 @@
 #include "worker/runners/game_namespace.h"
 #include "worker/runners/log_name.h"
 #include "worker/runners/ports.h"
-#include "worker/runners/process.h"
+#include "common/process/child_processes.h"
 #include "worker/runners/server_output.h"
 
 namespace dca::worker {

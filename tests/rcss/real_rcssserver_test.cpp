@@ -14,7 +14,7 @@
 #include "common/config.h"
 #include "common/random.h"
 #include "tests/rcss/rcss_test_support.h"
-#include "worker/runners/game_failure.h"
+#include "common/process/game_failure.h"
 #include "worker/runners/rcss_runner.h"
 
 namespace dca::worker {

@@ -219,7 +219,7 @@ TEST(ConfigTest, RootMustBeAnObject) {
 TEST(ConfigTest, UnknownTopLevelKey) {
   ExpectError(With(Minimal(), "/foo", 1), "foo",
               "unknown key (expected one of: run, design, opponents, evaluation, surrogate, "
-              "rcss, search, transport, store, logging, evaluate, tournament)");
+              "rcss, process, search, transport, store, logging, evaluate, tournament)");
 }
 
 TEST(ConfigTest, UnknownNestedKey) {
@@ -293,7 +293,7 @@ TEST(ConfigTest, MissingRequired) {
   ExpectError(Without(Minimal(), "/design/initial"), "design.initial",
               "missing; expected an array of integers");
   ExpectError(Without(Minimal(), "/evaluation/kind"), "evaluation.kind",
-              "missing; expected \"surrogate\", \"table\" or \"rcss\"");
+              "missing; expected \"surrogate\", \"table\", \"rcss\" or \"process\"");
   ExpectError(Without(Minimal(), "/opponents/0/surrogate/goals_against"),
               "opponents[0].surrogate.goals_against", "missing; expected two numbers");
 }
@@ -312,7 +312,7 @@ TEST(ConfigTest, NamesUseASmallAlphabet) {
 
 TEST(ConfigTest, EvaluationKindMustBeKnown) {
   ExpectError(With(Minimal(), "/evaluation/kind", "rcssserver"), "evaluation.kind",
-              "expected \"surrogate\", \"table\" or \"rcss\", got \"rcssserver\"");
+              "expected \"surrogate\", \"table\", \"rcss\" or \"process\", got \"rcssserver\"");
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -237,7 +237,7 @@ TEST_F(WorkerTest, SaysHelloTakesWelcomeAndPlaysJobsLikeTheModel) {
   EXPECT_EQ(h.worker, "w1");
   EXPECT_EQ(h.host, HostName());
   EXPECT_EQ(h.pid, worker_->pid());
-  EXPECT_EQ(h.runners, (std::vector<std::string>{"surrogate", "rcss"}));
+  EXPECT_EQ(h.runners, (std::vector<std::string>{"surrogate", "rcss", "process"}));
 
   master.KeepAlive(hello.id);
   master.Send(hello.id, Welcome());

@@ -8,7 +8,7 @@
 
 #include <memory>
 
-#include "worker/runners/process.h"
+#include "common/process/child_processes.h"
 
 namespace dca::worker {
 

@@ -10,7 +10,7 @@
 
 #include "common/config.h"
 #include "common/match.h"
-#include "worker/runners/process.h"
+#include "common/process/child_processes.h"
 
 namespace dca::worker {
 

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace dca::worker {
+namespace dca {
 
 namespace failure {
 inline constexpr const char* kServerFailedToStart = "server_failed_to_start";
@@ -16,6 +16,14 @@ inline constexpr const char* kPlayerDisconnected = "player_disconnected";
 inline constexpr const char* kTimeout = "timeout";
 inline constexpr const char* kServerCrashed = "server_crashed";
 inline constexpr const char* kUnparseable = "unparseable";
+// The process kind's game program (common/process/game_program.h), one class per way it fails.
+inline constexpr const char* kProgramFailedToStart = "program_failed_to_start";
+inline constexpr const char* kProgramExited = "program_exited";
+inline constexpr const char* kProgramTimeout = "program_timeout";
+inline constexpr const char* kProgramNotJson = "program_not_json";
+inline constexpr const char* kProgramWrongId = "program_wrong_id";
+inline constexpr const char* kProgramBadGoals = "program_bad_goals";
+inline constexpr const char* kProgramError = "program_error";
 // Not the game's fault: the worker cancelled it (it is stopping). The master re-queues the job
 // without counting the attempt against it.
 inline constexpr const char* kAbandoned = "abandoned";
@@ -39,4 +47,4 @@ inline GameFailure Cancelled() {
   return GameFailure(failure::kAbandoned, "cancelled: the worker is stopping");
 }
 
-}  // namespace dca::worker
+}  // namespace dca

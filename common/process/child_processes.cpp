@@ -1,4 +1,4 @@
-#include "worker/runners/process.h"
+#include "common/process/child_processes.h"
 
 #include <fcntl.h>
 #include <sched.h>
@@ -17,7 +17,7 @@
 #include <string_view>
 #include <thread>
 
-namespace dca::worker {
+namespace dca {
 
 namespace {
 
@@ -80,10 +80,17 @@ void ResetSignals() {
 
 // Between fork and exec only async-signal-safe calls: everything is prepared by the parent.
 [[noreturn]] void RunChild(const SpawnOptions& options, const char* program, char** argv,
-                           char** envp, int devnull, const int ns_fds[3], int report) {
+                           char** envp, int devnull, const int ns_fds[3], int report,
+                           pid_t parent) {
   setpgid(0, 0);
   ResetSignals();
-  dup2(devnull, STDIN_FILENO);
+  if (options.die_with_parent) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) {  // the parent died before the call: nobody would signal
+      _exit(127);
+    }
+  }
+  dup2(options.stdin_fd >= 0 ? options.stdin_fd : devnull, STDIN_FILENO);
   dup2(options.stdout_fd >= 0 ? options.stdout_fd : devnull, STDOUT_FILENO);
   dup2(options.stderr_fd >= 0 ? options.stderr_fd : devnull, STDERR_FILENO);
   if (options.namespace_holder > 0) {
@@ -252,6 +259,7 @@ pid_t Spawn(const SpawnOptions& options) {
     throw SpawnError(std::string("cannot prepare the child: ") + std::strerror(error));
   }
 
+  const pid_t parent = getpid();
   const pid_t pid = options.registry ? options.registry->Fork([] { return fork(); }) : fork();
   if (pid < 0) {
     const int error = errno;
@@ -259,7 +267,8 @@ pid_t Spawn(const SpawnOptions& options) {
     throw SpawnError(std::string("fork: ") + std::strerror(error));
   }
   if (pid == 0) {
-    RunChild(options, program.c_str(), argv.data(), envp.data(), devnull, ns_fds, report[1]);
+    RunChild(options, program.c_str(), argv.data(), envp.data(), devnull, ns_fds, report[1],
+             parent);
   }
   setpgid(pid, pid);  // also here, so the group exists before anyone signals it
   close(report[1]);
@@ -462,4 +471,4 @@ void BecomeSubreaper() {
   prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0);
 }
 
-}  // namespace dca::worker
+}  // namespace dca

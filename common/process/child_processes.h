@@ -1,4 +1,5 @@
-// Processes of a game. Each command starts in a process group of its own, so that a team's
+// Processes of a game, for the worker's rcss runner and for the game programs of the process
+// kind (worker slots and the master's in-process evaluator alike). Each command starts in a process group of its own, so that a team's
 // start script and the players it leaves running in the background end together; ending a
 // game sends SIGTERM to every group, SIGKILL after a grace period, and sweeps /proc for any
 // process that carries the game's marker in its environment (one that left its group with
@@ -16,7 +17,7 @@
 #include <string>
 #include <vector>
 
-namespace dca::worker {
+namespace dca {
 
 // The command could not be started (not found, not executable, bad working directory).
 class SpawnError : public std::runtime_error {
@@ -44,8 +45,12 @@ struct SpawnOptions {
   std::vector<std::string> argv;  // argv[0] is looked up on the PATH of `env` if it has no '/'
   std::vector<std::string> env;   // the complete environment, "NAME=value"
   std::string cwd;                // empty: the worker's
+  int stdin_fd = -1;              // -1: /dev/null
   int stdout_fd = -1;             // -1: /dev/null
   int stderr_fd = -1;
+  // SIGKILL when the thread that spawned it ends (PR_SET_PDEATHSIG), so that a kill -9 of this
+  // process leaves no child running. Only for a child whose spawning thread outlives it.
+  bool die_with_parent = false;
   // > 0: run inside the namespaces of this process (a GameNamespace's holder). The returned
   // pid is then a small relay in this namespace that waits for the command and exits as it did.
   pid_t namespace_holder = -1;
@@ -88,4 +93,4 @@ bool GroupHoldsUdpPorts(pid_t group, const std::vector<int>& ports);
 // so that players whose start script exited are reaped here, not left as zombies. Idempotent.
 void BecomeSubreaper();
 
-}  // namespace dca::worker
+}  // namespace dca
