@@ -89,8 +89,12 @@ ProgramRunner::ProgramRunner(std::shared_ptr<const ProgramGames> games, int slot
     : games_(std::move(games)), program_(ProgramOptions(*games_, slot)) {}
 
 GameOutcome ProgramRunner::Play(const MatchJob& job) {
-  ++games_played_;
-  const std::string id = std::to_string(job.id != 0 ? job.id : games_played_);
+  // In process a game has no job id; its test, opponent and game index name it as uniquely,
+  // and alike on every attempt.
+  const std::string id = job.id != 0 ? std::to_string(job.id)
+                                     : std::to_string(job.test) + "." +
+                                           std::to_string(job.opponent) + "." +
+                                           std::to_string(job.game_index);
   return program_.Play(ProgramRequest(*games_, job, id));
 }
 

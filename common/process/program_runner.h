@@ -41,7 +41,7 @@ class ProgramRunner : public MatchRunner {
   // `slot` fills {slot} of process.command; the program starts at the first game.
   ProgramRunner(std::shared_ptr<const ProgramGames> games, int slot);
 
-  // The id is the job's (MatchJob::id), or this runner's count of games for a job without one.
+  // The id is the job's (MatchJob::id), or "<test>.<opponent>.<game>" for a job without one.
   GameOutcome Play(const MatchJob& job) override;
   void Cancel() override { program_.Cancel(); }
 
@@ -50,7 +50,6 @@ class ProgramRunner : public MatchRunner {
  private:
   std::shared_ptr<const ProgramGames> games_;
   GameProgram program_;
-  int64_t games_played_ = 0;
 };
 
 }  // namespace dca

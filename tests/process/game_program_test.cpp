@@ -214,8 +214,9 @@ TEST(ProgramRunner, FillsInTheSlotAndTheRunAndSendsTheJobsId) {
   const GameOutcome outcome = runner.Play(job);
   EXPECT_EQ(outcome.goals_for, 4);
   EXPECT_EQ(outcome.goals_against, 7);
-  job.id = 0;  // a game without a store's id (in process) gets the runner's count
+  job.id = 0;  // a game without a store's id (in process) is named by its test, opponent, game
   EXPECT_EQ(runner.Play(job).goals_for, 4);
+  EXPECT_EQ(ProgramRequest(games, job, "0.0.5")["id"], "0.0.5");
 }
 
 }  // namespace

@@ -65,7 +65,7 @@ std::string WriteExampleConfig(const TempDir& dir, const std::string& name,
 std::string WriteFakeConfig(const TempDir& dir, const std::string& mode, double timeout_s = 5) {
   nlohmann::json config = {
       {"run", {{"name", "fake"}, {"seed", 3}}},
-      {"design", {{"elements", {2, 3, 4, 5}}, {"initial", {2, 3, 4, 5}}}},
+      {"design", {{"elements", {2, 3, 4}}, {"initial", {2, 3, 4}}}},
       {"opponents", {{{"name", "Opp"}}}},
       {"evaluation", {{"kind", "process"}}},
       {"process", {{"command", FakeCommand(mode, dir.path())}, {"timeout_s", timeout_s}}},
@@ -172,8 +172,10 @@ TEST_P(ProcessRunFailure, FailsOnlyTheGameAndTheRunEndsAsOneWithoutFailures) {
   const std::string reference = RunAndList(WriteFakeConfig(clean, "ok"), clean.File("ok.db"),
                                     "--in-process");
   const std::string db = dir.File("run.db");
-  const std::string tests = RunAndList(WriteFakeConfig(dir, c.mode, 2), db,
-                                "--local-workers 1 --worker-slots 2");
+  // Two workers: the broker gives a failed job to another worker at once (to the same one only
+  // after a while).
+  const std::string tests = RunAndList(WriteFakeConfig(dir, c.mode, 1.5), db,
+                                       "--local-workers 2 --worker-slots 1");
   EXPECT_EQ(tests, reference);
   const std::map<std::string, int> results = AttemptResults(db);
   ASSERT_TRUE(results.contains(c.kind)) << "no attempt failed with " << c.kind;
@@ -306,7 +308,7 @@ TEST(ProcessRuns, ConfigErrorsExit2NamingTheirPath) {
   nlohmann::json surrogate = good;
   surrogate["evaluation"]["kind"] = "surrogate";
   surrogate["opponents"][0]["surrogate"] = {{"goals_for", {0, 1}}, {"goals_against", {1, 0}}};
-  surrogate["surrogate"] = {{"role_weights", {{"2", 1}, {"3", 1}, {"4", 1}, {"5", 1}}}};
+  surrogate["surrogate"] = {{"role_weights", {{"2", 1}, {"3", 1}, {"4", 1}}}};
   testing::WriteFile(dir.File("surrogate.json"), surrogate.dump());
   const CommandResult stray =
       RunCommand(kMaster + " run --in-process --config " + dir.File("surrogate.json") + " --db " +
