@@ -105,11 +105,10 @@ WorkerRun WorkerRate(const std::string& worker, const Config& config, const fs::
   router.set(zmq::sockopt::rcvhwm, 0);
   router.bind("tcp://127.0.0.1:*");
   const std::string endpoint = router.get(zmq::sockopt::last_endpoint);
-  testing::ChildProcess worker_process({worker, "--connect", endpoint, "--slots",
-                                        std::to_string(slots), "--prefetch",
-                                        std::to_string(prefetch), "--name", "bench", "--log-level",
-                                        "warn"},
-                                       (dir / "worker.log").string());
+  testing::ChildProcess worker_process(
+      {worker, "--connect", endpoint, "--slots", std::to_string(slots), "--prefetch",
+       std::to_string(prefetch), "--name", "bench", "--log-level", "warn"},
+      (dir / "worker.log").string());
   auto send = [&](const std::string& id, const wire::Message& m) {
     router.send(zmq::buffer(id), zmq::send_flags::sndmore);
     router.send(zmq::buffer(wire::Encode(m)), zmq::send_flags::none);

@@ -95,9 +95,8 @@ std::string ParseEvaluation(const json& value, const std::filesystem::path& base
   const Section evaluation(value, "evaluation",
                            {"kind", "table", "alternate_sides", "common_random_numbers"});
   const std::string kind_path = evaluation.PathOf("kind");
-  config->evaluation_kind =
-      ReadString(evaluation.Get("kind", "\"surrogate\", \"table\", \"rcss\" or \"process\""),
-                 kind_path);
+  config->evaluation_kind = ReadString(
+      evaluation.Get("kind", "\"surrogate\", \"table\", \"rcss\" or \"process\""), kind_path);
   if (config->evaluation_kind != "surrogate" && config->evaluation_kind != "table" &&
       config->evaluation_kind != "rcss" && config->evaluation_kind != "process") {
     Fail(kind_path, "expected \"surrogate\", \"table\", \"rcss\" or \"process\", got \"" +

@@ -1,9 +1,9 @@
 // Processes of a game, for the worker's rcss runner and for the game programs of the process
-// kind (worker slots and the master's in-process evaluator alike). Each command starts in a process group of its own, so that a team's
-// start script and the players it leaves running in the background end together; ending a
-// game sends SIGTERM to every group, SIGKILL after a grace period, and sweeps /proc for any
-// process that carries the game's marker in its environment (one that left its group with
-// setsid) or belongs to one of its groups, until none is left.
+// kind (worker slots and the master's in-process evaluator alike). Each command starts in a process
+// group of its own, so that a team's start script and the players it leaves running in the
+// background end together; ending a game sends SIGTERM to every group, SIGKILL after a grace
+// period, and sweeps /proc for any process that carries the game's marker in its environment (one
+// that left its group with setsid) or belongs to one of its groups, until none is left.
 #pragma once
 
 #include <sys/types.h>

@@ -152,7 +152,8 @@ bool GameProgram::ReadStderr() {
   size_t start = 0;
   for (size_t end; (end = stderr_partial_.find('\n', start)) != std::string::npos;
        start = end + 1) {
-    stderr_lines_.push_back(stderr_partial_.substr(start, std::min(end - start, kStderrLineLength)));
+    stderr_lines_.push_back(
+        stderr_partial_.substr(start, std::min(end - start, kStderrLineLength)));
     if (stderr_lines_.size() > kStderrLines) {
       stderr_lines_.pop_front();
     }

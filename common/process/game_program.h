@@ -23,11 +23,11 @@ namespace dca {
 class GameProgram {
  public:
   struct Options {
-    std::vector<std::string> argv;  // argv[0] is looked up on PATH if it has no '/'
-    std::vector<std::string> env;   // added to this process's environment, "NAME=value"
-    std::chrono::milliseconds timeout{10000};     // for one answer (the program's start included)
-    std::chrono::milliseconds kill_grace{1000};   // SIGTERM to SIGKILL when it is ended
-    ChildRegistry* registry = nullptr;            // where its process is registered, if anywhere
+    std::vector<std::string> argv;             // argv[0] is looked up on PATH if it has no '/'
+    std::vector<std::string> env;              // added to this process's environment, "NAME=value"
+    std::chrono::milliseconds timeout{10000};  // for one answer (the program's start included)
+    std::chrono::milliseconds kill_grace{1000};  // SIGTERM to SIGKILL when it is ended
+    ChildRegistry* registry = nullptr;           // where its process is registered, if anywhere
   };
 
   explicit GameProgram(Options options);
@@ -64,12 +64,12 @@ class GameProgram {
   Options options_;
   std::string marker_;  // DCA_GAME=... of its processes (child_processes.h)
   pid_t pid_ = 0;
-  int socket_ = -1;     // this end of its stdin and stdout
-  int stderr_ = -1;     // the read end of its stderr; -1 once at its end
-  int wake_ = -1;       // eventfd that Cancel writes
+  int socket_ = -1;  // this end of its stdin and stdout
+  int stderr_ = -1;  // the read end of its stderr; -1 once at its end
+  int wake_ = -1;    // eventfd that Cancel writes
   std::atomic<bool> cancelled_{false};
-  std::string pending_;              // read from its stdout beyond the last line
-  std::string stderr_partial_;       // its stderr's unfinished last line
+  std::string pending_;                   // read from its stdout beyond the last line
+  std::string stderr_partial_;            // its stderr's unfinished last line
   std::deque<std::string> stderr_lines_;  // its last stderr lines, oldest first
 };
 

@@ -11,14 +11,14 @@ namespace {
 
 GameProgram::Options ProgramOptions(const ProgramGames& games, int slot) {
   GameProgram::Options options;
-  const std::map<std::string, std::string, std::less<>> values = {
-      {"slot", std::to_string(slot)}, {"run", games.run}};
+  const std::map<std::string, std::string, std::less<>> values = {{"slot", std::to_string(slot)},
+                                                                  {"run", games.run}};
   for (const std::string& word : games.process.command) {
     options.argv.push_back(ExpandPlaceholders(word, values));
   }
   options.env = {"DCA_SLOT=" + std::to_string(slot), "DCA_RUN=" + games.run};
-  options.timeout = std::chrono::milliseconds(
-      static_cast<int64_t>(std::ceil(games.process.timeout_s * 1000.0)));
+  options.timeout =
+      std::chrono::milliseconds(static_cast<int64_t>(std::ceil(games.process.timeout_s * 1000.0)));
   options.registry = games.registry.get();
   return options;
 }
@@ -91,10 +91,10 @@ ProgramRunner::ProgramRunner(std::shared_ptr<const ProgramGames> games, int slot
 GameOutcome ProgramRunner::Play(const MatchJob& job) {
   // In process a game has no job id; its test, opponent and game index name it as uniquely,
   // and alike on every attempt.
-  const std::string id = job.id != 0 ? std::to_string(job.id)
-                                     : std::to_string(job.test) + "." +
-                                           std::to_string(job.opponent) + "." +
-                                           std::to_string(job.game_index);
+  const std::string id = job.id != 0
+                             ? std::to_string(job.id)
+                             : std::to_string(job.test) + "." + std::to_string(job.opponent) + "." +
+                                   std::to_string(job.game_index);
   return program_.Play(ProgramRequest(*games_, job, id));
 }
 

@@ -28,8 +28,8 @@ GameProgram::Options FakeOptions(const std::string& mode, const TempDir& state,
 }
 
 nlohmann::json Request(const std::string& id, int game, uint64_t seed) {
-  return {{"id", id}, {"game", game}, {"seed", seed}, {"design", {2, 3}}, {"opponent", "Opp"},
-          {"opponent_index", 0}, {"test", 0}, {"side", "left"}};
+  return {{"id", id},          {"game", game},        {"seed", seed}, {"design", {2, 3}},
+          {"opponent", "Opp"}, {"opponent_index", 0}, {"test", 0},    {"side", "left"}};
 }
 
 TEST(GameProgram, PlaysEveryGameOnTheProgramItStartedOnce) {
@@ -173,11 +173,13 @@ TEST(ProgramRequest, SaysEverythingOfTheGame) {
 }
 
 TEST(ProgramRequest, NamesTheVariantOfABatchAndTheTeamOfATournament) {
-  const nlohmann::json variant = ProgramRequest(TwoOpponents(BatchGames::kEvaluate), Job(1, 0), "41");
+  const nlohmann::json variant =
+      ProgramRequest(TwoOpponents(BatchGames::kEvaluate), Job(1, 0), "41");
   EXPECT_EQ(variant["variant"], "strong");
   EXPECT_EQ(variant["strength"], 0.75);
   EXPECT_EQ(variant["design"], nlohmann::json({4, 2, 3}));
-  const nlohmann::json duel = ProgramRequest(TwoOpponents(BatchGames::kTournament), Job(1, 0), "41");
+  const nlohmann::json duel =
+      ProgramRequest(TwoOpponents(BatchGames::kTournament), Job(1, 0), "41");
   EXPECT_EQ(duel["team"], "Beta");
   EXPECT_EQ(duel["team_index"], 1);
   EXPECT_EQ(duel["opponent"], "Alpha");
@@ -203,11 +205,14 @@ TEST(ProgramRunner, FillsInTheSlotAndTheRunAndSendsTheJobsId) {
   ProgramGames games = TwoOpponents(BatchGames::kSearch);
   games.run = "7";
   games.process.command = {
-      "sh", "-c",
+      "sh",
+      "-c",
       "while read -r line; do id=$(echo \"$line\" | sed 's/.*\"id\": *\"\\([^\"]*\\)\".*/\\1/'); "
       "echo \"{{\\\"id\\\": \\\"$id\\\", \\\"goals_for\\\": $1, \\\"goals_against\\\": $2}}\"; "
       "done",
-      "sh", "{slot}", "{run}"};
+      "sh",
+      "{slot}",
+      "{run}"};
   ProgramRunner runner(std::make_shared<const ProgramGames>(games), 4);
   MatchJob job = Job(0, 0);
   job.design = DesignPoint({2, 3, 4});

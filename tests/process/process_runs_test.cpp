@@ -143,10 +143,9 @@ TEST(ProcessRuns, EvaluateAndTournamentGiveTheSurrogatesTables) {
     std::string tables[2];
     int i = 0;
     for (const std::string& config : {surrogate, process}) {
-      const CommandResult r =
-          RunCommand(kMaster + " " + command + " --config " + config + " --db " +
-                     dir.File(command + std::to_string(i) + ".db") +
-                     " --format csv --worker-slots 2 --log-level warn");
+      const CommandResult r = RunCommand(kMaster + " " + command + " --config " + config +
+                                         " --db " + dir.File(command + std::to_string(i) + ".db") +
+                                         " --format csv --worker-slots 2 --log-level warn");
       ASSERT_EQ(r.exit_code, 0) << r.err;
       tables[i++] = r.out;
     }
@@ -169,13 +168,13 @@ TEST_P(ProcessRunFailure, FailsOnlyTheGameAndTheRunEndsAsOneWithoutFailures) {
   const FailureCase& c = GetParam();
   TempDir dir;
   TempDir clean;
-  const std::string reference = RunAndList(WriteFakeConfig(clean, "ok"), clean.File("ok.db"),
-                                    "--in-process");
+  const std::string reference =
+      RunAndList(WriteFakeConfig(clean, "ok"), clean.File("ok.db"), "--in-process");
   const std::string db = dir.File("run.db");
   // Two workers: the broker gives a failed job to another worker at once (to the same one only
   // after a while).
-  const std::string tests = RunAndList(WriteFakeConfig(dir, c.mode, 1.5), db,
-                                       "--local-workers 2 --worker-slots 1");
+  const std::string tests =
+      RunAndList(WriteFakeConfig(dir, c.mode, 1.5), db, "--local-workers 2 --worker-slots 1");
   EXPECT_EQ(tests, reference);
   const std::map<std::string, int> results = AttemptResults(db);
   ASSERT_TRUE(results.contains(c.kind)) << "no attempt failed with " << c.kind;
@@ -190,16 +189,17 @@ TEST_P(ProcessRunFailure, FailsOnlyTheGameAndTheRunEndsAsOneWithoutFailures) {
   EXPECT_TRUE(WaitFor([&] { return RunningFakes(dir.path()) == 0; }, 5s));
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    EachWay, ProcessRunFailure,
-    ::testing::Values(FailureCase{"exit", "program_exited"},
-                      FailureCase{"hang", "program_timeout"},
-                      FailureCase{"not_json", "program_not_json"},
-                      FailureCase{"wrong_id", "program_wrong_id"},
-                      FailureCase{"negative", "program_bad_goals"},
-                      FailureCase{"fraction", "program_bad_goals"},
-                      FailureCase{"error", "program_error"}),
-    [](const ::testing::TestParamInfo<FailureCase>& param) { return param.param.mode; });
+INSTANTIATE_TEST_SUITE_P(EachWay, ProcessRunFailure,
+                         ::testing::Values(FailureCase{"exit", "program_exited"},
+                                           FailureCase{"hang", "program_timeout"},
+                                           FailureCase{"not_json", "program_not_json"},
+                                           FailureCase{"wrong_id", "program_wrong_id"},
+                                           FailureCase{"negative", "program_bad_goals"},
+                                           FailureCase{"fraction", "program_bad_goals"},
+                                           FailureCase{"error", "program_error"}),
+                         [](const ::testing::TestParamInfo<FailureCase>& param) {
+                           return param.param.mode;
+                         });
 
 TEST(ProcessRuns, AProgramThatFailsEveryGameStopsTheRunWithItsFailure) {
   TempDir dir;
@@ -243,11 +243,12 @@ TEST(ProcessRuns, KillMinus9OfTheMasterThenTheSameCommandFinishesTheSameRun) {
   TempDir clean;
   config["process"]["command"] = FakeCommand("ok", clean.path());
   testing::WriteFile(clean.File("run.json"), config.dump());
-  const std::string reference = RunAndList(clean.File("run.json"), clean.File("ok.db"), "--in-process");
+  const std::string reference =
+      RunAndList(clean.File("run.json"), clean.File("ok.db"), "--in-process");
 
   const std::string db = dir.File("run.db");
-  const std::vector<std::string> command = {kMaster, "run", "--config", dir.File("run.json"),
-                                            "--db", db, "--local-workers", "1"};
+  const std::vector<std::string> command = {kMaster, "run", "--config",        dir.File("run.json"),
+                                            "--db",  db,    "--local-workers", "1"};
   {
     ChildProcess master(command, dir.File("master-1.log"));
     ASSERT_TRUE(WaitFor([&] { return master.Log().find("test   2") != std::string::npos; }, 60s))
@@ -290,8 +291,8 @@ TEST(ProcessRuns, ConfigErrorsExit2NamingTheirPath) {
     config["process"] = c.process;
     const std::string file = dir.File("bad.json");
     testing::WriteFile(file, config.dump());
-    const CommandResult r = RunCommand(kMaster + " run --in-process --config " + file + " --db " +
-                                       dir.File("bad.db"));
+    const CommandResult r =
+        RunCommand(kMaster + " run --in-process --config " + file + " --db " + dir.File("bad.db"));
     EXPECT_EQ(r.exit_code, 2) << c.process.dump();
     EXPECT_NE(r.err.find(c.path + ": "), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;

@@ -13,13 +13,13 @@
 
 #include <gtest/gtest.h>
 
+#include "common/process/child_processes.h"
 #include "tests/rcss/rcss_test_support.h"
 #include "worker/runners/game_dir.h"
 #include "worker/runners/game_logs.h"
 #include "worker/runners/game_namespace.h"
 #include "worker/runners/log_name.h"
 #include "worker/runners/ports.h"
-#include "common/process/child_processes.h"
 #include "worker/runners/server_output.h"
 
 namespace dca::worker {

@@ -10,9 +10,9 @@
 #include <gtest/gtest.h>
 
 #include "common/config.h"
+#include "common/process/game_failure.h"
 #include "common/random.h"
 #include "tests/rcss/rcss_test_support.h"
-#include "common/process/game_failure.h"
 #include "worker/runners/game_namespace.h"
 #include "worker/runners/rcss_runner.h"
 

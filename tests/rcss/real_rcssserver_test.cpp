@@ -12,9 +12,9 @@
 #include <gtest/gtest.h>
 
 #include "common/config.h"
+#include "common/process/game_failure.h"
 #include "common/random.h"
 #include "tests/rcss/rcss_test_support.h"
-#include "common/process/game_failure.h"
 #include "worker/runners/rcss_runner.h"
 
 namespace dca::worker {
