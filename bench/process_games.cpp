@@ -169,7 +169,7 @@ WorkerRun WorkerRate(const std::string& worker, const Config& config, const fs::
 int Main(int argc, char** argv) {
   CLI::App app{"dca-bench-process: games/s of game programs against the built-in surrogate"};
   std::string worker = DCA_WORKER_BINARY, echo = DCA_ECHO_GAME_BINARY, python = "python3", dir,
-              json_file;
+              csv, json_file;
   int slots = 2, prefetch = 64, games = 40000, runner_games = 20000;
   app.add_option("--games", games, "games through the worker per source (default 40000)");
   app.add_option("--runner-games", runner_games, "games per thread in process (default 20000)");
@@ -178,6 +178,7 @@ int Main(int argc, char** argv) {
   app.add_option("--worker", worker, "dca-worker binary");
   app.add_option("--python", python, "the Python interpreter (default python3)");
   app.add_option("--dir", dir, "scratch directory (default: a fresh one under /tmp)");
+  app.add_option("--csv", csv, "also write the table as CSV here");
   app.add_option("--json", json_file, "also write the table as JSON here");
   CLI11_PARSE(app, argc, argv);
   if (dir.empty()) {
@@ -208,6 +209,7 @@ int Main(int argc, char** argv) {
             << slots << " slots, prefetch " << prefetch << ", " << games
             << " games through the worker per source\n"
             << table.Text();
+  WriteIfAsked(csv, table.Csv());
   WriteJsonIfAsked(json_file, nlohmann::json{{"machine", MachineFacts()}, {"table", table.Json()}});
   return 0;
 }

@@ -3,8 +3,10 @@
 # tables, CSV and JSON in OUT (default bench-results/). Build first (scripts/build.sh, or cmake
 # and make with DCA_BUILD_BENCH=ON, the default).
 #
-#   bench/run.sh [OUT]            all five: throughput, scale, worker overhead, search, utilisation
-#   BENCH_ONLY=scale bench/run.sh  one of them (throughput, scale, worker, search, utilisation)
+#   bench/run.sh [OUT]            all six: throughput, scale, worker overhead, search, utilisation,
+#                                 process (game programs)
+#   BENCH_ONLY=scale bench/run.sh  one of them (throughput, scale, worker, search, utilisation,
+#                                 process)
 #   BENCH_ONLY=serve bench/run.sh  status and serve on the demo's database (BENCH_DEMO_DB)
 #   BENCH_BUILD=DIR                the build directory (default build/)
 set -euo pipefail
@@ -34,6 +36,10 @@ fi
 if [ -z "$only" ] || [ "$only" = utilisation ]; then
   "$build/bench/dca-bench-utilisation" --slots 100 --game-ms 20 \
     --csv "$out/utilisation.csv" --json "$out/utilisation.json" | tee "$out/utilisation.txt"
+fi
+if [ -z "$only" ] || [ "$only" = process ]; then
+  "$build/bench/dca-bench-process" --slots 2 \
+    --csv "$out/process.csv" --json "$out/process.json" | tee "$out/process.txt"
 fi
 # Needs the demo's database (./scripts/demo.sh, or BENCH_DEMO_DB), so it runs only when asked.
 if [ "$only" = serve ]; then
