@@ -316,6 +316,53 @@ TEST(ConfigTest, EvaluationKindMustBeKnown) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Games from a program: the process section
+
+json ProcessKindConfig() {
+  json document = Minimal();
+  document["evaluation"] = {{"kind", "process"}};
+  document["opponents"] = json::array({{{"name", "helios"}}});  // no goal lines needed
+  document["process"] = {{"command", {"python3", "game.py", "--slot", "{slot}", "{run}.log"}}};
+  return document;
+}
+
+TEST(ConfigTest, ProcessSectionGetsItsDefaultsAndParsesToItself) {
+  const Config config = ParseConfig(ProcessKindConfig(), {});
+  EXPECT_EQ(config.evaluation_kind, "process");
+  EXPECT_EQ(config.process.command,
+            (std::vector<std::string>{"python3", "game.py", "--slot", "{slot}", "{run}.log"}));
+  EXPECT_EQ(config.process.timeout_s, 10.0);
+  EXPECT_EQ(config.process.cores_per_game, 1.0);
+  EXPECT_EQ(config.effective["process"]["timeout_s"], 10.0);
+  EXPECT_EQ(ParseConfig(config.effective, {}).effective, config.effective);
+  EXPECT_FALSE(ParseConfig(Minimal(), {}).effective.contains("process"))
+      << "other kinds keep the effective config (and its hash) they had";
+  EXPECT_NE(ParseConfig(With(ProcessKindConfig(), "/process/command/1", "other.py"), {}).effective,
+            config.effective);
+}
+
+TEST(ConfigTest, ProcessSectionErrorsNameTheirPath) {
+  ExpectError(Without(ProcessKindConfig(), "/process"), "process", "missing; expected an object");
+  ExpectError(With(Minimal(), "/process", ProcessKindConfig()["process"]), "process",
+              "only allowed when evaluation.kind is \"process\"");
+  ExpectError(Without(ProcessKindConfig(), "/process/command"), "process.command", "missing");
+  ExpectError(With(ProcessKindConfig(), "/process/command", json::array()), "process.command",
+              "must name a program");
+  ExpectError(With(ProcessKindConfig(), "/process/command", "python3 game.py"), "process.command",
+              "expected a non-empty array of strings");
+  ExpectError(With(ProcessKindConfig(), "/process/command/2", 3), "process.command[2]",
+              "expected a string, got number");
+  ExpectError(With(ProcessKindConfig(), "/process/command/3", "{seed}"), "process.command[3]",
+              "unknown placeholder {seed}");
+  ExpectError(With(ProcessKindConfig(), "/process/timeout_s", 0), "process.timeout_s",
+              "must be > 0");
+  ExpectError(With(ProcessKindConfig(), "/process/timeout_s", 1e9), "process.timeout_s",
+              "must be at most 86400");
+  ExpectError(With(ProcessKindConfig(), "/process/cores_per_game", -1), "process.cores_per_game",
+              "must be > 0");
+}
+
+// ---------------------------------------------------------------------------------------------
 // Real games: the rcss section
 
 json RcssConfig() {
