@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -34,10 +35,18 @@ void CloseFd(int& fd) {
   }
 }
 
+// This process's environment with `extra` in the place of any variable of the same name.
 std::vector<std::string> Environment(const std::vector<std::string>& extra) {
+  auto name_of = [](const std::string& entry) { return entry.substr(0, entry.find('=')); };
+  std::set<std::string> replaced;
+  for (const std::string& entry : extra) {
+    replaced.insert(name_of(entry));
+  }
   std::vector<std::string> env;
   for (char** entry = environ; *entry != nullptr; ++entry) {
-    env.emplace_back(*entry);
+    if (!replaced.contains(name_of(*entry))) {
+      env.emplace_back(*entry);
+    }
   }
   env.insert(env.end(), extra.begin(), extra.end());
   return env;
@@ -75,6 +84,7 @@ GameProgram::GameProgram(Options options) : options_(std::move(options)) {
 
 GameProgram::~GameProgram() {
   End();
+  CloseFd(stderr_);
   CloseFd(wake_);
 }
 
@@ -85,6 +95,11 @@ void GameProgram::Cancel() {
 }
 
 void GameProgram::Start() {
+  // A new program: nothing of the last one's output may be taken for its own.
+  CloseFd(stderr_);
+  pending_.clear();
+  stderr_partial_.clear();
+  stderr_lines_.clear();
   int pair[2];
   int err[2];
   if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, pair) != 0) {
@@ -122,9 +137,6 @@ void GameProgram::Start() {
   close(err[1]);
   socket_ = pair[0];
   stderr_ = err[0];
-  pending_.clear();
-  stderr_partial_.clear();
-  stderr_lines_.clear();
 }
 
 void GameProgram::End() {
@@ -235,6 +247,7 @@ std::string GameProgram::ReadLine(Clock::time_point deadline) {
     }
     if (cancelled_.load()) {
       End();
+      CloseFd(stderr_);
       throw Cancelled();
     }
     if (stderr_ >= 0 && fds[2].revents != 0) {

@@ -70,7 +70,8 @@ class GameProgramFailure : public ::testing::TestWithParam<FailureCase> {};
 TEST_P(GameProgramFailure, FailsTheGameEndsTheProgramAndStartsANewOneForTheNext) {
   const FailureCase& c = GetParam();
   TempDir state;
-  GameProgram program(FakeOptions(c.mode, state, 2s));
+  // A short timeout for the hang only: a loaded machine may take seconds to start Python.
+  GameProgram program(FakeOptions(c.mode, state, c.mode == "hang" ? 2s : 20s));
   program.Play(Request("7", 0, 11));
   const pid_t first = program.pid();
   try {

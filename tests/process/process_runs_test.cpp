@@ -71,7 +71,7 @@ std::string WriteFakeConfig(const TempDir& dir, const std::string& mode, double 
       {"process", {{"command", FakeCommand(mode, dir.path())}, {"timeout_s", timeout_s}}},
       {"search",
        {{"phase1", {{"initial_games", 6}, {"games", 6}}}, {"phase2", {{"enabled", false}}}}},
-      {"transport", {{"heartbeat_ms", 200}, {"quarantine_after", 0}}}};
+      {"transport", {{"heartbeat_ms", 200}, {"quarantine_after", 0}, {"max_attempts", 5}}}};
   const std::string path = dir.File("config-" + mode + ".json");
   testing::WriteFile(path, config.dump(2));
   return path;
@@ -173,8 +173,10 @@ TEST_P(ProcessRunFailure, FailsOnlyTheGameAndTheRunEndsAsOneWithoutFailures) {
   const std::string db = dir.File("run.db");
   // Two workers: the broker gives a failed job to another worker at once (to the same one only
   // after a while).
+  // A short timeout for the hang only: a loaded machine may take seconds to start Python.
+  const double timeout_s = c.mode == "hang" ? 1.5 : 20;
   const std::string tests =
-      RunAndList(WriteFakeConfig(dir, c.mode, 1.5), db, "--local-workers 2 --worker-slots 1");
+      RunAndList(WriteFakeConfig(dir, c.mode, timeout_s), db, "--local-workers 2 --worker-slots 1");
   EXPECT_EQ(tests, reference);
   const std::map<std::string, int> results = AttemptResults(db);
   ASSERT_TRUE(results.contains(c.kind)) << "no attempt failed with " << c.kind;
