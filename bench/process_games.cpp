@@ -168,8 +168,8 @@ WorkerRun WorkerRate(const std::string& worker, const Config& config, const fs::
 
 int Main(int argc, char** argv) {
   CLI::App app{"dca-bench-process: games/s of game programs against the built-in surrogate"};
-  std::string worker = DCA_WORKER_BINARY, echo = DCA_ECHO_GAME_BINARY, python = "python3", dir,
-              csv, json_file;
+  std::string worker = DCA_WORKER_BINARY, echo = DCA_ECHO_GAME_BINARY, python = "python3", dir, csv,
+              json_file;
   int slots = 2, prefetch = 64, games = 40000, runner_games = 20000;
   app.add_option("--games", games, "games through the worker per source (default 40000)");
   app.add_option("--runner-games", runner_games, "games per thread in process (default 20000)");

@@ -7,9 +7,9 @@
 #include <spdlog/fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
+#include "common/process/game_failure.h"
 #include "worker/cores.h"
 #include "worker/eintr.h"
-#include "common/process/game_failure.h"
 #include "worker/signals.h"
 
 namespace dca::worker {

@@ -18,13 +18,13 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
-#include "worker/runners/game_dir.h"
+#include "common/process/child_processes.h"
 #include "common/process/game_failure.h"
+#include "worker/runners/game_dir.h"
 #include "worker/runners/game_logs.h"
 #include "worker/runners/game_namespace.h"
 #include "worker/runners/log_name.h"
 #include "worker/runners/ports.h"
-#include "common/process/child_processes.h"
 #include "worker/runners/server_output.h"
 
 namespace dca::worker {
