@@ -220,7 +220,7 @@ TEST(ProcessRuns, KillMinus9OfAWorkerLeavesNoProgram) {
   nlohmann::json config = ReadJson(WriteFakeConfig(dir, "hang", 60));
   config["search"]["phase1"] = {{"initial_games", 4000}, {"games", 4000}};
   testing::WriteFile(dir.File("slow.json"), config.dump());
-  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(testing::FreeTcpPort());
+  const std::string endpoint = "ipc://" + dir.File("link");  // a worker of its own, privately
   ChildProcess master({kMaster, "run", "--config", dir.File("slow.json"), "--db",
                        dir.File("run.db"), "--bind", endpoint},
                       dir.File("master.log"));
