@@ -27,5 +27,8 @@ add_test(NAME Container.Compose
 add_test(NAME Container.RcssWorker
   COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/container_test.sh rcss ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR} ${DCA_IMAGE_TAG} ${PROJECT_BINARY_DIR})
+# One at a time with Slurm.ContainerRun, which fails on containers of the worker image left
+# after its jobs: theirs, while they run, would be taken for its own.
 set_tests_properties(Container.Compose Container.RcssWorker PROPERTIES
-  FIXTURES_REQUIRED dca_images SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS container)
+  FIXTURES_REQUIRED dca_images SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS container
+  RESOURCE_LOCK dca_worker_image_containers)

@@ -24,4 +24,5 @@ add_test(NAME Slurm.ContainerRun
           $<TARGET_FILE:dca-master> $<TARGET_FILE:dca-worker> ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR} localhost/dca-worker:${DCA_IMAGE_TAG})
 set_tests_properties(Slurm.ContainerRun PROPERTIES
-  FIXTURES_REQUIRED dca_images SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "slurm;container")
+  FIXTURES_REQUIRED dca_images SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "slurm;container"
+  RESOURCE_LOCK dca_worker_image_containers)
