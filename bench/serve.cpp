@@ -159,7 +159,12 @@ std::vector<int64_t> MakeJobs(RunStore& store, int64_t count) {
     std::vector<MatchJob> jobs;
     for (int opponent = 0; opponent < 3; ++opponent) {
       for (int game = 0; game < 5000; ++game) {
-        jobs.push_back({test, opponent, game, static_cast<uint64_t>(game), Side::kLeft, design});
+        jobs.push_back(MatchJob{.test = test,
+                                .opponent = opponent,
+                                .game_index = game,
+                                .seed = static_cast<uint64_t>(game),
+                                .side = Side::kLeft,
+                                .design = design});
       }
     }
     for (const JobRecord& job : store.EnsureJobs(jobs)) {
