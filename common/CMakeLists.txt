@@ -17,6 +17,7 @@ dca_room(dca_common
     logging.cpp
     match.h
     random.cpp
+    secret_tokens.cpp
     sequential.cpp
     statistics.cpp
     surrogate.cpp

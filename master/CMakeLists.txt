@@ -120,7 +120,7 @@ dca_room(dca_serve
     serve/pages.cpp
     serve/server.cpp
     serve/snapshot.cpp
-  ROOMS dca_store dca_query dca_report dca_tournament
+  ROOMS dca_common dca_store dca_query dca_report dca_tournament
   LIBRARIES PkgConfig::HTTPLIB
 )
 

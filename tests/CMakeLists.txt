@@ -11,6 +11,7 @@ add_executable(dca_unit_tests
   unit/poison_test.cpp
   unit/query_test.cpp
   unit/rooms_test.cpp
+  unit/secret_tokens_test.cpp
   unit/sequential_test.cpp
   unit/sequential_search_test.cpp
   unit/budget_search_test.cpp

@@ -4,12 +4,9 @@
 // speculative games in broker_speculation.cpp.
 #include "master/broker/broker.h"
 
-#include <sys/random.h>
-
 #include <algorithm>
 #include <array>
 #include <cerrno>
-#include <cstring>
 #include <tuple>
 
 #if defined(__GLIBC__)
@@ -18,6 +15,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/secret_tokens.h"
 #include "master/broker/broker_internal.h"
 #include "master/broker/poison.h"
 
@@ -30,37 +28,16 @@ class LeaseTokens {
   std::string Next() {
     constexpr size_t kBytes = 16;
     if (used_ + kBytes > pool_.size()) {
-      Refill();
+      FillRandom(pool_.data(), pool_.size());
+      used_ = 0;
     }
-    static constexpr char kHex[] = "0123456789abcdef";
-    std::string token(2 * kBytes, '0');
-    for (size_t i = 0; i < kBytes; ++i) {
-      const unsigned char byte = pool_[used_ + i];
-      token[2 * i] = kHex[byte >> 4];
-      token[2 * i + 1] = kHex[byte & 15];
-    }
+    std::string token = HexOf(pool_.data() + used_, kBytes);
     std::fill_n(pool_.begin() + static_cast<std::ptrdiff_t>(used_), kBytes, 0);  // used once
     used_ += kBytes;
     return token;
   }
 
  private:
-  void Refill() {
-    size_t filled = 0;
-    while (filled < pool_.size()) {
-      const ssize_t n = getrandom(pool_.data() + filled, pool_.size() - filled, 0);
-      if (n < 0 && errno == EINTR) {
-        continue;
-      }
-      if (n < 0) {
-        throw std::runtime_error(std::string("cannot draw lease tokens: getrandom: ") +
-                                 std::strerror(errno));
-      }
-      filled += static_cast<size_t>(n);
-    }
-    used_ = 0;
-  }
-
   std::array<unsigned char, 4096> pool_{};
   size_t used_ = pool_.size();
 };

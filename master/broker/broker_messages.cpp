@@ -1,27 +1,11 @@
 // The broker's handling of what workers send: hello, ready and result (docs/protocol.md).
 #include <spdlog/spdlog.h>
 
+#include "common/secret_tokens.h"
 #include "master/broker/broker.h"
 #include "master/broker/broker_internal.h"
 
 namespace dca {
-
-namespace {
-
-// Compares tokens in time that does not depend on where they differ, so a forger learns nothing
-// from how fast a wrong token is refused.
-bool SameToken(const std::string& a, const std::string& b) {
-  if (a.size() != b.size()) {
-    return false;
-  }
-  unsigned char difference = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    difference |= static_cast<unsigned char>(a[i] ^ b[i]);
-  }
-  return difference == 0;
-}
-
-}  // namespace
 
 void Broker::Handle(const std::string& peer, std::string_view frame, const std::string& key) {
   std::vector<wire::Message> messages;
@@ -183,12 +167,15 @@ void Broker::OnResult(Session& session, const wire::Result& result) {
   }
 
   if (result.outcome) {
+    // A late result of a lease already ended (lost, then answered) was counted when it ended.
+    if (it != jobs_.end() && it->second.leased_peer == session.peer) {
+      NoteLeaseEnded(*record, "");
+    }
     record->state = "done";
     record->outcome = result.outcome;
     record->worker = session.identity;
     pending_.ended.push_back(Ended(result.job, result.attempt, session.identity, "ok", "", false));
     pending_.done.push_back({result.job, result.attempt, session.identity, *result.outcome});
-    NoteLeaseEnded(*record, "");
     ++stats_.results;
     NoteResult(session, true, nullptr);
     if (it != jobs_.end()) {

@@ -10,7 +10,6 @@
 #include <random>
 
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 #include <nlohmann/json.hpp>
 
 #include "tests/integration/run_checks.h"
@@ -33,20 +32,6 @@ using integration::kWorker;
 constexpr int kMasterKills = 10;
 constexpr int kWorkers = 3;
 constexpr auto kDeadline = 240s;
-
-int64_t Count(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  sqlite3_stmt* statement = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
-  int64_t count = -1;
-  if (sqlite3_step(statement) == SQLITE_ROW) {
-    count = sqlite3_column_int64(statement, 0);
-  }
-  sqlite3_finalize(statement);
-  sqlite3_close(db);
-  return count;
-}
 
 class Chaos {
  public:
@@ -194,13 +179,14 @@ void ExpectTheWeatherChangesNothing(bool speculate, uint64_t seed) {
   EXPECT_GT(chaos.worker_stops(), 0);
   EXPECT_EQ(integration::TestsCsv(db), reference) << chaos.MasterLogs();
   integration::ExpectEveryTestHasExactlyItsGames(db);
-  EXPECT_EQ(Count(db, "SELECT COUNT(*) FROM jobs WHERE state = 'failed'"), 0);
-  EXPECT_EQ(Count(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL"), 0)
+  EXPECT_EQ(integration::QueryInt(db, "SELECT COUNT(*) FROM jobs WHERE state = 'failed'"), 0);
+  EXPECT_EQ(integration::QueryInt(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL"), 0)
       << "leases the finished run never ended";
-  EXPECT_GT(Count(db,
-                  "SELECT COUNT(*) FROM attempts WHERE result = 'lost' AND detail LIKE "
-                  "'lost: worker %'"),
-            0)
+  EXPECT_GT(
+      integration::QueryInt(db,
+                            "SELECT COUNT(*) FROM attempts WHERE result = 'lost' AND detail LIKE "
+                            "'lost: worker %'"),
+      0)
       << "the weather cost leases, or it was no weather";
   // No honest worker is out of line, in the log or in status.
   EXPECT_EQ(chaos.MasterLogs().find("out of line"), std::string::npos) << chaos.MasterLogs();

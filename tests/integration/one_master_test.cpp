@@ -4,8 +4,6 @@
 // the next one ends the leases it left before it leases anything.
 #include <signal.h>
 
-#include <sqlite3.h>
-
 #include <filesystem>
 #include <thread>
 
@@ -38,18 +36,6 @@ void ExpectRefusedNaming(ChildProcess& loser, const ChildProcess& holder) {
   EXPECT_NE(log.find("pid " + std::to_string(holder.pid())), std::string::npos) << log;
   EXPECT_NE(log.find("since 20"), std::string::npos) << log;
   EXPECT_EQ(log.find("started 1 local workers"), std::string::npos) << "it started workers";
-}
-
-int64_t Count(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  sqlite3_stmt* statement = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
-  const int64_t count =
-      sqlite3_step(statement) == SQLITE_ROW ? sqlite3_column_int64(statement, 0) : -1;
-  sqlite3_finalize(statement);
-  sqlite3_close(db);
-  return count;
 }
 
 TEST(OneMaster, TwoMastersStartedTogetherLeaveOneRunningAndTheInProcessTable) {
@@ -131,12 +117,17 @@ TEST(OneMaster, AMasterKilledWithKillMinus9LetsTheLockGoAndItsLeasesAreEndedFirs
     // The kill lands while leases are out: on a loaded machine the log line can come before
     // the next test's first leases are in the store.
     ASSERT_TRUE(WaitFor(
-        [&] { return Count(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL") > 0; }, 30s))
+        [&] {
+          return integration::QueryInt(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL") >
+                 0;
+        },
+        30s))
         << first.Log();
     first.Signal(SIGKILL);
     first.Wait(60s);
   }
-  const int64_t left_open = Count(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL");
+  const int64_t left_open =
+      integration::QueryInt(db, "SELECT COUNT(*) FROM attempts WHERE ended_at IS NULL");
   EXPECT_GT(left_open, 0) << "the kill should land while games are out";
   ChildProcess next(RunArgs(config, db), dir.File("next.log"));
   EXPECT_EQ(next.Wait(120s), 0) << next.Log();
@@ -144,10 +135,11 @@ TEST(OneMaster, AMasterKilledWithKillMinus9LetsTheLockGoAndItsLeasesAreEndedFirs
       next.Log().find("ended " + std::to_string(left_open) + " leases the last master left open"),
       std::string::npos)
       << next.Log();
-  EXPECT_EQ(Count(db,
-                  "SELECT COUNT(*) FROM attempts WHERE detail = 'the master stopped' AND "
-                  "result = 'lost' AND counts = 0"),
-            left_open);
+  EXPECT_EQ(
+      integration::QueryInt(db,
+                            "SELECT COUNT(*) FROM attempts WHERE detail = 'the master stopped' AND "
+                            "result = 'lost' AND counts = 0"),
+      left_open);
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectNoGameLeftRunning(db);
 }

@@ -8,18 +8,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/configs.h"
+
 namespace dca::integration {
 
 std::string WriteSmallConfig(const testing::TempDir& dir, double game_seconds) {
   std::ifstream in(kSource + "/configs/demo.json");
   nlohmann::json config = nlohmann::json::parse(in);
-  config["search"] = {{"phase1", {{"initial_games", 40}, {"games", 20}}},
-                      {"phase2",
-                       {{"reevaluate_games", 40},
-                        {"games", 40},
-                        {"tests", 3},
-                        {"t_start", 0.1},
-                        {"t_step", 0.03}}}};
+  config["search"] = testing::SmallSearch();
   config["surrogate"] = {{"game_seconds", game_seconds}};
   config["transport"] = {{"heartbeat_ms", 200}, {"liveness", 5}};
   const std::string path = dir.File("config.json");
@@ -83,6 +79,18 @@ std::string OwnGamesCondition(sqlite3* db) {
 }
 
 }  // namespace
+
+int64_t QueryInt(const std::string& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* statement = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &statement, nullptr), SQLITE_OK) << sql;
+  const int64_t value =
+      sqlite3_step(statement) == SQLITE_ROW ? sqlite3_column_int64(statement, 0) : -1;
+  sqlite3_finalize(statement);
+  sqlite3_close(db);
+  return value;
+}
 
 int64_t CountOwnGamesDone(const std::string& db_path) {
   sqlite3* db = nullptr;

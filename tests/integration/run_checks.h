@@ -32,6 +32,8 @@ std::string ReferenceCsv(const testing::TempDir& dir, const std::string& config)
 void ExpectEveryTestHasExactlyItsGames(const std::string& db_path);
 
 // The done jobs of every test's own games (as above), summed: the games a budget counts.
+// The first column of the first row of `sql` on the database, opened read-only; -1 without rows.
+int64_t QueryInt(const std::string& db_path, const std::string& sql);
 int64_t CountOwnGamesDone(const std::string& db_path);
 
 // From the database of a finished run: every lease has ended, and every job not done was a

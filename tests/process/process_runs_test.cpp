@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/process/process_checks.h"
+#include "tests/support/configs.h"
 #include "tests/support/process.h"
 
 namespace dca {
@@ -41,13 +42,7 @@ std::string WriteExampleConfig(const TempDir& dir, const std::string& name,
                                const std::string& kind) {
   nlohmann::json config = ReadJson(kSource + "/examples/process/config.json");
   const std::string path = dir.File(name);
-  config["search"] = {{"phase1", {{"initial_games", 40}, {"games", 20}}},
-                      {"phase2",
-                       {{"reevaluate_games", 40},
-                        {"games", 40},
-                        {"tests", 3},
-                        {"t_start", 0.1},
-                        {"t_step", 0.03}}}};
+  config["search"] = testing::SmallSearch();
   config["evaluate"]["games"] = 30;
   config["tournament"]["games"] = 20;
   config["transport"] = {{"heartbeat_ms", 200}};

@@ -34,6 +34,7 @@
 #include <nlohmann/json.hpp>
 #include <zmq.hpp>
 
+#include "tests/support/configs.h"
 #include "tests/support/process.h"
 
 namespace dca {
@@ -140,13 +141,7 @@ class SecondUser {
 std::string WriteConfig(const TempDir& dir) {
   std::ifstream in(kSource + "/configs/demo.json");
   nlohmann::json config = nlohmann::json::parse(in);
-  config["search"] = {{"phase1", {{"initial_games", 40}, {"games", 20}}},
-                      {"phase2",
-                       {{"reevaluate_games", 40},
-                        {"games", 40},
-                        {"tests", 3},
-                        {"t_start", 0.1},
-                        {"t_step", 0.03}}}};
+  config["search"] = testing::SmallSearch();
   config["surrogate"] = {{"game_seconds", 0.06}};
   const std::string path = dir.File("config.json");
   testing::WriteFile(path, config.dump(2));
