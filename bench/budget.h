@@ -13,11 +13,10 @@
 
 namespace dca::bench {
 
-// Thrown from inside a search when its budget is spent; the search stops there.
-class BudgetExhausted : public std::runtime_error {
- public:
-  BudgetExhausted() : std::runtime_error("game budget exhausted") {}
-};
+// Thrown from inside a search when its budget is spent; the search stops there. Not a
+// std::exception: the evaluator plays a game whose runner throws one again, as a failed game
+// (LocalEvaluator), and a spent budget is no failure of the game.
+struct BudgetExhausted {};
 
 // Counts games at the runner, not from the records: a search that adds games to an earlier
 // test spends them too. A budget < 0 is unlimited.

@@ -45,7 +45,7 @@ struct Algorithm {
 
 const std::vector<Algorithm> kAlgorithms = {
     {"paper", "paper DCA"},       {"exact", "exact DCA"},    {"efficient", "efficient DCA"},
-    {"budgeted", "budgeted DCA"}, {"hill", "hill climbing"}, {"annealing", "annealing"},
+    {"budgeted", "budgeted DCA"}, {"model", "model-guided DCA"}, {"hill", "hill climbing"}, {"annealing", "annealing"},
     {"random", "random search"}};
 
 // The efficient DCA's search section, merged over the paper's: sequential decisions with their
@@ -103,10 +103,13 @@ struct Plan {
 
 SearchOutcome RunAlgorithm(const Plan& plan, const std::string& key, const Landscape& landscape,
                            const std::map<std::string, Config>& configs, int64_t budget) {
-  if (key == "budgeted") {
+  if (key == "budgeted" || key == "model") {
     json search = plan.efficient_search;
     search.merge_patch(plan.budgeted_search);
     search["budget"]["games"] = budget;
+    if (key == "model") {
+      search["model"]["enabled"] = true;
+    }
     return RunDca(Variant(landscape, search), landscape.model, budget);
   }
   if (key == "annealing") {
@@ -279,7 +282,7 @@ std::vector<std::string> ChooseAlgorithms(const std::string& text) {
       if (!known) {
         throw std::invalid_argument(
             "--algorithms: unknown " + item +
-            " (paper, exact, efficient, budgeted, hill, annealing, random)");
+            " (paper, exact, efficient, budgeted, model, hill, annealing, random)");
       }
       chosen.push_back(item);
     }
@@ -407,7 +410,7 @@ int Main(int argc, char** argv) {
   app.add_option("--budgets", budgets,
                  "fractions of paper DCA's games to run every algorithm at (1 always added)");
   app.add_option("--algorithms", algorithms,
-                 "comma list of paper, exact, efficient, budgeted, hill, annealing, random "
+                 "comma list of paper, exact, efficient, budgeted, model, hill, annealing, random "
                  "(default: all this build can configure)");
   app.add_option("--efficient-tests", efficient_tests,
                  "phase-2 tests of the efficient DCA (default 30; the paper has 10)");

@@ -89,6 +89,12 @@ struct BudgetConfig {
   int64_t games = 0;
 };
 
+// The model-guided search (docs/statistics.md "The fitness model"): a budgeted sequential
+// search whose answer races the design points that a model of all its games proposes.
+struct ModelConfig {
+  bool enabled = false;
+};
+
 struct Phase2Config {
   bool enabled = true;
   int reevaluate_games = 16000;
@@ -207,6 +213,7 @@ struct Config {
   Phase2Config phase2;
   SequentialConfig sequential;
   BudgetConfig budget;
+  ModelConfig model;
   // Game g against opponent o has the same seed (player types) for every candidate, so
   // comparisons cancel the luck of the draw. Off, every test draws its own seeds.
   bool common_random_numbers = true;

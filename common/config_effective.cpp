@@ -45,7 +45,8 @@ json SurrogateJson(const SurrogateConfig& surrogate) {
 }
 
 json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2,
-                const SequentialConfig& sequential, const BudgetConfig& budget) {
+                const SequentialConfig& sequential, const BudgetConfig& budget,
+                const ModelConfig& model) {
   json out = {{"phase1",
                {{"initial_games", phase1.initial_games},
                 {"games", phase1.games},
@@ -70,6 +71,9 @@ json SearchJson(const Phase1Config& phase1, const Phase2Config& phase2,
   if (budget.games > 0) {  // likewise: only budgeted runs have it
     out["budget"] = {{"games", budget.games}};
   }
+  if (model.enabled) {  // likewise
+    out["model"] = {{"enabled", true}};
+  }
   return out;
 }
 
@@ -89,7 +93,8 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
       {"opponents", OpponentsJson(config.opponents)},
       {"evaluation", evaluation},
       {"surrogate", SurrogateJson(config.surrogate)},
-      {"search", SearchJson(config.phase1, config.phase2, config.sequential, config.budget)},
+      {"search", SearchJson(config.phase1, config.phase2, config.sequential, config.budget,
+                            config.model)},
       {"transport",
        {{"heartbeat_ms", config.transport.heartbeat_ms},
         {"liveness", config.transport.liveness},

@@ -107,10 +107,17 @@ BudgetConfig ParseBudget(const json& value) {
   return out;
 }
 
+ModelConfig ParseModel(const json& value) {
+  const Section model(value, "search.model", {"enabled"});
+  ModelConfig out;
+  out.enabled = model.BoolOr("enabled", false);
+  return out;
+}
+
 }  // namespace
 
 void ParseSearch(const json& value, Config* config) {
-  const Section search(value, "search", {"phase1", "phase2", "sequential", "budget"});
+  const Section search(value, "search", {"phase1", "phase2", "sequential", "budget", "model"});
   const json empty = json::object();
   const json* phase1 = search.Find("phase1");
   const json* phase2 = search.Find("phase2");
@@ -124,6 +131,14 @@ void ParseSearch(const json& value, Config* config) {
     if (!config->sequential.enabled) {
       Fail("search.budget.games",
            "needs search.sequential.enabled: the paper-faithful search plays fixed game counts");
+    }
+  }
+  if (const json* model = search.Find("model")) {
+    config->model = ParseModel(*model);
+    if (config->model.enabled && config->budget.games <= 0) {
+      Fail("search.model.enabled",
+           "needs search.budget.games (and search.sequential.enabled): the model spends what "
+           "is left of a budget");
     }
   }
   if (config->sequential.enabled && config->evaluation_kind == "table") {

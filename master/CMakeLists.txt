@@ -7,6 +7,9 @@ dca_room(dca_records INTERFACE FILES search/records.h ROOMS dca_common)
 # The one interface the search plays games through.
 dca_room(dca_evaluator INTERFACE FILES evaluation/evaluator.h ROOMS dca_common)
 
+# A model of the fitness over all design points, fitted to every game of a run's tests.
+dca_room(dca_model FILES model/fitness_model.cpp model/symmetric_matrix.cpp ROOMS dca_common)
+
 # The DCA search as the paper writes it: it plays through an Evaluator and knows no broker
 # and no store.
 dca_room(dca_search
@@ -15,10 +18,11 @@ dca_room(dca_search
     search/dca_search.cpp
     search/judge.cpp
     search/ledger.cpp
+    search/model_race.cpp
     search/phase1.cpp
     search/phase2.cpp
     search/propose.cpp
-  ROOMS dca_common dca_evaluator dca_records
+  ROOMS dca_common dca_evaluator dca_records dca_model
 )
 
 # The SQLite run database.

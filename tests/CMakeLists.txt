@@ -5,6 +5,7 @@ add_executable(dca_unit_tests
   unit/config_test.cpp
   unit/constraint_test.cpp
   unit/design_point_test.cpp
+  unit/fitness_model_test.cpp
   unit/outliers_test.cpp
   unit/phase1_test.cpp
   unit/phase2_test.cpp

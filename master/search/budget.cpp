@@ -12,6 +12,9 @@ namespace {
 
 // The confirmation's reserve: enough pairs to confirm a real improvement at alpha 0.01.
 constexpr double kConfirmationShare = 0.05;
+// The model's race: a few proposals, each raced against the search's answer on common seeds.
+constexpr double kRaceShare = 0.10;
+constexpr double kRaceCapFactor = 1.5;
 // Phase 1 decides the constraints and nearly all of the answer; phase 2 polishes it.
 constexpr double kPhase1Share = 0.8;
 // Phase 2 plans for this many candidates; its temperature falls with the games spent.
@@ -34,11 +37,19 @@ Precision FromPairs(double pairs_per_test, double effort, double cap_factor) {
 
 }  // namespace
 
-BudgetPlan::BudgetPlan(const BudgetConfig& config, int opponents, int elements)
-    : config_(config), opponents_(std::max(opponents, 1)), elements_(std::max(elements, 1)) {}
+BudgetPlan::BudgetPlan(const BudgetConfig& config, int opponents, int elements, bool model_race)
+    : config_(config),
+      opponents_(std::max(opponents, 1)),
+      elements_(std::max(elements, 1)),
+      model_race_(model_race) {}
 
 int64_t BudgetPlan::reserve() const {
   return static_cast<int64_t>(std::llround(kConfirmationShare * static_cast<double>(total())));
+}
+
+int64_t BudgetPlan::race_reserve() const {
+  return model_race_ ? static_cast<int64_t>(std::llround(kRaceShare * static_cast<double>(total())))
+                     : 0;
 }
 
 int64_t BudgetPlan::phase1_games() const {
@@ -56,6 +67,12 @@ Precision BudgetPlan::Phase1(int64_t used, int elements_left, double effort) con
 Precision BudgetPlan::Phase2(int64_t games) const {
   return FromPairs(static_cast<double>(games) / (opponents_ * kPhase2Tests), kPhase2Effort,
                    kPhase2CapFactor);
+}
+
+Precision BudgetPlan::Race(int64_t games, int candidates) const {
+  // Each proposal's decision may play both its own new test and the answer beyond its games.
+  const double pairs = static_cast<double>(games) / (2.0 * opponents_ * std::max(candidates, 1));
+  return FromPairs(pairs, kRaceCapFactor, kRaceCapFactor);
 }
 
 Precision BudgetPlan::Confirmation(int64_t games) const {

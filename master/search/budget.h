@@ -1,7 +1,8 @@
 // How a sequential search with a game budget spends it (docs/statistics.md "The game budget"):
-// a reserve for the confirmation, most of the rest for phase 1, whose decisions build the
-// constraints and the answer's shape, the remainder for phase 2; and for each phase the
-// precision of its decisions, planned so that its games go where decisions are close.
+// a reserve for the confirmation (and, model-guided, one for the race of the model's
+// proposals), most of the rest for phase 1, whose decisions build the constraints and the
+// answer's shape, the remainder for phase 2; and for each phase the precision of its
+// decisions, planned so that its games go where decisions are close.
 #pragma once
 
 #include <cstdint>
@@ -20,14 +21,17 @@ struct Precision {
 
 class BudgetPlan {
  public:
-  BudgetPlan(const BudgetConfig& config, int opponents, int elements);
+  // `model_race`: the search ends with a race of the fitness model's proposals.
+  BudgetPlan(const BudgetConfig& config, int opponents, int elements, bool model_race = false);
 
   int64_t total() const { return config_.games; }
   int opponents() const { return opponents_; }
   // Games kept for the confirmation until phases 1 and 2 are done.
   int64_t reserve() const;
+  // Games kept for the model's race until phases 1 and 2 are done; 0 without one.
+  int64_t race_reserve() const;
   // The games phases 1 and 2 may play together.
-  int64_t search_games() const { return total() - reserve(); }
+  int64_t search_games() const { return total() - reserve() - race_reserve(); }
   // Phase 1's share of search_games().
   int64_t phase1_games() const;
 
@@ -37,6 +41,8 @@ class BudgetPlan {
   Precision Phase1(int64_t used, int elements_left, double effort = 0.0) const;
   // Phase 2's precision for a phase of `games` games.
   Precision Phase2(int64_t games) const;
+  // The race's precision for `candidates` proposals with `games` games left for it.
+  Precision Race(int64_t games, int candidates) const;
   // The confirmation's precision with `games` games left.
   Precision Confirmation(int64_t games) const;
 
@@ -47,6 +53,7 @@ class BudgetPlan {
   BudgetConfig config_;
   int opponents_;
   int elements_;
+  bool model_race_;
 };
 
 }  // namespace dca

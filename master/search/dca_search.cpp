@@ -7,6 +7,7 @@
 #include "master/search/budget.h"
 #include "master/search/judge.h"
 #include "master/search/ledger.h"
+#include "master/search/model_race.h"
 #include "master/search/phase1.h"
 #include "master/search/phase2.h"
 
@@ -75,7 +76,7 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
   std::optional<BudgetPlan> plan;
   if (config.budget.games > 0) {
     plan.emplace(config.budget, static_cast<int>(config.opponents.size()),
-                 static_cast<int>(config.elements.size()));
+                 static_cast<int>(config.elements.size()), config.model.enabled);
     ledger.SetLimit(plan->search_games());
   }
   const BudgetPlan* budget = plan ? &*plan : nullptr;
@@ -88,6 +89,9 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
         ledger.games_played());
   } else if (config.phase2.enabled) {
     best = RunPhase2(config.phase2, config.seed, phase1, ledger, judge, budget);
+  }
+  if (config.model.enabled && plan) {
+    best = RaceModelProposals(best, config.elements, *plan, ledger, judge);
   }
   if (config.sequential.enabled) {
     best = Confirm(best, config, budget, ledger, judge);

@@ -1,0 +1,129 @@
+#include "master/search/model_race.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <spdlog/spdlog.h>
+
+#include "master/model/fitness_model.h"
+
+namespace dca {
+
+namespace {
+
+// Proposals raced at most: each costs a decision's games.
+constexpr int kMostProposals = 3;
+// A model whose form does not hold leaves far more than 5% of the tests outside two standard
+// errors of its predictions; below this share it proposes nothing.
+constexpr double kFewestWithinTwoErrors = 0.8;
+
+std::vector<ModelTest> TestsOf(const TestLedger& ledger) {
+  std::vector<ModelTest> tests;
+  for (int i = 0; i < ledger.next_index(); ++i) {
+    const std::vector<double>& scores = ledger.Scores(i);
+    // A game index with a missing game (NaN) ends what the model may read of the test.
+    const auto end = std::find_if(scores.begin(), scores.end(),
+                                  [](double score) { return std::isnan(score); });
+    tests.push_back({ledger.Test(i).design, std::vector<double>(scores.begin(), end)});
+  }
+  return tests;
+}
+
+struct Proposal {
+  DesignPoint design;
+  Estimate over_answer;  // the model's f(design) - f(answer)
+};
+
+// The model's best design point, then the single insertion moves of it and of the answer that
+// it predicts best by a lower bound, mean - one standard error: design points never played,
+// predicted better than the answer.
+std::vector<Proposal> Proposals(const FitnessModel& model, const TestRecord& answer,
+                                const TestLedger& ledger) {
+  const DesignPoint best = model.Best();
+  std::vector<DesignPoint> designs = {best};
+  for (const DesignPoint& from : {best, answer.design}) {
+    for (Element e : from.order()) {
+      for (int r = 1; r <= static_cast<int>(from.size()); ++r) {
+        designs.push_back(from.WithMoved(e, r));
+      }
+    }
+  }
+  std::vector<Proposal> proposals;
+  for (const DesignPoint& design : designs) {
+    const bool seen = std::any_of(proposals.begin(), proposals.end(),
+                                  [&](const Proposal& p) { return p.design == design; });
+    if (seen || ledger.WasEvaluated(design)) {
+      continue;
+    }
+    const Estimate d = model.Difference(design, answer.design);
+    if (d.mean > 0.0) {
+      proposals.push_back({design, d});
+    }
+  }
+  const bool best_first = !proposals.empty() && proposals.front().design == best;
+  std::stable_sort(proposals.begin() + (best_first ? 1 : 0), proposals.end(),
+                   [](const Proposal& a, const Proposal& b) {
+                     return a.over_answer.mean - a.over_answer.std_error >
+                            b.over_answer.mean - b.over_answer.std_error;
+                   });
+  if (proposals.size() > kMostProposals) {
+    proposals.resize(kMostProposals);
+  }
+  return proposals;
+}
+
+}  // namespace
+
+TestRecord RaceModelProposals(const TestRecord& answer, const std::vector<Element>& elements,
+                              const BudgetPlan& plan, TestLedger& ledger, Judge& judge) {
+  const FitnessModel model = FitnessModel::Fit(TestsOf(ledger), elements);
+  if (!model.identified()) {
+    spdlog::info("the fitness model is not identified by {} games; no proposal is raced",
+                 model.games());
+    return answer;
+  }
+  const double within = model.ShareWithinTwoErrors();
+  if (within < kFewestWithinTwoErrors) {
+    spdlog::warn(
+        "the fitness model fits the played tests badly ({:.0f}% within two standard errors of "
+        "its predictions); the answer stands on the games alone",
+        100.0 * within);
+    return answer;
+  }
+  const std::vector<Proposal> proposals = Proposals(model, answer, ledger);
+  if (proposals.empty()) {
+    spdlog::info("the fitness model predicts nothing better than test {}", answer.index);
+    return answer;
+  }
+  ledger.SetLimit(plan.total() - plan.reserve());
+  judge.SetPrecision(plan.Race(ledger.IndicesLeft() * plan.opponents(),
+                               static_cast<int>(proposals.size())));
+  TestRecord best = answer;
+  for (const Proposal& proposal : proposals) {
+    char note[160];
+    std::snprintf(note, sizeof note, "model proposal: %+.4f (se %.4f) over test %d",
+                  proposal.over_answer.mean, proposal.over_answer.std_error, answer.index);
+    int index = 0;
+    try {
+      index = ledger.Evaluate(answer.phase, proposal.design, plan.TestCap(), note).index;
+    } catch (const BudgetSpent&) {
+      break;
+    }
+    const bool beats = judge.Beats(index, best.index);
+    // Published once decided, as a phase-2 candidate is.
+    TestRecord record = ledger.Test(index);
+    if (beats) {
+      record.mark = "*";
+    } else if (record.phase == 2) {
+      record.mark = "r";
+    }
+    ledger.Publish(record);
+    if (beats) {
+      best = record;
+    }
+  }
+  return best;
+}
+
+}  // namespace dca
