@@ -44,9 +44,9 @@ struct Algorithm {
 };
 
 const std::vector<Algorithm> kAlgorithms = {
-    {"paper", "paper DCA"},       {"exact", "exact DCA"},    {"efficient", "efficient DCA"},
-    {"budgeted", "budgeted DCA"}, {"model", "model-guided DCA"}, {"hill", "hill climbing"}, {"annealing", "annealing"},
-    {"random", "random search"}};
+    {"paper", "paper DCA"},       {"exact", "exact DCA"},        {"efficient", "efficient DCA"},
+    {"budgeted", "budgeted DCA"}, {"model", "model-guided DCA"}, {"hill", "hill climbing"},
+    {"annealing", "annealing"},   {"random", "random search"}};
 
 // The efficient DCA's search section, merged over the paper's: sequential decisions with their
 // defaults (stages of 30, alpha = beta = 0.05, indifference 0.15), and `tests` phase-2 tests

@@ -87,22 +87,21 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
   if (!config.common_random_numbers) {  // likewise: only the non-default is written
     evaluation["common_random_numbers"] = false;
   }
-  json out = {
-      {"run", {{"name", config.name}, {"seed", config.seed}}},
-      {"design", {{"elements", config.elements}, {"initial", config.initial.order()}}},
-      {"opponents", OpponentsJson(config.opponents)},
-      {"evaluation", evaluation},
-      {"surrogate", SurrogateJson(config.surrogate)},
-      {"search", SearchJson(config.phase1, config.phase2, config.sequential, config.budget,
-                            config.model)},
-      {"transport",
-       {{"heartbeat_ms", config.transport.heartbeat_ms},
-        {"liveness", config.transport.liveness},
-        {"max_attempts", config.transport.max_attempts},
-        {"allow_failed_games", config.transport.allow_failed_games},
-        {"quarantine_after", config.transport.quarantine_after}}},
-      {"store", {{"synchronous", config.store.synchronous}}},
-      {"logging", {{"level", config.log_level}}}};
+  json out = {{"run", {{"name", config.name}, {"seed", config.seed}}},
+              {"design", {{"elements", config.elements}, {"initial", config.initial.order()}}},
+              {"opponents", OpponentsJson(config.opponents)},
+              {"evaluation", evaluation},
+              {"surrogate", SurrogateJson(config.surrogate)},
+              {"search", SearchJson(config.phase1, config.phase2, config.sequential, config.budget,
+                                    config.model)},
+              {"transport",
+               {{"heartbeat_ms", config.transport.heartbeat_ms},
+                {"liveness", config.transport.liveness},
+                {"max_attempts", config.transport.max_attempts},
+                {"allow_failed_games", config.transport.allow_failed_games},
+                {"quarantine_after", config.transport.quarantine_after}}},
+              {"store", {{"synchronous", config.store.synchronous}}},
+              {"logging", {{"level", config.log_level}}}};
   // Only real-game runs have the section, so the effective config (and the hash) of every
   // other run stays what it was before rcss existed.
   if (config.evaluation_kind == "rcss") {

@@ -69,10 +69,11 @@ dca_room(dca_query
     query/export.cpp
     query/formats.cpp
     query/matches.cpp
+    query/model.cpp
     query/status.cpp
     query/text.cpp
     query/workers.cpp
-  ROOMS dca_records dca_store dca_outliers
+  ROOMS dca_common dca_records dca_store dca_outliers dca_model
 )
 dca_room(dca_report
   FILES

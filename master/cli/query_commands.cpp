@@ -12,6 +12,7 @@
 #include "master/query/export.h"
 #include "master/query/formats.h"
 #include "master/query/matches.h"
+#include "master/query/model.h"
 #include "master/query/status.h"
 #include "master/query/workers.h"
 #include "master/store/run_store.h"
@@ -129,6 +130,13 @@ int Workers(const Options& o, const QueryContext& context) {
   return 0;
 }
 
+int Model(const Options& o, const QueryContext& context) {
+  const Format format = FormatOrThrow(o.format, ModelFormats());
+  const RunStore store = RunStore::Open(o.db, RunStore::Mode::kReadOnly);
+  *context.out << FormatRunModel(ReadRunModel(store), format);
+  return 0;
+}
+
 int Export(const Options& o, const QueryContext& context) {
   const RunStore store = RunStore::Open(o.db, RunStore::Mode::kReadOnly);
   std::vector<ExportedFile> files;
@@ -181,6 +189,16 @@ void AddQueryCommands(CLI::App& app, std::function<int()>& action, QueryContext 
   workers->add_option("--format", o->format, "table, csv or json");
   workers->callback([o, context, &action] {
     action = [o, context] { return Guarded([&] { return Workers(*o, context); }, *context.err); };
+  });
+
+  CLI::App* model = app.add_subcommand(
+      "model",
+      "fit the fitness model to a run's stored games: element x rank effects, its best design "
+      "point, how well it predicted the tests");
+  model->add_option("--db", o->db, "run database")->required();
+  model->add_option("--format", o->format, "table, csv or json");
+  model->callback([o, context, &action] {
+    action = [o, context] { return Guarded([&] { return Model(*o, context); }, *context.err); };
   });
 
   CLI::App* exporter = app.add_subcommand(

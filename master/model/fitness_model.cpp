@@ -30,9 +30,8 @@ Layers MakeLayers(const std::vector<ModelTest>& tests) {
   Layers layers;
   layers.order.resize(tests.size());
   std::iota(layers.order.begin(), layers.order.end(), 0);
-  std::stable_sort(layers.order.begin(), layers.order.end(), [&](int a, int b) {
-    return tests[a].scores.size() > tests[b].scores.size();
-  });
+  std::stable_sort(layers.order.begin(), layers.order.end(),
+                   [&](int a, int b) { return tests[a].scores.size() > tests[b].scores.size(); });
   const size_t most = tests.empty() ? 0 : tests[layers.order[0]].scores.size();
   std::vector<double> column(most, 0.0), squares(most, 0.0);
   std::vector<int> players(most, 0);

@@ -34,7 +34,8 @@ class FitnessModel {
   // Fits the model to `tests` (any order; a design point may appear in several) over
   // `elements`, the design's elements in any order. Throws std::invalid_argument for a test
   // whose design is not a permutation of `elements`.
-  static FitnessModel Fit(const std::vector<ModelTest>& tests, const std::vector<Element>& elements);
+  static FitnessModel Fit(const std::vector<ModelTest>& tests,
+                          const std::vector<Element>& elements);
 
   // Whether the games identify the model: at least two tests share a game index and the
   // residual variance is estimated. Without, every estimate is 0 with an infinite error.

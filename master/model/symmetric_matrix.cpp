@@ -21,7 +21,8 @@ void SymmetricMatrix::Add(const SymmetricMatrix& other, double scale) {
   }
 }
 
-double SymmetricMatrix::Quadratic(const std::vector<double>& x, const std::vector<double>& y) const {
+double SymmetricMatrix::Quadratic(const std::vector<double>& x,
+                                  const std::vector<double>& y) const {
   double sum = 0.0;
   for (int i = 0; i < size_; ++i) {
     double row = 0.0;
@@ -93,8 +94,8 @@ SymmetricMatrix SymmetricMatrix::PseudoInverse(double tolerance) const {
           continue;
         }
         const double theta = (a.at(q, q) - a.at(p, p)) / (2.0 * a.at(p, q));
-        const double t = (theta >= 0.0 ? 1.0 : -1.0) /
-                         (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+        const double t =
+            (theta >= 0.0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
         const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
         for (int k = 0; k < n; ++k) {  // a <- a J
           const double akp = a.at(k, p), akq = a.at(k, q);

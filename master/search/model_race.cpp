@@ -14,6 +14,8 @@ namespace {
 
 // Proposals raced at most: each costs a decision's games.
 constexpr int kMostProposals = 3;
+// Rounds of proposals at most: later rounds refit with the earlier rounds' games.
+constexpr int kMostRounds = 5;
 // A model whose form does not hold leaves far more than 5% of the tests outside two standard
 // errors of its predictions; below this share it proposes nothing.
 constexpr double kFewestWithinTwoErrors = 0.8;
@@ -23,8 +25,8 @@ std::vector<ModelTest> TestsOf(const TestLedger& ledger) {
   for (int i = 0; i < ledger.next_index(); ++i) {
     const std::vector<double>& scores = ledger.Scores(i);
     // A game index with a missing game (NaN) ends what the model may read of the test.
-    const auto end = std::find_if(scores.begin(), scores.end(),
-                                  [](double score) { return std::isnan(score); });
+    const auto end =
+        std::find_if(scores.begin(), scores.end(), [](double score) { return std::isnan(score); });
     tests.push_back({ledger.Test(i).design, std::vector<double>(scores.begin(), end)});
   }
   return tests;
@@ -77,50 +79,54 @@ std::vector<Proposal> Proposals(const FitnessModel& model, const TestRecord& ans
 
 TestRecord RaceModelProposals(const TestRecord& answer, const std::vector<Element>& elements,
                               const BudgetPlan& plan, TestLedger& ledger, Judge& judge) {
-  const FitnessModel model = FitnessModel::Fit(TestsOf(ledger), elements);
-  if (!model.identified()) {
-    spdlog::info("the fitness model is not identified by {} games; no proposal is raced",
-                 model.games());
-    return answer;
-  }
-  const double within = model.ShareWithinTwoErrors();
-  if (within < kFewestWithinTwoErrors) {
-    spdlog::warn(
-        "the fitness model fits the played tests badly ({:.0f}% within two standard errors of "
-        "its predictions); the answer stands on the games alone",
-        100.0 * within);
-    return answer;
-  }
-  const std::vector<Proposal> proposals = Proposals(model, answer, ledger);
-  if (proposals.empty()) {
-    spdlog::info("the fitness model predicts nothing better than test {}", answer.index);
-    return answer;
-  }
   ledger.SetLimit(plan.total() - plan.reserve());
-  judge.SetPrecision(plan.Race(ledger.IndicesLeft() * plan.opponents(),
-                               static_cast<int>(proposals.size())));
   TestRecord best = answer;
-  for (const Proposal& proposal : proposals) {
-    char note[160];
-    std::snprintf(note, sizeof note, "model proposal: %+.4f (se %.4f) over test %d",
-                  proposal.over_answer.mean, proposal.over_answer.std_error, answer.index);
-    int index = 0;
-    try {
-      index = ledger.Evaluate(answer.phase, proposal.design, plan.TestCap(), note).index;
-    } catch (const BudgetSpent&) {
+  // Rounds: each fits the model to every game so far, the last round's included, and races
+  // what it proposes, until the reserve is spent or the model proposes nothing new.
+  for (int round = 0; round < kMostRounds && ledger.IndicesLeft() > 0; ++round) {
+    const FitnessModel model = FitnessModel::Fit(TestsOf(ledger), elements);
+    if (!model.identified()) {
+      spdlog::info("the fitness model is not identified by {} games; no proposal is raced",
+                   model.games());
       break;
     }
-    const bool beats = judge.Beats(index, best.index);
-    // Published once decided, as a phase-2 candidate is.
-    TestRecord record = ledger.Test(index);
-    if (beats) {
-      record.mark = "*";
-    } else if (record.phase == 2) {
-      record.mark = "r";
+    const double within = model.ShareWithinTwoErrors();
+    if (within < kFewestWithinTwoErrors) {
+      spdlog::warn(
+          "the fitness model fits the played tests badly ({:.0f}% within two standard errors of "
+          "its predictions); the answer stands on the games alone",
+          100.0 * within);
+      break;
     }
-    ledger.Publish(record);
-    if (beats) {
-      best = record;
+    const std::vector<Proposal> proposals = Proposals(model, best, ledger);
+    if (proposals.empty()) {
+      spdlog::info("the fitness model predicts nothing new better than test {}", best.index);
+      break;
+    }
+    judge.SetPrecision(
+        plan.Race(ledger.IndicesLeft() * plan.opponents(), static_cast<int>(proposals.size())));
+    for (const Proposal& proposal : proposals) {
+      char note[160];
+      std::snprintf(note, sizeof note, "model proposal: %+.4f (se %.4f) over test %d",
+                    proposal.over_answer.mean, proposal.over_answer.std_error, best.index);
+      int index = 0;
+      try {
+        index = ledger.Evaluate(answer.phase, proposal.design, plan.TestCap(), note).index;
+      } catch (const BudgetSpent&) {
+        return best;
+      }
+      const bool beats = judge.Beats(index, best.index);
+      // Published once decided, as a phase-2 candidate is.
+      TestRecord record = ledger.Test(index);
+      if (beats) {
+        record.mark = "*";
+      } else if (record.phase == 2) {
+        record.mark = "r";
+      }
+      ledger.Publish(record);
+      if (beats) {
+        best = record;
+      }
     }
   }
   return best;

@@ -838,6 +838,24 @@ TEST(ConfigTest, BudgetSection) {
               "needs search.sequential.enabled");
 }
 
+TEST(ConfigTest, ModelSection) {
+  json budgeted = With(Minimal(), "/search/sequential", json{{"enabled", true}});
+  budgeted["search"]["budget"] = {{"games", 250000}};
+  EXPECT_FALSE(ParseConfig(budgeted, {}).model.enabled);
+  EXPECT_FALSE(ParseConfig(budgeted, {}).effective["search"].contains("model"))
+      << "runs without the model keep the effective config (and hash) they had";
+  const Config guided = ParseConfig(With(budgeted, "/search/model/enabled", true), {});
+  EXPECT_TRUE(guided.model.enabled);
+  EXPECT_EQ(guided.effective["search"]["model"], json({{"enabled", true}}));
+  EXPECT_FALSE(ParseConfig(With(budgeted, "/search/model/enabled", false), {}).model.enabled);
+
+  ExpectError(With(budgeted, "/search/model/enabled", "yes"), "search.model.enabled", "");
+  ExpectError(With(budgeted, "/search/model/share", 0.1), "search.model.share", "unknown key");
+  json unbudgeted = With(Minimal(), "/search/sequential", json{{"enabled", true}});
+  ExpectError(With(unbudgeted, "/search/model/enabled", true), "search.model.enabled",
+              "needs search.budget.games");
+}
+
 TEST(ConfigTest, CommonRandomNumbersAreOnUnlessTurnedOff) {
   EXPECT_TRUE(ParseConfig(Minimal(), {}).common_random_numbers);
   EXPECT_FALSE(
