@@ -395,6 +395,69 @@ std::vector<std::string> BudgetTargets(const Cells& cells,
   return lines;
 }
 
+// Issue 27's targets for the model-guided DCA (docs/benchmarks.md "The model-guided search"):
+// at 0.2 B at least paper DCA at B, and 0.90 where that reaches 0.80; at B a median of 0.97 and
+// a lower quartile of 0.90 where exact DCA reaches 0.97; below the start in at most 1% of runs,
+// never by more than 0.01; never a lower median than budgeted DCA at the same budget.
+std::vector<std::string> ModelTargets(const Cells& cells,
+                                      const std::vector<LandscapeResult>& results,
+                                      double paper_median) {
+  std::vector<std::string> lines;
+  if (cells.contains({"model", 0.2})) {
+    const double median = Quantile(cells.at({"model", 0.2}).shares, 0.5);
+    const double floor = paper_median >= 0.80 ? std::max(paper_median, 0.90) : paper_median;
+    lines.push_back("target " + Verdict(median >= floor) +
+                    ": model-guided DCA at 0.2 B has a median share of at least " +
+                    Fixed(floor, 3) + " (paper DCA's at B" +
+                    (paper_median >= 0.80 ? ", and 0.90 as that reaches 0.80" : "") +
+                    "): " + Fixed(median, 3));
+  }
+  if (cells.contains({"model", 1.0}) && cells.contains({"exact", 1.0})) {
+    const double exact = Quantile(cells.at({"exact", 1.0}).shares, 0.5);
+    const Cell& cell = cells.at({"model", 1.0});
+    const double median = Quantile(cell.shares, 0.5), q1 = Quantile(cell.shares, 0.25);
+    if (exact >= 0.97) {
+      lines.push_back("target " + Verdict(median >= 0.97 && q1 >= 0.90) +
+                      ": model-guided DCA at B has a median share of at least 0.97 (" +
+                      Fixed(median, 3) + ") and a lower quartile of at least 0.90 (" +
+                      Fixed(q1, 3) + ")");
+    } else {
+      lines.push_back("target not applicable: exact DCA's median " + Fixed(exact, 3) +
+                      " is below 0.97, so model-guided DCA at B has none (" + Fixed(median, 3) +
+                      ")");
+    }
+  }
+  for (const auto& [key, cell] : cells) {
+    if (key.first != "model" || !cells.contains({"budgeted", key.second})) {
+      continue;
+    }
+    const double model = Quantile(cell.shares, 0.5);
+    const double budgeted = Quantile(cells.at({"budgeted", key.second}).shares, 0.5);
+    lines.push_back("target " + Verdict(model >= budgeted) + ": model-guided DCA at " +
+                    Fixed(key.second, 2) + " B has at least budgeted DCA's median share (" +
+                    Fixed(model, 3) + " vs " + Fixed(budgeted, 3) + ")");
+  }
+  int runs = 0, worse = 0;
+  double worst = 0.0;
+  for (const LandscapeResult& r : results) {
+    for (const Row& row : r.rows) {
+      if (row.algorithm == "model") {
+        ++runs;
+        const double loss = r.truth_initial - row.truth;
+        worse += loss > 0.0;
+        worst = std::max(worst, loss);
+      }
+    }
+  }
+  if (runs > 0) {
+    lines.push_back("target " + Verdict(worse <= 0.01 * runs && worst <= 0.01) +
+                    ": model-guided DCA ends worse than its start in " + std::to_string(worse) +
+                    " of " + std::to_string(runs) + " runs (at most 1%), by at most " +
+                    Fixed(worst, 4) + " goals per game (at most 0.01)");
+  }
+  return lines;
+}
+
 int Main(int argc, char** argv) {
   CLI::App app{"dca-bench-search: games against share of the possible improvement, per search"};
   int landscapes = 20, threads = 1, efficient_tests = 30;
@@ -521,6 +584,9 @@ int Main(int argc, char** argv) {
         Fixed(at_paper, 3) + " vs " + Fixed(reference, 3) + "): " + (better ? "yes" : "no"));
   }
   for (const std::string& line : BudgetTargets(cells, results, reference)) {
+    targets.push_back(line);
+  }
+  for (const std::string& line : ModelTargets(cells, results, reference)) {
     targets.push_back(line);
   }
   if (targets.empty()) {

@@ -100,7 +100,7 @@ std::vector<Format> ModelFormats() {
   return {Format::kTable, Format::kCsv, Format::kJson};
 }
 
-RunModel ReadRunModel(const RunStore& store) {
+RunModel ReadRunModel(const RunStore& store, bool forecasts) {
   RunModel out;
   Config config;
   store.ReadConsistently([&] {
@@ -135,7 +135,7 @@ RunModel ReadRunModel(const RunStore& store) {
   out.best_over_initial = out.model.Difference(best, out.tests.front().design);
   out.best_over_answer = out.model.Difference(best, out.tests[out.answer].design);
 
-  const int n = static_cast<int>(out.tests.size());
+  const int n = forecasts ? static_cast<int>(out.tests.size()) : 0;
   const int first = std::max(2, n / 10);
   const int step = std::max(1, (n - first) / kMostForecasts);
   for (int t = first; t < n; t += step) {

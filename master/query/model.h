@@ -41,8 +41,9 @@ std::vector<Format> ModelFormats();
 // Fits the model to the stored games of every test: each test's game indices from 0 up to the
 // count it pooled, each the goal difference weighted over the opponents. Throws
 // std::runtime_error naming what is missing: a file with no run, a run with no stored games
-// (one played --in-process keeps none).
-RunModel ReadRunModel(const RunStore& store);
+// (one played --in-process keeps none). Without `forecasts`, none are made: each refits the
+// model, which a page refreshed every few seconds need not pay for.
+RunModel ReadRunModel(const RunStore& store, bool forecasts = true);
 
 //   table  the fit, the effects (elements x ranks, with standard errors), the best design point
 //          and the forecasts' summary

@@ -125,6 +125,11 @@ RunView LoadRun(const RunStore& store) {
   const json* opponents = Find(run.config, {"opponents"});
   run.breakdowns = report::BreakdownByOpponent(
       store, run.tests, opponents && opponents->is_array() ? opponents->size() : 0);
+  try {
+    run.model = ReadRunModel(store);
+  } catch (const std::runtime_error& e) {
+    run.no_model = e.what();
+  }
   return run;
 }
 
@@ -148,6 +153,7 @@ std::string RenderReport(const RunStore& store, const ReportOptions& options) {
   page += report::PlotSection(run);
   page += report::TestsSection(run);
   page += report::OpponentsSection(run);
+  page += report::ModelSection(run);
   page += report::ConstraintsSection(
       run, report::LayOutConstraints(report::ConstraintDot(run), options.dot_program,
                                      options.dot_timeout));

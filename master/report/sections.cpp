@@ -283,6 +283,80 @@ std::string PlotSection(const RunView& run) {
   return out + "</section>\n";
 }
 
+std::string ModelSection(const RunView& run) {
+  std::string out = "<section id=\"model\">\n<h2>Fitness model</h2>\n";
+  if (!run.model || !run.model->model.identified()) {
+    const std::string why =
+        run.model ? "too few shared game indices identify it yet" : run.no_model;
+    return out + "<p class=\"note\">No model of this run: " + html::Escape(why) +
+           ".</p>\n</section>\n";
+  }
+  const FitnessModel& model = run.model->model;
+  const std::vector<Element>& elements = model.elements();
+  const int ranks = static_cast<int>(elements.size());
+  double largest = 0.0;
+  for (Element e : elements) {
+    for (int r = 1; r <= ranks; ++r) {
+      largest = std::max(largest, std::abs(model.Effect(e, r).mean));
+    }
+  }
+  out += fmt::format(
+      "<p>f(d) = sum over ranks r of v<sub>r</sub> u<sub>d[r]</sub>, fitted to {} game indices of "
+      "{} tests with each game index as a block; residual sd {} goals per game; {}% of the tests "
+      "within two standard errors of the fit (<code>dca-master model</code>).</p>\n",
+      html::Grouped(model.games()), run.model->tests.size(), html::Fixed(model.residual_sd(), 3),
+      html::Fixed(100.0 * model.ShareWithinTwoErrors(), 0));
+  out += "<table class=\"data heat\" id=\"model-effects\">\n<thead><tr><th>Element</th>";
+  for (int r = 1; r <= ranks; ++r) {
+    out += fmt::format("<th class=\"num\">rank {}</th>", r);
+  }
+  out += "</tr></thead>\n<tbody>\n";
+  for (Element e : elements) {
+    out += fmt::format("<tr><th>{}</th>", e);
+    for (int r = 1; r <= ranks; ++r) {
+      const Estimate effect = model.Effect(e, r);
+      // Blue for a gain, red for a loss, as strong as the effect against the largest.
+      const double strength = largest > 0.0 ? std::abs(effect.mean) / largest : 0.0;
+      out += fmt::format(
+          "<td class=\"num\" style=\"background: rgba({}, {:.2f})\" title=\"element {} at rank "
+          "{}: {} (se {})\">{}</td>",
+          effect.mean >= 0.0 ? "33, 102, 172" : "178, 24, 43", 0.7 * strength, e, r,
+          html::Signed(effect.mean, 3), html::Fixed(effect.std_error, 3),
+          html::Signed(effect.mean, 3));
+    }
+    out += "</tr>\n";
+  }
+  out += "</tbody></table>\n";
+  const RunModel& m = *run.model;
+  out += "<p>The model's best design point: <span class=\"design\">" +
+         html::Escape(model.Best().ToString()) + "</span>, predicted " +
+         html::Signed(m.best_over_initial.mean, 4) + " (se " +
+         html::Fixed(m.best_over_initial.std_error, 4) + ") over test 0 and " +
+         html::Signed(m.best_over_answer.mean, 4) + " (se " +
+         html::Fixed(m.best_over_answer.std_error, 4) + ") over test " + std::to_string(m.answer) +
+         ", the run's answer.</p>\n";
+  out +=
+      "<details><summary>Each test's mean, measured and predicted</summary>\n"
+      "<table class=\"data\" id=\"model-tests\">\n<thead><tr><th class=\"num\">Test</th>"
+      "<th>Assignment</th><th class=\"num\">Measured</th><th class=\"num\">Predicted</th>"
+      "<th class=\"num\">Std. error</th><th class=\"center\">Within 2 se</th></tr></thead>\n"
+      "<tbody>\n";
+  const std::vector<FitnessModel::TestFit>& fits = model.test_fits();
+  for (size_t t = 0; t < fits.size() && t < m.tests.size(); ++t) {
+    if (fits[t].std_error <= 0.0) {
+      continue;  // no games stored
+    }
+    const bool within = std::abs(fits[t].measured - fits[t].predicted) <= 2.0 * fits[t].std_error;
+    out += fmt::format(
+        "<tr><td class=\"num\">{}</td><td class=\"design\">{}</td><td class=\"num\">{}</td>"
+        "<td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"center\">{}</td></tr>\n",
+        m.tests[t].index, html::Escape(m.tests[t].design.ToString()),
+        html::Fixed(fits[t].measured, 4), html::Fixed(fits[t].predicted, 4),
+        html::Fixed(fits[t].std_error, 4), within ? "yes" : "no");
+  }
+  return out + "</tbody></table>\n</details>\n</section>\n";
+}
+
 std::string TestsSection(const RunView& run, const TestLink& link) {
   std::string out = "<section id=\"tests\">\n<h2>Tests</h2>\n";
   if (run.tests.empty()) {

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "master/query/model.h"
 #include "master/report/graphviz.h"
 #include "master/report/opponents.h"
 #include "master/search/records.h"
@@ -33,6 +34,9 @@ struct RunView {
   int64_t jobs_done = 0, jobs_queued = 0, jobs_failed = 0;
   // The results per opponent of each test, in the order of `tests`.
   std::vector<TestBreakdown> breakdowns;
+  // The fitness model of the run's stored games, or why there is none.
+  std::optional<RunModel> model;
+  std::string no_model;
 };
 
 // The pages' style sheet (CSS).
@@ -57,6 +61,9 @@ std::string PlotSection(const RunView& run);    // id "plot"
 std::string TestsSection(const RunView& run,    // id "tests"
                          const TestLink& link = {});
 std::string OpponentsSection(const RunView& run);  // id "per-opponent"
+// id "model": a heat map of the model's element x rank effects, its best design point, and
+// each test's measured mean beside the model's prediction of it.
+std::string ModelSection(const RunView& run);
 // id "constraints": `graph` is ConstraintDot(run) laid out (LayOutConstraints).
 std::string ConstraintsSection(const RunView& run, const GraphvizSvg& graph);
 

@@ -216,10 +216,11 @@ std::string Summary(const RunSnapshot& run) {
                   html::Grouped(s.games.done) + "</span>",
               "of " + html::Grouped(s.games.total) + " asked" +
                   (s.budget ? "; " + html::Grouped(s.budget->used) + " of a budget of " +
-                                 html::Grouped(s.budget->games)
-                           : std::string()) + "; " +
-                  html::Grouped(s.games.queued()) + " queued, " + html::Grouped(s.games.failed) +
-                  " failed" + Bar(s.games.done, s.games.failed, s.games.total));
+                                  html::Grouped(s.budget->games)
+                            : std::string()) +
+                  "; " + html::Grouped(s.games.queued()) + " queued, " +
+                  html::Grouped(s.games.failed) + " failed" +
+                  Bar(s.games.done, s.games.failed, s.games.total));
   if (s.state == "running") {
     out += Card("Games/s", E(FormatRate(s.games_per_s[1])),
                 "last 5 min; " + E(FormatRate(s.games_per_s[0])) + " (1 min), " +
@@ -396,6 +397,8 @@ report::RunView ViewOf(const RunSnapshot& run) {
   view.jobs_failed = run.status.games.failed;
   view.jobs_queued = run.status.games.queued();
   view.breakdowns = BreakdownFromTotals(run.tests, run.outcomes, run.opponents.size());
+  view.model = run.model;
+  view.no_model = run.no_model;
   return view;
 }
 
@@ -495,6 +498,7 @@ Page RunPage(const std::string& name, const RunSnapshot& run, const GraphLayout&
   if (s.kind == "search") {
     const std::string dot = report::ConstraintDot(view);
     page.sections.emplace_back("constraints", report::ConstraintsSection(view, layout(dot)));
+    page.sections.emplace_back("model", report::ModelSection(view));
   }
   page.sections.emplace_back("workers", WorkersSection(run));
   page.sections.emplace_back("failures", FailuresSection(name, run));

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "master/query/matches.h"
+#include "master/query/model.h"
 #include "master/query/workers.h"
 
 namespace dca::serve {
@@ -19,6 +20,13 @@ RunSnapshot ReadSnapshot(const RunStore& store, std::chrono::system_clock::time_
     s.outcomes = store.LoadOutcomeTotals();
     s.workers = ReadWorkers(store);
     s.failures = store.LatestFailures(kLatestFailures);
+    if (s.status.kind == "search") {
+      try {
+        s.model = ReadRunModel(store, /*forecasts=*/false);
+      } catch (const std::runtime_error& e) {
+        s.no_model = e.what();
+      }
+    }
   });
   if (s.config) {
     s.opponents = OpponentNames(*s.config);

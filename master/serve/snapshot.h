@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "master/query/model.h"
 #include "master/query/status.h"
 #include "master/query/workers.h"
 #include "master/report/opponents.h"
@@ -32,6 +33,8 @@ struct RunSnapshot {
   std::vector<WorkerLine> workers;
   std::vector<FailedAttempt> failures;  // the latest, newest first
   std::vector<std::string> opponents;   // names by index
+  std::optional<RunModel> model;        // a search's, when its games identify one
+  std::string no_model;                 // else why not
 };
 
 RunSnapshot ReadSnapshot(const RunStore& store, std::chrono::system_clock::time_point now);

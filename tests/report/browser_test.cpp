@@ -177,6 +177,8 @@ TEST_F(ReportInBrowserTest, PaperReplayRendersItsTablePlotAndConstraintGraph) {
   // Played from the paper's tables, so no game was stored: the page says so.
   EXPECT_NE(dom.find("id=\"no-jobs\""), std::string::npos);
   EXPECT_EQ(dom.find("id=\"opponents-table\""), std::string::npos);
+  EXPECT_NE(Between(dom, "<section id=\"model\">", "</section>").find("No model of this run"),
+            std::string::npos);
 
   std::set<int> nodes;
   for (const auto& pair : paper["phase1"]["induced_constraints"]) {
@@ -264,6 +266,13 @@ TEST_F(ReportInBrowserTest, SurrogateRunWithWorkersBreaksResultsDownByOpponent) 
   const std::string wdl =
       std::to_string(wins) + " / " + std::to_string(draws) + " / " + std::to_string(losses);
   EXPECT_NE(row0.find(wdl), std::string::npos) << row0;
+
+  // The model of the stored games: a heat map of 10 elements x 10 ranks, and every test's
+  // measured mean beside its prediction.
+  const std::string heat = Between(dom, "id=\"model-effects\"", "</table>");
+  ASSERT_FALSE(heat.empty()) << Between(dom, "<section id=\"model\">", "</section>");
+  EXPECT_EQ(Count(heat, "style=\"background: rgba("), 100u);
+  EXPECT_EQ(Count(Between(dom, "id=\"model-tests\"", "</table>"), "<tr><td"), tests.size());
 
   const std::string png = Artifact("report-surrogate.png");
   browser_->Screenshot(page, png);

@@ -377,14 +377,14 @@ TEST_F(ServeTest, PagesShowTheRunItsTestsAndItsGames) {
   EXPECT_EQ(run->get_header_value("Content-Type"), "text/html; charset=utf-8");
   for (const char* part :
        {"id=\"summary\"", "id=\"tests-table\"", "<svg class=\"plot\"", "id=\"workers-table\"",
-        "id=\"failures-table\"", "id=\"per-opponent\"", "id=\"constraints\"", "w3, rack 2",
-        "data-live=\"/runs/running/live\""}) {
+        "id=\"failures-table\"", "id=\"per-opponent\"", "id=\"constraints\"",
+        "<section id=\"model\">", "w3, rack 2", "data-live=\"/runs/running/live\""}) {
     EXPECT_NE(run->body.find(part), std::string::npos) << part;
   }
   // The live update carries the same sections.
   const json live = GetJson("/runs/running/live");
   for (const char* id : {"run-header", "summary", "plot", "tests", "per-opponent", "constraints",
-                         "workers", "failures", "config"}) {
+                         "model", "workers", "failures", "config"}) {
     ASSERT_TRUE(live["sections"].contains(id)) << id;
     EXPECT_NE(run->body.find(live["sections"][id].get<std::string>().substr(0, 40)),
               std::string::npos)
@@ -731,6 +731,7 @@ TEST(ServeBatchRunsTest, EvaluateAndTournamentShowTheirTables) {
               std::string::npos)
         << kind;
     EXPECT_EQ(page->body.find("id=\"constraints\""), std::string::npos) << kind;
+    EXPECT_EQ(page->body.find("<section id=\"model\">"), std::string::npos) << kind;
   }
 }
 
