@@ -197,6 +197,21 @@ bool IsOperationalPath(const std::string& path) {
   return false;
 }
 
+// Why `config` may not replace the stored budget, or "" when it may: only a model-guided
+// search's budget grows (docs/statistics.md "A budget that grows"), and never shrinks.
+static std::string BudgetGrowthRefused(const nlohmann::json& stored, const Config& config) {
+  const nlohmann::json& search = stored.at("search");
+  const bool was_model = search.contains("model") && search["model"].value("enabled", false);
+  if (!config.model.enabled || !was_model) {
+    return "only a model-guided run's budget may change, and only grow";
+  }
+  const int64_t before = search.at("budget").at("games").get<int64_t>();
+  if (config.budget.games < before) {
+    return "the run's budget is " + std::to_string(before) + " games; it may grow, never shrink";
+  }
+  return "";
+}
+
 void CheckSameRun(const Config& config, RunStore& store, const std::string& kind) {
   const std::optional<nlohmann::json> stored = store.StoredConfig();
   if (!stored) {
@@ -216,7 +231,17 @@ void CheckSameRun(const Config& config, RunStore& store, const std::string& kind
                              "; use another --db");
   }
   std::string refused, allowed;
+  bool grows = false;
   for (const std::string& path : DifferingPaths(*stored, config.effective)) {
+    if (path == "search.budget.games") {
+      const std::string why = BudgetGrowthRefused(*stored, config);
+      if (why.empty()) {
+        grows = true;
+      } else {
+        refused += "\n  " + path + " (" + why + ")";
+      }
+      continue;
+    }
     (IsOperationalPath(path) ? allowed : refused) += "\n  " + path;
   }
   if (!refused.empty()) {
@@ -226,6 +251,12 @@ void CheckSameRun(const Config& config, RunStore& store, const std::string& kind
   }
   if (!allowed.empty()) {
     spdlog::info("resuming with changed operational settings:{}", allowed);
+  }
+  if (grows) {
+    spdlog::info("the budget grows from {} to {} games: the search goes on from its {} tests",
+                 stored->at("search").at("budget").at("games").get<int64_t>(), config.budget.games,
+                 store.LoadTests().size());
+    store.GrowBudget(config.effective);
   }
   if (store.State() == "stopped") {
     store.SetState("running");  // resumed
@@ -251,6 +282,14 @@ nlohmann::json RunnerSpec(const Config& config) {
 RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& options,
                      const std::atomic<bool>& stop) {
   CheckSameRun(config, store);
+  // A budget that grew: the search plays its first budget's plan again, then each growth.
+  Config grown = config;
+  if (const std::optional<nlohmann::json> history = store.Info("budget_history");
+      history && history->is_array()) {
+    for (const nlohmann::json& step : *history) {
+      grown.budget.grown_from.push_back(step.at("games").get<int64_t>());
+    }
+  }
   const std::vector<TestRecord> stored_tests = store.LoadTests();
   const std::vector<InducedConstraint> stored_constraints = store.LoadConstraints();
   RunSummary summary;
@@ -273,12 +312,12 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
 
   auto search = [&](Evaluator& live) {
     if (config.sequential.enabled) {
-      summary.best = RunDcaSearch(config, live, observer);
+      summary.best = RunDcaSearch(grown, live, observer);
       summary.replayed_tests = static_cast<int>(stored_tests.size());
       return;
     }
     ReplayingEvaluator evaluator(stored_tests, live);
-    summary.best = RunDcaSearch(config, evaluator, observer);
+    summary.best = RunDcaSearch(grown, evaluator, observer);
     summary.replayed_tests = evaluator.replayed();
   };
 

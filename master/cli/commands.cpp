@@ -171,6 +171,19 @@ int Tests(const std::string& db_file, const std::string& format_text) {
   const std::optional<nlohmann::json> config = store.StoredConfig();
   if (config && (format == Format::kTable || format == Format::kMarkdown)) {
     std::cout << "\n" << TestsCaption(*config) << "\n";
+    // Where a model-guided run's budget grew: the budgets in force, each from its first test.
+    const std::optional<nlohmann::json> history = store.Info("budget_history");
+    if (history && history->is_array() && !history->empty()) {
+      std::string line = "budget: ";
+      int64_t from = 0;
+      for (const nlohmann::json& step : *history) {
+        line += fmt::format("{} games from test {}, ", step.at("games").get<int64_t>(), from);
+        from = step.at("tests").get<int64_t>();
+      }
+      line += fmt::format("grown to {} from test {}",
+                          config->at("search").at("budget").at("games").get<int64_t>(), from);
+      std::cout << line << "\n";
+    }
   }
   return 0;
 }

@@ -69,6 +69,14 @@ Precision BudgetPlan::Phase2(int64_t games) const {
                    kPhase2CapFactor);
 }
 
+int64_t BudgetPlan::RaceLimit(int64_t grown_from) const {
+  if (grown_from <= 0) {
+    return total() - reserve();
+  }
+  return total() - static_cast<int64_t>(std::llround(kConfirmationShare *
+                                                     static_cast<double>(total() - grown_from)));
+}
+
 Precision BudgetPlan::Race(int64_t games, int candidates) const {
   // Each proposal's decision may play both its own new test and the answer beyond its games.
   const double pairs = static_cast<double>(games) / (2.0 * opponents_ * std::max(candidates, 1));

@@ -41,6 +41,10 @@ class BudgetPlan {
   Precision Phase1(int64_t used, int elements_left, double effort = 0.0) const;
   // Phase 2's precision for a phase of `games` games.
   Precision Phase2(int64_t games) const;
+  // The most games (all tests together) the race of the model's proposals may reach: what the
+  // confirmation's reserve leaves. For a budget that grew from `grown_from` games, the race
+  // and a new confirmation share the growth alone.
+  int64_t RaceLimit(int64_t grown_from = 0) const;
   // The race's precision for `candidates` proposals with `games` games left for it.
   Precision Race(int64_t games, int candidates) const;
   // The confirmation's precision with `games` games left.

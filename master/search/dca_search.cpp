@@ -75,7 +75,12 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
   Judge judge(config.sequential, config.phase1.threshold_se, ledger);
   std::optional<BudgetPlan> plan;
   if (config.budget.games > 0) {
-    plan.emplace(config.budget, static_cast<int>(config.opponents.size()),
+    // A budget that grew plays its first budget's plan, then each growth (below).
+    BudgetConfig first = config.budget;
+    if (!first.grown_from.empty()) {
+      first.games = first.grown_from.front();
+    }
+    plan.emplace(first, static_cast<int>(config.opponents.size()),
                  static_cast<int>(config.elements.size()), config.model.enabled);
     ledger.SetLimit(plan->search_games());
   }
@@ -91,10 +96,31 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
     best = RunPhase2(config.phase2, config.seed, phase1, ledger, judge, budget);
   }
   if (config.model.enabled && plan) {
-    best = RaceModelProposals(best, config.elements, *plan, ledger, judge);
+    best = RaceModelProposals(best, best.phase, config.elements, *plan, plan->RaceLimit(), ledger,
+                              judge);
   }
   if (config.sequential.enabled) {
     best = Confirm(best, config, budget, ledger, judge);
+  }
+  if (config.model.enabled && plan) {
+    // Each growth of the budget: the model's proposals race the answer again with the new
+    // games, among the phase-2 candidates, and the winner is confirmed again.
+    std::vector<int64_t> budgets;
+    if (!config.budget.grown_from.empty()) {
+      budgets.assign(config.budget.grown_from.begin() + 1, config.budget.grown_from.end());
+      budgets.push_back(config.budget.games);
+    }
+    int64_t before = plan->total();
+    for (int64_t after : budgets) {
+      const BudgetPlan grown(BudgetConfig{after, {}}, static_cast<int>(config.opponents.size()),
+                             static_cast<int>(config.elements.size()), true);
+      spdlog::info("the budget grew from {} to {} games: the model's proposals race test {}",
+                   before, after, best.index);
+      best = RaceModelProposals(best, 2, config.elements, grown, grown.RaceLimit(before), ledger,
+                                judge);
+      best = Confirm(best, config, &grown, ledger, judge);
+      before = after;
+    }
   }
   ledger.Finished(best);
   return best;

@@ -77,9 +77,10 @@ std::vector<Proposal> Proposals(const FitnessModel& model, const TestRecord& ans
 
 }  // namespace
 
-TestRecord RaceModelProposals(const TestRecord& answer, const std::vector<Element>& elements,
-                              const BudgetPlan& plan, TestLedger& ledger, Judge& judge) {
-  ledger.SetLimit(plan.total() - plan.reserve());
+TestRecord RaceModelProposals(const TestRecord& answer, int phase,
+                              const std::vector<Element>& elements, const BudgetPlan& plan,
+                              int64_t limit, TestLedger& ledger, Judge& judge) {
+  ledger.SetLimit(limit);
   TestRecord best = answer;
   // Rounds: each fits the model to every game so far, the last round's included, and races
   // what it proposes, until the reserve is spent or the model proposes nothing new.
@@ -111,7 +112,7 @@ TestRecord RaceModelProposals(const TestRecord& answer, const std::vector<Elemen
                     proposal.over_answer.mean, proposal.over_answer.std_error, best.index);
       int index = 0;
       try {
-        index = ledger.Evaluate(answer.phase, proposal.design, plan.TestCap(), note).index;
+        index = ledger.Evaluate(phase, proposal.design, plan.TestCap(), note).index;
       } catch (const BudgetSpent&) {
         return best;
       }

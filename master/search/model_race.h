@@ -11,9 +11,11 @@
 
 namespace dca {
 
-// Races the model's proposals against `answer` with what the ledger's limit leaves of the
-// plan's race reserve; returns the winner (answer if none beats it).
-TestRecord RaceModelProposals(const TestRecord& answer, const std::vector<Element>& elements,
-                              const BudgetPlan& plan, TestLedger& ledger, Judge& judge);
+// Races the model's proposals against `answer` until the tests have played `limit` games (all
+// together); the proposals are tests of phase `phase`. Returns the winner (answer if none
+// beats it).
+TestRecord RaceModelProposals(const TestRecord& answer, int phase,
+                              const std::vector<Element>& elements, const BudgetPlan& plan,
+                              int64_t limit, TestLedger& ledger, Judge& judge);
 
 }  // namespace dca

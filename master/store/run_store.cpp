@@ -165,6 +165,25 @@ void RunStore::SaveConfig(const nlohmann::json& effective) {
   transaction.Commit();
 }
 
+void RunStore::GrowBudget(const nlohmann::json& effective) {
+  RequireWritable("grow the budget");
+  Transaction transaction(*db_);
+  const std::optional<nlohmann::json> stored = StoredConfig();
+  if (!stored) {
+    throw std::logic_error("RunStore::GrowBudget: no config is stored");
+  }
+  nlohmann::json history = Info("budget_history").value_or(nlohmann::json::array());
+  history.push_back({{"games", stored->at("search").at("budget").at("games")},
+                     {"tests", static_cast<int64_t>(LoadTests().size())}});
+  PutMeta(*db_, "info.budget_history", history.dump());
+  const std::string text = effective.dump();
+  PutMeta(*db_, "config", text);
+  PutMeta(*db_, "config_hash", Fnv1a64Hex(text));
+  PutMeta(*db_, "state", "running");
+  Touch(*db_);
+  transaction.Commit();
+}
+
 void RunStore::SetState(const std::string& state) {
   if (state != "running" && state != "stopped" && state != "finished") {
     throw std::invalid_argument("run state: expected 'running', 'stopped' or 'finished', got '" +

@@ -323,6 +323,11 @@ class RunStore {
   // when it is equal and throws StoreError naming the differing JSON paths when it is not:
   // a run is resumed only with the config it was started with.
   void SaveConfig(const nlohmann::json& effective);
+  // A run given a larger budget on resume: in one transaction the stored config becomes
+  // `effective`, info budget_history gains {"games": the budget it replaces, "tests": the tests
+  // stored by then}, and a finished run is running again. The caller has checked that only
+  // search.budget.games grew.
+  void GrowBudget(const nlohmann::json& effective);
 
   // Inserts a test. Saving a test index again with identical content is a no-op (a resumed
   // search replays its tests); with different content it throws StoreError. A staged test

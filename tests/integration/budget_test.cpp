@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -150,6 +151,110 @@ TEST_P(Budget, AKillMinus9AndAResumeStayWithinIt) {
   EXPECT_EQ(integration::TestsCsv(db), reference);
   integration::ExpectEveryTestHasExactlyItsGames(db);
   EXPECT_LE(integration::CountOwnGamesDone(db), kBudget);
+}
+
+// The fields of each line of `csv`, which has no quoted fields.
+std::vector<std::vector<std::string>> CsvRows(const std::string& csv) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream lines(csv);
+  for (std::string line; std::getline(lines, line);) {
+    std::vector<std::string> fields;
+    std::istringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');) {
+      fields.push_back(cell);
+    }
+    rows.push_back(std::move(fields));
+  }
+  return rows;
+}
+
+// A model-guided run that finished is given a larger budget: it goes on from its games (its
+// tests and their games stay as they were), spends no more than the new budget, says in the
+// tests table where the budget grew, and through a kill -9 in the growth ends as the same
+// growth in process does. A smaller budget, or a budgeted run's growth, is refused.
+TEST(Budget, AModelGuidedRunGivenALargerBudgetGoesOnFromItsGames) {
+  TempDir dir;
+  const std::string config = WriteBudgetedConfig(dir, true);
+  const std::string grown_config = dir.File("grown.json");
+  {
+    std::ifstream in(config);
+    nlohmann::json grown = nlohmann::json::parse(in);
+    grown["search"]["budget"]["games"] = kBudget * 3 / 2;
+    testing::WriteFile(grown_config, grown.dump(2));
+  }
+  auto run = [&](const std::string& file, const std::string& db, const std::string& how) {
+    return RunCommand(integration::kMaster + " run --config " + file + " --db " + db + " " + how);
+  };
+  // The reference: in process, to the first budget and then grown.
+  const std::string reference_db = dir.File("reference.db");
+  ASSERT_EQ(run(config, reference_db, "--in-process").exit_code, 0);
+  const std::string first = integration::TestsCsv(reference_db);
+  const CommandResult growth = run(grown_config, reference_db, "--in-process");
+  ASSERT_EQ(growth.exit_code, 0) << growth.err;
+  EXPECT_NE(growth.err.find("the budget grows from 6000 to 9000 games"), std::string::npos)
+      << growth.err;
+  const std::string reference = integration::TestsCsv(reference_db);
+  // The first budget's tests stay, each with its games or more (the answer plays on against
+  // the new proposals); new tests follow.
+  const std::vector<std::vector<std::string>> before = CsvRows(first), after = CsvRows(reference);
+  ASSERT_GT(after.size(), before.size());
+  for (size_t i = 1; i < before.size(); ++i) {
+    SCOPED_TRACE("test " + before[i][0]);
+    for (int column : {0, 1, 2, 9, 10}) {  // test, phase, assignment, mark, note
+      EXPECT_EQ(after[i][column], before[i][column]) << column;
+    }
+    EXPECT_GE(std::stoll(after[i][3]), std::stoll(before[i][3])) << "games";
+  }
+  const size_t last_line = reference.rfind('\n', reference.size() - 2);
+  EXPECT_NE(reference.substr(last_line).find("confirmation of test"), std::string::npos)
+      << reference;
+  const CommandResult table = RunCommand(integration::kMaster + " tests --db " + reference_db);
+  EXPECT_NE(table.out.find("budget: 6000 games from test 0, grown to 9000 from test "),
+            std::string::npos)
+      << table.out;
+
+  // On workers, killed in the growth: the same tests, every game once, within the new budget.
+  const std::string db = dir.File("workers.db");
+  ASSERT_EQ(run(config, db, "--local-workers 1").exit_code, 0);
+  const int64_t games_before = integration::CountOwnGamesDone(db);
+  const std::string log = dir.File("grow.log");
+  {
+    ChildProcess master({integration::kMaster, "run", "--config", grown_config, "--db", db,
+                         "--local-workers", "1", "--worker-slots", "8"},
+                        log);
+    ASSERT_TRUE(
+        WaitFor([&] { return ReadFile(log).find(" games of 9000 (7") != std::string::npos; }, 60s))
+        << "the growth ended before it could be killed: " << ReadFile(log);
+    master.Signal(SIGKILL);
+    master.Wait(10s);
+  }
+  const CommandResult resumed = run(grown_config, db, "--local-workers 1");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(integration::TestsCsv(db), reference);
+  integration::ExpectEveryTestHasExactlyItsGames(db);
+  EXPECT_GT(integration::CountOwnGamesDone(db), games_before);
+  EXPECT_LE(integration::CountOwnGamesDone(db), kBudget * 3 / 2);
+
+  // Never smaller; and a budgeted run's budget stays what it was.
+  const CommandResult shrink = run(config, db, "--in-process");
+  EXPECT_NE(shrink.exit_code, 0);
+  EXPECT_NE(shrink.err.find("search.budget.games (the run's budget is 9000 games; it may grow, "
+                            "never shrink)"),
+            std::string::npos)
+      << shrink.err;
+  const std::string plain_db = dir.File("budgeted.db");
+  const std::string plain = WriteBudgetedConfig(dir, false);
+  ASSERT_EQ(run(plain, plain_db, "--in-process").exit_code, 0);
+  {
+    std::ifstream in(plain);
+    nlohmann::json more = nlohmann::json::parse(in);
+    more["search"]["budget"]["games"] = kBudget * 2;
+    testing::WriteFile(plain, more.dump(2));
+  }
+  const CommandResult refused = run(plain, plain_db, "--in-process");
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.err.find("only a model-guided run's budget may change"), std::string::npos)
+      << refused.err;
 }
 
 }  // namespace
