@@ -89,7 +89,7 @@ struct BudgetConfig {
   int64_t games = 0;
   // The budgets in force before `games`, oldest first, of a model-guided run whose budget grew
   // on resume: set by the run from its database, never read from a config file.
-  std::vector<int64_t> grown_from;
+  std::vector<int64_t> grown_from = {};
 };
 
 // The model-guided search (docs/statistics.md "The fitness model"): a budgeted sequential

@@ -315,6 +315,33 @@ TEST_F(QueryCommandsTest, AMissingDatabaseIsAFailureNotAUsageError) {
   EXPECT_EQ(Listing(scratch_), std::vector<std::string>{});
 }
 
+TEST_F(QueryCommandsTest, ModelFitsTheStoredGamesOrSaysWhyItCannot) {
+  const Result csv = Query({"model", "--db", Running(), "--format", "csv"});
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  EXPECT_EQ(csv.out.substr(0, csv.out.find('\n')), "element,rank,effect,std_error");
+  EXPECT_EQ(std::count(csv.out.begin(), csv.out.end(), '\n'), 1 + 3 * 3) << "3 elements x 3 ranks";
+  const Result json = Query({"model", "--db", Running(), "--format", "json"});
+  ASSERT_EQ(json.code, 0) << json.err;
+  const nlohmann::json fitted = nlohmann::json::parse(json.out);
+  EXPECT_EQ(fitted["tests"].get<int>(), 2) << "the tests stored so far";
+  EXPECT_EQ(fitted["effects"].size(), 9u);
+  EXPECT_TRUE(Query({"model", "--db", Running()}).out.starts_with("Fitness model of run "));
+
+  const Result none = Query({"model", "--db", Finished()});
+  EXPECT_EQ(none.code, 1);
+  EXPECT_NE(none.err.find("keeps no games"), std::string::npos) << none.err;
+  const fs::path empty = scratch_ / "empty.db";
+  RunStore::Open(empty, RunStore::Mode::kReadWrite);
+  const Result not_a_run = Query({"model", "--db", empty});
+  EXPECT_EQ(not_a_run.code, 1);
+  EXPECT_EQ(not_a_run.err, "error: the database holds no run (no config is stored)\n");
+  const Result bad = Query({"model", "--db", Running(), "--format", "markdown"});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--format"), std::string::npos) << bad.err;
+  const Result missing = Query({"model", "--db", scratch_ / "missing.db"});
+  EXPECT_EQ(missing.code, 1);
+}
+
 TEST_F(QueryCommandsTest, StatusTable) {
   const Result r = Query({"status", "--db", Running()});
   EXPECT_EQ(r.code, 0) << r.err;

@@ -10,6 +10,7 @@
 #include "common/surrogate.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/model/fitness_model.h"
+#include "master/search/dca_search.h"
 #include "tests/support/recording.h"
 
 namespace dca {
@@ -186,6 +187,51 @@ TEST(FitnessModel, IsTheSameWhateverTheOrderOfItsTests) {
   for (Element e : landscape.config.elements) {
     EXPECT_NEAR(forward.Effect(e, 1).mean, backward.Effect(e, 1).mean, 1e-9);
   }
+}
+
+// A landscape of no structure: every design point's goal difference is a draw of its own, so
+// no quality per element and weight per rank explains it.
+class NeedleRunner : public MatchRunner {
+ public:
+  GameOutcome Play(const MatchJob& job) override {
+    uint64_t h = 0;
+    for (Element e : job.design.order()) {
+      h = HashSeed(Stream::kGoals, {h, static_cast<uint64_t>(e)});
+    }
+    const int strength = static_cast<int>(h % 7);  // 0..6 goals for, of the design alone
+    Rng noise(HashSeed(Stream::kGoals, {job.seed, static_cast<uint64_t>(job.test)}));
+    return {strength + static_cast<int>(noise.NextBelow(2)), 3, 0.0};
+  }
+};
+
+TEST(FitnessModel, SaysItFitsBadlyWhereTheFitnessIsNotOfItsForm) {
+  Config config = LoadConfig(SourcePath("configs/demo.json"));
+  NeedleRunner runner;
+  LocalEvaluator evaluator(config, runner);
+  std::vector<ModelTest> tests;
+  Rng rng(5);
+  std::vector<Element> order = config.initial.order();
+  for (int t = 0; t < 40; ++t) {
+    for (size_t i = order.size() - 1; i > 0; --i) {
+      std::swap(order[i], order[rng.NextBelow(i + 1)]);
+    }
+    tests.push_back(
+        {DesignPoint(order), evaluator.Evaluate({t, DesignPoint(order), 200, 1, 0}).scores});
+  }
+  const FitnessModel model = FitnessModel::Fit(tests, config.elements);
+  ASSERT_TRUE(model.identified());
+  EXPECT_LT(model.ShareWithinTwoErrors(), 0.5);
+
+  // The model-guided search on it says so and races nothing: the answer rests on games alone.
+  config.sequential.enabled = true;
+  config.budget.games = 60000;
+  config.model.enabled = true;
+  testing::RecordingObserver observer;
+  RunDcaSearch(config, evaluator, observer);
+  for (const TestRecord& test : observer.LatestTests()) {
+    EXPECT_EQ(test.note.find("model proposal"), std::string::npos) << test.note;
+  }
+  EXPECT_FALSE(observer.LatestTests().empty());
 }
 
 }  // namespace
