@@ -5,7 +5,6 @@
 
 #include <cstdint>
 #include <map>
-#include <stdexcept>
 #include <vector>
 
 #include "common/match.h"
@@ -13,11 +12,9 @@
 
 namespace dca::bench {
 
-// Thrown from inside a search when its budget is spent; the search stops there.
-class BudgetExhausted : public std::runtime_error {
- public:
-  BudgetExhausted() : std::runtime_error("game budget exhausted") {}
-};
+// Thrown from inside a search when its budget is spent; the search stops there. Not a
+// std::exception, so that the evaluator's retries of failed games (LocalEvaluator) let it pass.
+struct BudgetExhausted {};
 
 // Counts games at the runner, not from the records: a search that adds games to an earlier
 // test spends them too. A budget < 0 is unlimited.
