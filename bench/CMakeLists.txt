@@ -26,13 +26,22 @@ foreach(name throughput scale worker_overhead utilisation serve)
   add_dependencies(${binary} dca-master dca-worker dca-bench-timed-exec)
 endforeach()
 
-# The search-efficiency benchmark runs everything in process on the surrogate: no binaries.
-add_executable(dca-bench-search search_efficiency.cpp landscape.cpp searches.cpp)
-target_link_libraries(dca-bench-search PRIVATE dca_bench_support CLI11::CLI11)
+# The search-efficiency benchmark runs its searches in process: on the surrogate, or on a game
+# program (dca-bench-landscape-game) for the families the surrogate cannot express.
+add_executable(dca-bench-landscape-game programs/landscape_game.cpp)
+target_link_libraries(dca-bench-landscape-game PRIVATE dca_common)
+add_library(dca_bench_landscapes STATIC landscape.cpp)
+target_link_libraries(dca_bench_landscapes PUBLIC dca_master_lib dca_process)
+add_dependencies(dca_bench_landscapes dca-bench-landscape-game)
+add_executable(dca-bench-search search_efficiency.cpp searches.cpp)
+add_executable(dca-bench-sprt sprt_errors.cpp)
+foreach(binary dca-bench-search dca-bench-sprt)
+  target_link_libraries(${binary} PRIVATE dca_bench_landscapes dca_bench_support CLI11::CLI11)
+  target_compile_definitions(${binary} PRIVATE
+    DCA_LANDSCAPE_GAME_BINARY="$<TARGET_FILE:dca-bench-landscape-game>")
+endforeach()
 add_executable(dca-bench-outliers outliers.cpp)
 target_link_libraries(dca-bench-outliers PRIVATE dca_bench_support CLI11::CLI11)
-add_executable(dca-bench-sprt sprt_errors.cpp landscape.cpp)
-target_link_libraries(dca-bench-sprt PRIVATE dca_bench_support CLI11::CLI11)
 
 # The process kind's throughput: game programs against the built-in surrogate.
 add_executable(dca-bench-echo-game programs/echo_game.cpp)

@@ -7,7 +7,9 @@
 #include <utility>
 #include <vector>
 
+#include "common/process/program_runner.h"
 #include "common/random.h"
+#include "common/surrogate.h"
 
 namespace dca::bench {
 
@@ -286,6 +288,14 @@ const std::vector<FamilyInfo>& Families() {
       {Family::kManyOpponents, "many-opponents", "the mixed couplings, 5-8 opponents"},
       {Family::kLowScoring, "low-scoring",
        "the mixed couplings, 1-3 opponents scoring under two goals a game"},
+      {Family::kTriples, "triples",
+       "2-4 couplings of three roles that pay only when all three are strong, 1-3 opponents", true},
+      {Family::kSaturating, "saturating",
+       "goals logistic in an attacking and a defending strength: diminishing returns, 1-3 "
+       "opponents",
+       true},
+      {Family::kWeakestLine, "weakest-line",
+       "the team as strong as its weakest line of a 4-3-3, 1-3 opponents", true},
   };
   return families;
 }
@@ -310,6 +320,15 @@ const char* KeyOf(Family family) {
   throw std::logic_error("a family without a name");
 }
 
+bool FromProgram(Family family) {
+  for (const FamilyInfo& info : Families()) {
+    if (info.family == family) {
+      return info.from_program;
+    }
+  }
+  return false;
+}
+
 json PaperSearch() {
   return {{"phase1", {{"initial_games", 2000}, {"games", 1000}, {"threshold_se", 1.0}}},
           {"phase2",
@@ -321,7 +340,7 @@ json PaperSearch() {
 }
 
 double Landscape::ShareOf(const DesignPoint& design) const {
-  return (model.TrueFitness(design) - truth_initial) / (truth_optimum - truth_initial);
+  return (Truth(design) - truth_initial) / (truth_optimum - truth_initial);
 }
 
 Config Variant(const Landscape& landscape, const json& search) {
@@ -330,7 +349,117 @@ Config Variant(const Landscape& landscape, const json& search) {
   return ParseConfig(document, ".");
 }
 
+namespace {
+
+// The surrogate families' games and truth: the model in process.
+class SurrogateGames : public LandscapeGames {
+ public:
+  explicit SurrogateGames(const Config& config)
+      : model_(config.surrogate, config.opponents), runner_(model_) {}
+  MatchRunner& runner() override { return runner_; }
+  double Truth(const DesignPoint& design) override { return model_.TrueFitness(design); }
+  const SurrogateModel& model() const { return model_; }
+
+ private:
+  SurrogateModel model_;
+  SurrogateRunner runner_;
+};
+
+// A program family's games and truth: one dca-bench-landscape-game for the landscape, kept for
+// all its games (the process kind's ProgramRunner) and asked its truth through the same
+// protocol (docs/evaluation.md "Landscapes for the search benchmark").
+class ProgramLandscapeGames : public LandscapeGames {
+ public:
+  explicit ProgramLandscapeGames(const Config& config)
+      : runner_(std::make_shared<const ProgramGames>(MakeProgramGames(config, BatchGames::kSearch)),
+                0) {}
+  MatchRunner& runner() override { return runner_; }
+  double Truth(const DesignPoint& design) override {
+    const json answer = Ask({{"id", "truth"}, {"truth", true}, {"design", design.order()}});
+    const auto it = answer.find("goal_difference");
+    if (it == answer.end() || !it->is_number()) {
+      throw std::runtime_error("the landscape program answered " + answer.dump() +
+                               " to a truth request: no number \"goal_difference\"");
+    }
+    return it->get<double>();
+  }
+  json Ask(const json& request) { return runner_.Ask(request); }
+
+ private:
+  ProgramRunner runner_;
+};
+
+// A document of the run's sections: the design, the opponents, how games are played.
+json Document(const std::string& name, uint64_t run_seed, const json& design, const json& opponents,
+              const json& evaluation, const json& search) {
+  json document = {{"run", {{"name", name}, {"seed", run_seed}}},
+                   {"design", design},
+                   {"opponents", opponents},
+                   {"search", search}};
+  document.update(evaluation);
+  return document;
+}
+
+// A program family's landscape: the program draws it from (seed, index) and describes it (its
+// elements, start, opponents and optimum); its truth comes from the program too.
+Landscape DrawProgramLandscape(uint64_t seed, int index, const LandscapeOptions& options) {
+  if (options.program.empty()) {
+    throw std::invalid_argument(std::string("family ") + KeyOf(options.family) +
+                                " needs the landscape program (dca-bench-landscape-game)");
+  }
+  // The run seed (the games' common seeds) from the bench's own stream of this family.
+  const uint64_t run_seed = LandscapeRng(seed, index, options.family).NextU64() >> 1;
+  const json command = {options.program,
+                        "--family",
+                        KeyOf(options.family),
+                        "--seed",
+                        std::to_string(seed),
+                        "--index",
+                        std::to_string(index),
+                        "--elements",
+                        std::to_string(options.elements)};
+  // The first answer waits for the program's exhaustive searches (about a second at 10
+  // elements on an idle core): a generous limit for a shared machine.
+  const json evaluation = {{"evaluation", {{"kind", "process"}}},
+                           {"process", {{"command", command}, {"timeout_s", 600}}}};
+  // Described by a program of its own before the run's config exists; the run's program is
+  // the one the landscape keeps.
+  ProgramLandscapeGames describer(
+      ParseConfig(Document("describe", run_seed,
+                           {{"elements", json::array({2, 3})}, {"initial", json::array({2, 3})}},
+                           json::array({{{"name", "describe"}}}), evaluation, options.search),
+                  "."));
+  const json description = describer.Ask({{"id", "describe"}, {"describe", true}});
+  json opponents = json::array();
+  for (const json& o : description.at("opponents")) {
+    opponents.push_back({{"name", o.at("name")}, {"weight", o.at("weight")}});
+  }
+  const json document =
+      Document(std::string(KeyOf(options.family)) + std::to_string(index), run_seed,
+               {{"elements", description.at("elements")}, {"initial", description.at("initial")}},
+               opponents, evaluation, options.search);
+  Landscape landscape;
+  landscape.index = index;
+  landscape.document = document;
+  landscape.config = ParseConfig(document, ".");
+  landscape.games = std::make_shared<ProgramLandscapeGames>(landscape.config);
+  landscape.optimum = DesignPoint(description.at("optimum").get<std::vector<Element>>());
+  landscape.optimum.Validate(landscape.config.elements);
+  landscape.truth_initial = landscape.Truth(landscape.config.initial);
+  landscape.truth_optimum = landscape.Truth(landscape.optimum);
+  if (!(landscape.truth_optimum > landscape.truth_initial)) {
+    throw std::runtime_error("landscape " + std::to_string(index) + " of " + KeyOf(options.family) +
+                             " has no improvement");
+  }
+  return landscape;
+}
+
+}  // namespace
+
 Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& options) {
+  if (FromProgram(options.family)) {
+    return DrawProgramLandscape(seed, index, options);
+  }
   Rng rng = LandscapeRng(seed, index, options.family);
   std::vector<Element> elements;
   for (int e = 2; e < 2 + options.elements; ++e) {
@@ -363,10 +492,10 @@ Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& option
         {"surrogate", surrogate},
         {"search", options.search}};
     Config config = ParseConfig(document, ".");
-    SurrogateModel model(config.surrogate, config.opponents);
-    const DesignPoint optimum = model.Optimum();
-    const double truth_initial = model.TrueFitness(config.initial);
-    const double truth_optimum = model.TrueFitness(optimum);
+    auto games = std::make_shared<SurrogateGames>(config);
+    const DesignPoint optimum = games->model().Optimum();
+    const double truth_initial = games->Truth(config.initial);
+    const double truth_optimum = games->Truth(optimum);
     if (!(truth_optimum > truth_initial)) {
       if (attempt > 100) {
         throw std::logic_error("landscape " + std::to_string(index) + " has no improvement");
@@ -380,7 +509,7 @@ Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& option
     Landscape landscape{.index = index,
                         .document = document,
                         .config = config,
-                        .model = model,
+                        .games = games,
                         .optimum = optimum,
                         .truth_initial = truth_initial,
                         .truth_optimum = truth_optimum,

@@ -1,10 +1,11 @@
 // dca-bench-search: how much of the possible improvement each search reaches for how many
-// games, on random surrogate landscapes whose truth and optimum are known exactly.
+// games, on random landscapes whose truth and optimum are known exactly.
 //
-//   1. Draws N landscapes from --seed (bench/landscape.h): role weights, couplings of either
-//      sign (some dominant, so some landscapes are far from a sort by role weight), 1-3
-//      opponents of widely varied strength, a random initial design point; the optimum by
-//      exhaustive search.
+//   1. Draws N landscapes of a family from --seed (bench/landscape.h): on the surrogate, role
+//      weights, couplings of either sign (some dominant, so some landscapes are far from a sort
+//      by role weight), 1-3 opponents of widely varied strength, a random initial design point;
+//      or from a game program (dca-bench-landscape-game) for the families the surrogate cannot
+//      express. The optimum by exhaustive search.
 //   2. Runs paper-faithful DCA (master/search, the paper's fixed game counts) to its end: its
 //      game count is the landscape's budget B.
 //   3. Runs every algorithm at each fraction of B (--budgets): paper DCA, dca's efficient DCA
@@ -101,24 +102,27 @@ struct Plan {
   json hill_search = {{"phase2", {{"enabled", false}}}};
 };
 
+// Algorithm `key` on `landscape` within `budget` games: each plays the landscape's games
+// (landscape.runner()) under a config made from landscape.config, and is scored by its truth.
 SearchOutcome RunAlgorithm(const Plan& plan, const std::string& key, const Landscape& landscape,
                            const std::map<std::string, Config>& configs, int64_t budget) {
   if (key == "budgeted") {
     json search = plan.efficient_search;
     search.merge_patch(plan.budgeted_search);
     search["budget"]["games"] = budget;
-    return RunDca(Variant(landscape, search), landscape.model, budget);
+    return RunDca(Variant(landscape, search), landscape.runner(), budget);
   }
   if (key == "annealing") {
-    return RunAnnealing(landscape.config, landscape.model, budget);
+    return RunAnnealing(landscape.config, landscape.runner(), budget);
   }
   if (key == "random") {
-    return RunRandomSearch(landscape.config, landscape.model, budget);
+    return RunRandomSearch(landscape.config, landscape.runner(), budget);
   }
   if (key == "exact") {
-    return RunExactDca(configs.at("efficient"), landscape.model);
+    return RunExactDca(configs.at("efficient"),
+                       [&](const DesignPoint& design) { return landscape.Truth(design); });
   }
-  return RunDca(configs.at(key), landscape.model, budget);
+  return RunDca(configs.at(key), landscape.runner(), budget);
 }
 
 LandscapeResult RunLandscape(const Plan& plan, int index) {
@@ -144,7 +148,7 @@ LandscapeResult RunLandscape(const Plan& plan, int index) {
   result.initial = landscape.config.initial.ToString();
   result.optimum = landscape.optimum.ToString();
 
-  const SearchOutcome paper = RunDca(landscape.config, landscape.model, -1);
+  const SearchOutcome paper = RunDca(landscape.config, landscape.runner(), -1);
   result.paper_games = paper.games;
   auto add_row = [&](const std::string& key, double fraction, int64_t budget,
                      SearchOutcome outcome) {
@@ -153,7 +157,7 @@ LandscapeResult RunLandscape(const Plan& plan, int index) {
     row.fraction = fraction;
     row.budget = budget;
     row.outcome = std::move(outcome);
-    row.truth = landscape.model.TrueFitness(row.outcome.found);
+    row.truth = landscape.Truth(row.outcome.found);
     row.share = landscape.ShareOf(row.outcome.found);
     row.share_phase1 = landscape.ShareOf(row.outcome.phase1_found);
     row.optimal = row.outcome.found == landscape.optimum;
@@ -196,10 +200,14 @@ std::vector<LandscapeResult> RunAll(const Plan& plan, int landscapes, int thread
       }
       const LandscapeResult& r = results[i];
       std::lock_guard lock(log_mutex);
-      std::cerr << "landscape " << i << ": " << r.opponents << " opponent(s), " << r.interactions
-                << " couplings (largest " << Fixed(r.max_coupling_ratio, 2)
-                << " x mean role weight), additive share " << Fixed(r.additive_share, 3)
-                << ", truth " << Fixed(r.truth_initial, 3) << " -> " << Fixed(r.truth_optimum, 3)
+      std::cerr << "landscape " << i << ": " << r.opponents << " opponent(s), ";
+      if (FromProgram(plan.landscape.family)) {
+        std::cerr << "from the landscape program";
+      } else {
+        std::cerr << r.interactions << " couplings (largest " << Fixed(r.max_coupling_ratio, 2)
+                  << " x mean role weight), additive share " << Fixed(r.additive_share, 3);
+      }
+      std::cerr << ", truth " << Fixed(r.truth_initial, 3) << " -> " << Fixed(r.truth_optimum, 3)
                 << ", B = " << r.paper_games << " games; drawn in " << Fixed(r.draw_seconds, 2)
                 << " s, all in " << Fixed(r.seconds, 1) << " s\n";
     }
@@ -302,8 +310,7 @@ Table DecisionRows(const Plan& plan, const std::vector<LandscapeResult>& results
         }
         const TestRecord& a = row.outcome.records.at(d.a);
         const TestRecord& b = row.outcome.records.at(d.b);
-        const double excess = landscape.model.TrueFitness(a.design) -
-                              landscape.model.TrueFitness(b.design) - d.threshold;
+        const double excess = landscape.Truth(a.design) - landscape.Truth(b.design) - d.threshold;
         const bool right = (excess > 0) == d.above || excess == 0.0;
         table.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction), d.kind,
                    std::to_string(d.a), std::to_string(d.b), std::to_string(a.phase),
@@ -326,7 +333,7 @@ Table TestRows(const Plan& plan, const std::vector<LandscapeResult>& results) {
       for (const TestRecord& t : row.outcome.records) {
         table.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction),
                    std::to_string(t.index), std::to_string(t.phase), t.design.ToString(),
-                   Exact(landscape.model.TrueFitness(t.design)), Exact(t.fitness.goal_diff),
+                   Exact(landscape.Truth(t.design)), Exact(t.fitness.goal_diff),
                    std::to_string(t.fitness.games), t.mark, t.stopped, t.note});
       }
     }
@@ -401,7 +408,13 @@ int Main(int argc, char** argv) {
   app.add_option("--landscapes", landscapes, "landscapes to draw (default 20)");
   app.add_option("--seed", plan.seed, "seed of the landscapes (default 1)");
   std::string family = "mixed";
-  app.add_option("--family", family, "landscape family (default mixed)");
+  app.add_option("--family", family,
+                 "landscape family (default mixed): mixed, neighbours, groups, deceptive, "
+                 "one-opponent, many-opponents, low-scoring; from a game program: triples, "
+                 "saturating, weakest-line");
+  plan.landscape.program = DCA_LANDSCAPE_GAME_BINARY;
+  app.add_option("--landscape-program", plan.landscape.program,
+                 "dca-bench-landscape-game, for the families from a program");
   app.add_option("--elements", plan.landscape.elements,
                  "design elements per landscape, 2..elements+1 (default 10: the paper's)");
   app.add_option("--budgets", budgets,
@@ -497,8 +510,12 @@ int Main(int argc, char** argv) {
     }
   }
 
-  std::cout << landscapes << " landscapes of " << plan.landscape.elements << " elements, seed "
-            << plan.seed << "; paper DCA's budget B: median "
+  std::cout << landscapes << " landscapes of " << plan.landscape.elements << " elements, family "
+            << family
+            << (FromProgram(plan.landscape.family)
+                    ? " (games and truth from the game program " + plan.landscape.program + ")"
+                    : std::string(" (the built-in surrogate)"))
+            << ", seed " << plan.seed << "; paper DCA's budget B: median "
             << Fixed(Quantile(paper_budgets, 0.5), 0) << " games (" << Fixed(seconds, 1)
             << " s)\n\n"
             << "Share of the possible improvement by algorithm and budget (fraction of B), "

@@ -19,12 +19,23 @@ namespace dca::bench {
 
 namespace {
 
-// Runs `search` over the surrogate within `budget` and reads its answer from what it
+// The answer of phase 1 alone: its best test, or `start` if it published none.
+DesignPoint Phase1Answer(const std::vector<TestRecord>& tests, const DesignPoint& start) {
+  std::vector<TestRecord> phase1;
+  for (const TestRecord& test : tests) {
+    if (test.phase == 1) {
+      phase1.push_back(test);
+    }
+  }
+  const TestRecord* best = BestOfLatestPhase(phase1);
+  return best ? best->design : start;
+}
+
+// Runs `search` over `games` within `budget` and reads its answer from what it
 // published: the initial design point if not even its first test was complete.
-SearchOutcome Budgeted(const Config& config, const SurrogateModel& model, int64_t budget,
+SearchOutcome Budgeted(const Config& config, MatchRunner& games, int64_t budget,
                        const std::function<void(Evaluator&, TestCollector&)>& search) {
-  SurrogateRunner surrogate(model);
-  BudgetedRunner runner(surrogate, budget);
+  BudgetedRunner runner(games, budget);
   LocalEvaluator evaluator(config, runner);
   TestCollector collector;
   SearchOutcome outcome;
@@ -36,14 +47,7 @@ SearchOutcome Budgeted(const Config& config, const SurrogateModel& model, int64_
   const std::vector<TestRecord> tests = collector.tests();
   const TestRecord* best = BestOfLatestPhase(tests);
   outcome.found = best ? best->design : config.initial;
-  std::vector<TestRecord> phase1;
-  for (const TestRecord& test : tests) {
-    if (test.phase == 1) {
-      phase1.push_back(test);
-    }
-  }
-  const TestRecord* phase1_best = BestOfLatestPhase(phase1);
-  outcome.phase1_found = phase1_best ? phase1_best->design : config.initial;
+  outcome.phase1_found = Phase1Answer(tests, config.initial);
   outcome.games = runner.games();
   outcome.tests = static_cast<int>(tests.size());
   outcome.records = tests;
@@ -60,8 +64,8 @@ int64_t RequireBudget(int64_t budget, const char* search) {
 
 }  // namespace
 
-SearchOutcome RunDca(const Config& config, const SurrogateModel& model, int64_t budget) {
-  return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
+SearchOutcome RunDca(const Config& config, MatchRunner& runner, int64_t budget) {
+  return Budgeted(config, runner, budget, [&](Evaluator& evaluator, TestCollector& collector) {
     RunDcaSearch(config, evaluator, collector);
   });
 }
@@ -71,27 +75,28 @@ namespace {
 // Every test's fitness is the design point's truth: no game, no error.
 class ExactEvaluator : public Evaluator {
  public:
-  explicit ExactEvaluator(const SurrogateModel& model) : model_(model) {}
+  explicit ExactEvaluator(const TruthOf& truth) : truth_(truth) {}
   Evaluation Evaluate(const EvaluationRequest& request) override {
     Evaluation evaluation;
-    evaluation.fitness.goal_diff = model_.TrueFitness(request.design);
+    evaluation.fitness.goal_diff = truth_(request.design);
     return evaluation;
   }
 
  private:
-  const SurrogateModel& model_;
+  const TruthOf& truth_;
 };
 
 }  // namespace
 
-SearchOutcome RunExactDca(const Config& config, const SurrogateModel& model) {
+SearchOutcome RunExactDca(const Config& config, const TruthOf& truth) {
   Config exact = config;
   exact.sequential.enabled = false;
-  ExactEvaluator evaluator(model);
+  ExactEvaluator evaluator(truth);
   TestCollector collector;
   const TestRecord best = RunDcaSearch(exact, evaluator, collector);
   SearchOutcome outcome;
   outcome.found = best.design;
+  outcome.phase1_found = Phase1Answer(collector.tests(), config.initial);
   outcome.tests = static_cast<int>(collector.tests().size());
   return outcome;
 }
@@ -101,7 +106,7 @@ int GamesPerTest(int games, int min_tests, int64_t budget, int opponents) {
   return static_cast<int>(std::clamp<int64_t>(affordable, 2, games));
 }
 
-SearchOutcome RunAnnealing(const Config& config, const SurrogateModel& model, int64_t budget) {
+SearchOutcome RunAnnealing(const Config& config, MatchRunner& runner, int64_t budget) {
   RequireBudget(budget, "annealing");
   const int opponents = static_cast<int>(config.opponents.size());
   // As many tests as the paper's phase 2 (the start and 10 moves) at the least.
@@ -112,7 +117,7 @@ SearchOutcome RunAnnealing(const Config& config, const SurrogateModel& model, in
   const int n = static_cast<int>(config.elements.size());
   const int shift_at_start =
       config.phase2.max_shift_at_start > 0 ? config.phase2.max_shift_at_start : n - 1;
-  return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
+  return Budgeted(config, runner, budget, [&](Evaluator& evaluator, TestCollector& collector) {
     TestLedger recorder(evaluator, collector);
     // Phase 2 throughout, so BestOfLatestPhase compares all the tests (same games each).
     TestRecord current = recorder.Evaluate(2, config.initial, games, "initial design point");
@@ -144,12 +149,12 @@ SearchOutcome RunAnnealing(const Config& config, const SurrogateModel& model, in
   });
 }
 
-SearchOutcome RunRandomSearch(const Config& config, const SurrogateModel& model, int64_t budget) {
+SearchOutcome RunRandomSearch(const Config& config, MatchRunner& runner, int64_t budget) {
   RequireBudget(budget, "random search");
   const int opponents = static_cast<int>(config.opponents.size());
   const int games = GamesPerTest(config.phase1.games, 20, budget, opponents);
   const int64_t candidates = budget / (static_cast<int64_t>(games) * opponents);
-  return Budgeted(config, model, budget, [&](Evaluator& evaluator, TestCollector& collector) {
+  return Budgeted(config, runner, budget, [&](Evaluator& evaluator, TestCollector& collector) {
     TestLedger recorder(evaluator, collector);
     // Its own stream of permutations: the run seed mixed with a tag no other draw uses.
     Rng rng(Mix64(config.seed ^ 0x72616e646f6dULL));  // "random"

@@ -36,12 +36,12 @@ struct Options {
 };
 
 // The scores of games first..first+games-1 of `design` as test `test` (one per game index).
-std::vector<double> Scores(const Config& config, const SurrogateModel& model, int test,
+std::vector<double> Scores(const Config& config, MatchRunner& runner, int test,
                            const DesignPoint& design, int first, int games) {
   const EvaluationRequest request{test, design, games, 1, first};
   GamePool pool(config, request);
   for (const MatchJob& job : ShardTest(config, request)) {
-    pool.Add(job, model.Play(job));
+    pool.Add(job, runner.Play(job));
   }
   return pool.Finish().scores;
 }
@@ -56,17 +56,17 @@ struct Tally {
 };
 
 // One staged question on fresh seeds: returns whether it answered "above".
-bool Ask(Config config, const SurrogateModel& model, const DesignPoint& a, const DesignPoint& b,
+bool Ask(Config config, MatchRunner& runner, const DesignPoint& a, const DesignPoint& b,
          double threshold, const SequentialTestConfig& test, const Options& options, uint64_t seed,
          Tally& tally) {
   config.seed = seed;
   std::vector<double> xa, xb;
   for (;;) {
     const int first = static_cast<int>(xa.size());
-    for (double x : Scores(config, model, 1, b, first, options.stage)) {
+    for (double x : Scores(config, runner, 1, b, first, options.stage)) {
       xb.push_back(x);
     }
-    for (double x : Scores(config, model, 2, a, first, options.stage)) {
+    for (double x : Scores(config, runner, 2, a, first, options.stage)) {
       xa.push_back(x);
     }
     const RunningStats differences = PairedDifferences(xb, xa);
@@ -129,6 +129,7 @@ int Run(int argc, char** argv) {
     LandscapeOptions landscape_options;
     landscape_options.family = FamilyOf(key);
     landscape_options.search = PaperSearch();
+    landscape_options.program = DCA_LANDSCAPE_GAME_BINARY;
     for (double delta : options.indifferences) {
       const SequentialTestConfig test{options.alpha, options.beta, delta};
       Tally above, below;  // questions whose right answer is "above", "below"
@@ -136,14 +137,14 @@ int Run(int argc, char** argv) {
         const Landscape landscape = DrawLandscape(1, i, landscape_options);
         const DesignPoint a = landscape.config.initial;
         const DesignPoint b = a.WithMoved(a.order().front(), 2);
-        const double d = landscape.model.TrueFitness(b) - landscape.model.TrueFitness(a);
+        const double d = landscape.Truth(b) - landscape.Truth(a);
         for (int t = 0; t < options.trials; ++t) {
           const uint64_t seed = 1000003ULL * static_cast<uint64_t>(i + 1) + t;
           ++above.questions;
-          above.wrong +=
-              !Ask(landscape.config, landscape.model, a, b, d - delta, test, options, seed, above);
+          above.wrong += !Ask(landscape.config, landscape.runner(), a, b, d - delta, test, options,
+                              seed, above);
           ++below.questions;
-          below.wrong += Ask(landscape.config, landscape.model, a, b, d + delta, test, options,
+          below.wrong += Ask(landscape.config, landscape.runner(), a, b, d + delta, test, options,
                              seed + 7777777ULL, below);
         }
       }

@@ -266,11 +266,27 @@ std::string GameProgram::ReadLine(Clock::time_point deadline) {
 }
 
 GameOutcome GameProgram::Play(const nlohmann::json& request) {
+  const Clock::time_point start = Clock::now();
+  const nlohmann::json answer = Ask(request);
+  std::string problem;
+  GameOutcome outcome;
+  outcome.goals_for = ReadGoals(answer, "goals_for", &problem);
+  if (problem.empty()) {
+    outcome.goals_against = ReadGoals(answer, "goals_against", &problem);
+  }
+  if (!problem.empty()) {
+    Fail(failure::kProgramBadGoals,
+         "the program answered " + Quoted(answer.dump()) + ": " + problem);
+  }
+  outcome.duration_s = std::chrono::duration<double>(Clock::now() - start).count();
+  return outcome;
+}
+
+nlohmann::json GameProgram::Ask(const nlohmann::json& request) {
   if (cancelled_.load()) {
     throw Cancelled();
   }
-  const Clock::time_point start = Clock::now();
-  const Clock::time_point deadline = start + options_.timeout;
+  const Clock::time_point deadline = Clock::now() + options_.timeout;
   if (pid_ == 0) {
     Start();
   }
@@ -308,17 +324,7 @@ GameOutcome GameProgram::Play(const nlohmann::json& request) {
          "the program could not play the game: " +
              (error->is_string() ? error->get<std::string>() : error->dump()));
   }
-  std::string problem;
-  GameOutcome outcome;
-  outcome.goals_for = ReadGoals(answer, "goals_for", &problem);
-  if (problem.empty()) {
-    outcome.goals_against = ReadGoals(answer, "goals_against", &problem);
-  }
-  if (!problem.empty()) {
-    Fail(failure::kProgramBadGoals, "the program answered " + Quoted(text) + ": " + problem);
-  }
-  outcome.duration_s = std::chrono::duration<double>(Clock::now() - start).count();
-  return outcome;
+  return answer;
 }
 
 }  // namespace dca

@@ -40,6 +40,11 @@ class GameProgram {
   // (duration_s: the wall time of the exchange). Starts the program when none runs.
   GameOutcome Play(const nlohmann::json& request);
 
+  // Sends `request` and returns its answer: a JSON object with the request's id and no
+  // "error" (else it fails as Play does). For requests other than games: the benchmark's
+  // landscape requests (docs/evaluation.md "Landscapes for the search benchmark").
+  nlohmann::json Ask(const nlohmann::json& request);
+
   // The one call allowed from another thread: ends the game in progress (Play throws the
   // Cancelled() failure) and refuses every later one (MatchRunner's contract).
   void Cancel();

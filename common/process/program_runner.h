@@ -44,6 +44,8 @@ class ProgramRunner : public MatchRunner {
   // The id is the job's (MatchJob::id), or "<test>.<opponent>.<game>" for a job without one.
   GameOutcome Play(const MatchJob& job) override;
   void Cancel() override { program_.Cancel(); }
+  // A request other than a game, on the same program (GameProgram::Ask).
+  nlohmann::json Ask(const nlohmann::json& request) { return program_.Ask(request); }
 
   pid_t program_pid() const { return program_.pid(); }
 
