@@ -583,6 +583,8 @@ int Main(int argc, char** argv) {
     }
     const json out = {{"machine", machine},
                       {"seed", plan.seed},
+                      {"family", family},
+                      {"from_program", FromProgram(plan.landscape.family)},
                       {"elements", plan.landscape.elements},
                       {"fractions", plan.fractions},
                       {"algorithms", plan.algorithms},
