@@ -407,6 +407,10 @@ Landscape DrawProgramLandscape(uint64_t seed, int index, const LandscapeOptions&
     throw std::invalid_argument(std::string("family ") + KeyOf(options.family) +
                                 " needs the landscape program (dca-bench-landscape-game)");
   }
+  if (options.elements > 11) {  // the program's exhaustive searches: 40 million orders at 11
+    throw std::invalid_argument(std::string("--elements: family ") + KeyOf(options.family) +
+                                " takes at most 11, got " + std::to_string(options.elements));
+  }
   // The run seed (the games' common seeds) from the bench's own stream of this family.
   const uint64_t run_seed = LandscapeRng(seed, index, options.family).NextU64() >> 1;
   const json command = {options.program,
