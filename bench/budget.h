@@ -5,7 +5,6 @@
 
 #include <cstdint>
 #include <map>
-#include <stdexcept>
 #include <vector>
 
 #include "common/match.h"
@@ -14,8 +13,7 @@
 namespace dca::bench {
 
 // Thrown from inside a search when its budget is spent; the search stops there. Not a
-// std::exception: the evaluator plays a game whose runner throws one again, as a failed game
-// (LocalEvaluator), and a spent budget is no failure of the game.
+// std::exception, so that the evaluator's retries of failed games (LocalEvaluator) let it pass.
 struct BudgetExhausted {};
 
 // Counts games at the runner, not from the records: a search that adds games to an earlier
