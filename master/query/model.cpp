@@ -38,27 +38,24 @@ std::vector<ModelTest> StoredGames(const RunStore& store, const Config& config,
     std::vector<int> seen;
   };
   std::map<int64_t, Partial> partial;
-  JobFilter filter;
-  filter.state = "done";
-  store.ForEachJob(filter, [&](const JobRecord& job) {
-    const MatchJob& m = job.match;
-    if (m.test < 0 || m.test >= static_cast<int64_t>(tests.size()) || !job.outcome ||
-        m.opponent >= opponents || weights[m.opponent] <= 0.0) {
-      return;
+  // The done games' goal differences, as the outlier check reads them: no attempt is joined.
+  for (const WorkerGames::Game& game : store.LoadWorkerGames().games) {
+    if (game.test >= static_cast<int64_t>(tests.size()) || game.opponent >= opponents ||
+        weights[game.opponent] <= 0.0) {
+      continue;
     }
-    const int64_t counted = tests[m.test].fitness.games / std::max(opponents, 1);
-    if (m.game_index >= counted) {
-      return;  // played (speculatively) but never pooled into the test
+    const int64_t counted = tests[game.test].fitness.games / std::max(opponents, 1);
+    if (game.game >= counted) {
+      continue;  // played (speculatively) but never pooled into the test
     }
-    Partial& p = partial[m.test];
-    if (p.sum.size() <= static_cast<size_t>(m.game_index)) {
-      p.sum.resize(m.game_index + 1, 0.0);
-      p.seen.resize(m.game_index + 1, 0);
+    Partial& p = partial[game.test];
+    if (p.sum.size() <= static_cast<size_t>(game.game)) {
+      p.sum.resize(game.game + 1, 0.0);
+      p.seen.resize(game.game + 1, 0);
     }
-    p.sum[m.game_index] +=
-        weights[m.opponent] * (job.outcome->goals_for - job.outcome->goals_against);
-    ++p.seen[m.game_index];
-  });
+    p.sum[game.game] += weights[game.opponent] * game.goal_diff;
+    ++p.seen[game.game];
+  }
   std::vector<ModelTest> games;
   for (const TestRecord& test : tests) {
     ModelTest t{test.design, {}};

@@ -425,7 +425,7 @@ class DashboardServer::Handlers {
   RunSnapshot Snapshot(const ServedRun& run) {
     const RunStore store = Open(run);
     try {
-      return ReadSnapshot(store, std::chrono::system_clock::now());
+      return ReadSnapshot(store, std::chrono::system_clock::now(), /*with_model=*/true);
     } catch (const StoreError& e) {
       throw HttpError{500, e.what()};
     }
@@ -459,7 +459,7 @@ class DashboardServer::Handlers {
     GamesView view;
     RunSnapshot snapshot;
     store.ReadConsistently([&] {
-      snapshot = ReadSnapshot(store, std::chrono::system_clock::now());
+      snapshot = ReadSnapshot(store, std::chrono::system_clock::now(), /*with_model=*/false);
       view.name = run.name;
       view.test = test;
       view.filter = FilterOf(q, snapshot.opponents, kGamesPerPage, kGamesPerPage);

@@ -8,7 +8,8 @@
 
 namespace dca::serve {
 
-RunSnapshot ReadSnapshot(const RunStore& store, std::chrono::system_clock::time_point now) {
+RunSnapshot ReadSnapshot(const RunStore& store, std::chrono::system_clock::time_point now,
+                         bool with_model) {
   RunSnapshot s;
   s.db = store.path().filename().string();
   store.ReadConsistently([&] {
@@ -20,7 +21,7 @@ RunSnapshot ReadSnapshot(const RunStore& store, std::chrono::system_clock::time_
     s.outcomes = store.LoadOutcomeTotals();
     s.workers = ReadWorkers(store);
     s.failures = store.LatestFailures(kLatestFailures);
-    if (s.status.kind == "search") {
+    if (with_model && s.status.kind == "search") {
       try {
         s.model = ReadRunModel(store, /*forecasts=*/false);
       } catch (const std::runtime_error& e) {

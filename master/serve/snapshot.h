@@ -37,7 +37,10 @@ struct RunSnapshot {
   std::string no_model;                 // else why not
 };
 
-RunSnapshot ReadSnapshot(const RunStore& store, std::chrono::system_clock::time_point now);
+// `with_model`: fit the fitness model of a search's stored games too (it reads every game: only
+// the pages that show it ask for it).
+RunSnapshot ReadSnapshot(const RunStore& store, std::chrono::system_clock::time_point now,
+                         bool with_model);
 
 // The results per opponent of each of `tests`, from the job totals: every stored game of a test
 // counts, including the speculative games a staged test played beyond its last stage.
