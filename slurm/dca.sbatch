@@ -27,6 +27,9 @@
 #SBATCH --requeue
 # A requeued job keeps its id: append to its output instead of overwriting it.
 #SBATCH --open-mode=append
+# A node that fails (not the first) must not end the job: the master gives that node's games to
+# the other workers, which play on. Without it Slurm kills the whole job (docs/slurm.md).
+#SBATCH --no-kill
 
 set -euo pipefail
 
@@ -56,6 +59,9 @@ set -euo pipefail
 : "${DCA_CONTAINER:=}"
 : "${DCA_MAX_JOBS:=100}"               # a chain stops after this many jobs (a guard against a loop)
 : "${DCA_WORKER_GRACE:=30}"            # seconds the workers get to end after the master stopped
+# Seconds a worker tries to reach the master before it exits naming the address and port (a
+# node that cannot reach the master's). It must cover the master's start, lock wait included.
+: "${DCA_CONNECT_TIMEOUT_S:=}"          # empty: DCA_LOCK_WAIT_S + 300
 # Seconds the master lets games in progress end after the time-limit signal, leasing nothing
 # more, before it stops (0: abandon them at once). Empty: half of the --signal margin above.
 : "${DCA_DRAIN_S:=}"
@@ -104,6 +110,10 @@ case "$DCA_DRAIN_S" in
 esac
 case "$DCA_LOCK_WAIT_S" in
   "" | *[!0-9]*) die "DCA_LOCK_WAIT_S must be whole seconds, not '$DCA_LOCK_WAIT_S'" ;;
+esac
+case "$DCA_CONNECT_TIMEOUT_S" in
+  "") DCA_CONNECT_TIMEOUT_S=$((DCA_LOCK_WAIT_S + 300)) ;;
+  0 | *[!0-9]*) die "DCA_CONNECT_TIMEOUT_S must be whole seconds above 0, not '$DCA_CONNECT_TIMEOUT_S'" ;;
 esac
 
 workdir=$PWD
@@ -397,9 +407,12 @@ fi
 worker_key_args=()
 if [ "${key_args[0]:-}" = --keys ]; then worker_key_args=("${key_args[@]}"); fi
 dca_cmd dca-worker "${key_dirs[@]}" "${link_dirs[@]}"
-log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}"
-srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 \
-  "${cmd[@]}" --connect "$connect" --on-term abandon "${slot_args[@]}" "${worker_key_args[@]}" &
+log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}" \
+  "--connect-timeout-s $DCA_CONNECT_TIMEOUT_S"
+# --no-kill: the step, too, goes on without a node that failed.
+srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 --no-kill \
+  "${cmd[@]}" --connect "$connect" --connect-timeout-s "$DCA_CONNECT_TIMEOUT_S" --on-term abandon \
+  "${slot_args[@]}" "${worker_key_args[@]}" &
 worker_pid=$!
 
 # Wait for the master. A `wait` returns early when a trapped signal arrives (the trap has run

@@ -2,6 +2,7 @@
 // command line; worker/session.h does the work.
 #include <unistd.h>
 
+#include <chrono>
 #include <climits>
 #include <exception>
 #include <iostream>
@@ -40,7 +41,8 @@ int main(int argc, char** argv) {
       "Connects to the master, takes the run's runner and config from its welcome and plays\n"
       "--slots games at once until the master says stop or SIGTERM/SIGINT arrives.\n"
       "Exit codes: 0 stopped, 1 unexpected error, 2 bad command line or keys, 3 refused by\n"
-      "the master or its runner cannot be played here."};
+      "the master or its runner cannot be played here, 4 no master reached within\n"
+      "--connect-timeout-s."};
   dca::worker::WorkerOptions options;
   int slots = 0;
   std::string keys;
@@ -63,6 +65,12 @@ int main(int argc, char** argv) {
                  "CURVE key directory (worker.public, worker.secret, master.public) from "
                  "dca-master keygen; without it the link is plain TCP")
       ->check(CLI::ExistingDirectory);
+  int connect_timeout_s = 0;
+  app.add_option("--connect-timeout-s", connect_timeout_s,
+                 "exit with code 4, naming the address and port, when no master has answered "
+                 "this long after start (0: keep trying for ever)")
+      ->check(CLI::Range(0, 100000000))
+      ->capture_default_str();
   std::string on_term = "finish";
   app.add_option("--on-term", on_term,
                  "on SIGTERM/SIGINT: finish the games received (finish), or report jobs not "
@@ -79,6 +87,7 @@ int main(int argc, char** argv) {
     options.slots = slots;
   }
   options.on_term = on_term == "abandon" ? OnTerm::kAbandon : OnTerm::kFinish;
+  options.connect_timeout = std::chrono::seconds(connect_timeout_s);
 
   try {
     dca::SetUpLogging(log_level);

@@ -1,6 +1,7 @@
 // The worker's command line, as main.cpp parsed it.
 #pragma once
 
+#include <chrono>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -20,6 +21,12 @@ struct WorkerOptions {
   std::string name;                           // empty: "host:pid"
   std::optional<std::filesystem::path> keys;  // CURVE key directory; unset: plain TCP
   OnTerm on_term = OnTerm::kFinish;
+  // Give up (exit code kExitUnreached) when no master has welcomed this worker this long after
+  // it started; 0: keep trying for ever (a master that starts later is found).
+  std::chrono::seconds connect_timeout{0};
 };
+
+// The worker found no master within --connect-timeout-s.
+inline constexpr int kExitUnreached = 4;
 
 }  // namespace dca::worker

@@ -43,7 +43,8 @@ Session::Session(WorkerOptions options, std::optional<transport::ClientKeys> key
       name_(options_.name.empty() ? host + ":" + std::to_string(pid) : options_.name),
       host_(std::move(host)),
       pid_(pid),
-      last_log_(Clock::now()) {}
+      last_log_(Clock::now()),
+      started_(Clock::now()) {}
 
 Session::~Session() {
   // Games in progress end before the sockets and the context go.
@@ -74,6 +75,10 @@ void Session::Step() {
   }
   if (connection_ && now - connection_->last_heard() >= Silence()) {
     Disconnect(now);
+  }
+  CheckReached(now);
+  if (exit_code_) {
+    return;
   }
   if (link_ == Link::kWelcomed && now - connection_->last_sent() >= milliseconds(heartbeat_ms_)) {
     Send(wire::Heartbeat{});
@@ -157,6 +162,31 @@ void Session::Disconnect(Clock::time_point now) {
   link_ = Link::kDown;
   reconnect_at_ = now + backoff_;
   backoff_ = std::min(backoff_ * 2, kMaxBackoff);
+}
+
+void Session::CheckReached(Clock::time_point now) {
+  if (connections_ > 0 || options_.connect_timeout.count() == 0 ||
+      now - started_ < options_.connect_timeout) {
+    return;
+  }
+  // A wrong address, a firewall or a route that does not exist all look the same to ZeroMQ:
+  // silence. Name what was tried, so that a job's log says which node could not reach what.
+  spdlog::error(
+      "cannot reach the master at {} from {}: no answer in {} s (--connect-timeout-s); check "
+      "that this host can reach that address and port{}",
+      DescribeEndpoint(options_.endpoint), host_, options_.connect_timeout.count(),
+      keys_ ? " and that the master authorizes this worker's key" : "");
+  exit_code_ = kExitUnreached;
+}
+
+std::string DescribeEndpoint(const std::string& endpoint) {
+  const std::string tcp = "tcp://";
+  const size_t colon = endpoint.rfind(':');
+  if (endpoint.rfind(tcp, 0) != 0 || colon == std::string::npos || colon < tcp.size()) {
+    return endpoint;
+  }
+  return "address " + endpoint.substr(tcp.size(), colon - tcp.size()) + " port " +
+         endpoint.substr(colon + 1) + " (" + endpoint + ")";
 }
 
 void Session::Send(wire::Message message) {
@@ -487,6 +517,9 @@ milliseconds Session::PollTimeout(Clock::time_point now) const {
     }
   }
   next = std::min(next, last_log_ + kProgressEvery);
+  if (connections_ == 0 && options_.connect_timeout.count() > 0) {
+    next = std::min(next, started_ + options_.connect_timeout);
+  }
   if (ack_deadline_) {
     next = std::min(next, *ack_deadline_);
   }

@@ -24,6 +24,9 @@
 
 namespace dca::worker {
 
+// "address HOST port PORT (tcp://HOST:PORT)" for a TCP endpoint, else the endpoint itself.
+std::string DescribeEndpoint(const std::string& endpoint);
+
 class Session {
  public:
   // `keys` are the loaded CURVE keys when options.keys is set. `host` and `pid` go into hello.
@@ -52,6 +55,8 @@ class Session {
   void Step();
   void Connect();
   void Disconnect(Clock::time_point now);
+  // Ends the session when options_.connect_timeout has passed without a welcome.
+  void CheckReached(Clock::time_point now);
   void Send(wire::Message message);  // queued until the next step's poll (Connection::Flush)
 
   void OnFrame(const Connection::Received& received);
@@ -113,6 +118,7 @@ class Session {
   int64_t games_cancelled_ = 0;
   int64_t games_at_last_log_ = 0;
   Clock::time_point last_log_;
+  Clock::time_point started_;
 };
 
 }  // namespace dca::worker

@@ -26,3 +26,17 @@ add_test(NAME Slurm.ContainerRun
 set_tests_properties(Slurm.ContainerRun PROPERTIES
   FIXTURES_REQUIRED dca_images SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "slurm;container"
   RESOURCE_LOCK dca_worker_image_containers)
+
+# dca.sbatch across the three nodes of `scripts/slurm-test-cluster.sh --nodes 3` (network
+# namespaces, real slurmds): a run, a node lost mid-run, the master's node lost mid-run, and a
+# node that cannot reach the master. Skipped (with the reason) without root, namespaces or
+# Slurm. They take turns (a machine-wide lock in the script: they kill and restart nodes), so
+# each timeout leaves room for the others.
+foreach(case run node-loss master-loss unreachable)
+  add_test(NAME Slurm.Nodes.${case}
+    COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/slurm_nodes_test.sh ${case}
+            $<TARGET_FILE:dca-master> $<TARGET_FILE:dca-worker> ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(Slurm.Nodes.${case} PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "slurm;nodes" RESOURCE_LOCK dca_slurm_nodes)
+endforeach()

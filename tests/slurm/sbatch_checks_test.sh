@@ -69,6 +69,7 @@ expect_refusal bad-link "DCA_LINK must be auto or network" DCA_LINK=udp
 expect_refusal bad-drain "DCA_DRAIN_S must be whole seconds" DCA_DRAIN_S=1m
 expect_refusal bad-serve "DCA_SERVE must be a port number" DCA_SERVE=8080x
 expect_refusal bad-lock-wait "DCA_LOCK_WAIT_S must be whole seconds" DCA_LOCK_WAIT_S=-5
+expect_refusal bad-connect-timeout "DCA_CONNECT_TIMEOUT_S must be whole seconds above 0" DCA_CONNECT_TIMEOUT_S=0
 expect_refusal missing-config "config $work/nope.json not found" DCA_CONFIG="$work/nope.json"
 expect_refusal missing-binaries "holds no executable dca-master" DCA_BIN="$work/bin"
 expect_refusal bad-container-engine "DCA_CONTAINER must start with podman, docker, apptainer or singularity" \

@@ -419,6 +419,28 @@ TEST_F(WorkerTest, WorkerStartedBeforeTheMasterJoinsOnceItBinds) {
   ExpectPlayed(ExpectResult(master), job);
 }
 
+TEST_F(WorkerTest, WorkerThatReachesNoMasterExitsWithCode4NamingAddressAndPort) {
+  const int port = FakeMaster::FreePort();
+  StartWorker("tcp://127.0.0.1:" + std::to_string(port), {"--connect-timeout-s", "1"});
+  EXPECT_EQ(worker_->Wait(kWait), 4);
+  EXPECT_NE(worker_->Log().find("cannot reach the master at address 127.0.0.1 port " +
+                                std::to_string(port)),
+            std::string::npos)
+      << worker_->Log();
+}
+
+TEST_F(WorkerTest, ConnectTimeoutEndsNothingOnceAMasterWelcomedTheWorker) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1", "--connect-timeout-s", "1"});
+  const std::string id = Handshake(master, Welcome(), 1);
+  master.KeepAlive(id);
+  std::this_thread::sleep_for(milliseconds(1500));
+  ASSERT_TRUE(worker_->Running());
+  const wire::Job job = Job(9, 4);
+  master.Send(id, job);
+  ExpectPlayed(ExpectResult(master), job);
+}
+
 TEST_F(WorkerTest, RunsNoMoreGamesAtOnceThanSlotsAndLosesNone) {
   FakeMaster master;
   StartWorker(master.endpoint(), {"--slots", "2"});
