@@ -17,7 +17,9 @@
 #
 #SBATCH --job-name=dca
 #SBATCH --nodes=1
-#SBATCH --ntasks-per-node=1
+# Whole nodes. Not --ntasks-per-node=1: with it a job that asks for a range (--nodes=2-8, so
+# that a requeued job can start on fewer nodes) is given only the smallest number; the workers'
+# srun below asks for one task per node itself.
 #SBATCH --exclusive
 #SBATCH --time=1-00:00:00
 # USR1 to this batch shell (B:) 300 s before the limit; Slurm may send it up to 60 s earlier.
@@ -409,8 +411,54 @@ if [ "${key_args[0]:-}" = --keys ]; then worker_key_args=("${key_args[@]}"); fi
 dca_cmd dca-worker "${key_dirs[@]}" "${link_dirs[@]}"
 log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}" \
   "--connect-timeout-s $DCA_CONNECT_TIMEOUT_S"
+# Each node's task is the worker inside a small shell, for the case this script cannot handle:
+# the death of its own node, the master's. Slurm 22.05 then keeps a --no-kill job running on
+# the other nodes without its batch script (it removes the failed node from the job, batch host
+# or not), until the time limit. The workers there lose the master and give up after
+# DCA_CONNECT_TIMEOUT_S (exit code 4); the shell, once Slurm has marked the master's node down,
+# does what this script would have done: requeue the job (DCA_ON_TIME_LIMIT resubmit or
+# requeue; it keeps its id and resumes from the database), or cancel it (stop). A node that is
+# up means the master is only unreachable from here: the worker's exit code stands.
+job_out=$(scontrol show job "$SLURM_JOB_ID" -o 2>/dev/null | sed -nE 's/.*StdOut=([^ ]+).*/\1/p')
+# shellcheck disable=SC2016  # expanded by the task's shell
+worker_task='
+master_node=$1 on_lost=$2 wait_s=$3 out=$4
+shift 4
+say() { echo "[dca.sbatch $(date +%H:%M:%S)] $(hostname -s): $*" | tee -a "$out" >&2 2>/dev/null; }
+"$@" &
+pid=$!
+trap "kill -TERM $pid 2>/dev/null" TERM INT
+while :; do
+  if wait "$pid"; then rc=0; else rc=$?; fi
+  kill -0 "$pid" 2>/dev/null || break
+done
+[ "$rc" -eq 4 ] || exit "$rc"
+deadline=$((SECONDS + wait_s))
+while :; do
+  state=$(sinfo -h -n "$master_node" -o %t 2>/dev/null | head -n 1)
+  case "$state" in
+    down*) break ;;
+    *"*") ;;
+    *) exit "$rc" ;;
+  esac
+  [ "$SECONDS" -lt "$deadline" ] || exit "$rc"
+  sleep 2
+done
+restarts=$(scontrol show job -o "$SLURM_JOB_ID" 2>/dev/null | sed -nE "s/.* Restarts=([0-9]+).*/\1/p")
+[ "$(squeue -h -j "$SLURM_JOB_ID" -o %T 2>/dev/null)" = RUNNING ] || exit "$rc"
+[ "${restarts:-0}" = "${SLURM_RESTART_COUNT:-0}" ] || exit "$rc"
+if [ "$on_lost" = stop ]; then
+  say "the master'"'"'s node $master_node is down: cancelling job $SLURM_JOB_ID (DCA_ON_TIME_LIMIT=stop); submit again to resume"
+  scancel "$SLURM_JOB_ID"
+else
+  say "the master'"'"'s node $master_node is down: requeueing job $SLURM_JOB_ID, which resumes from the database"
+  scontrol requeue "$SLURM_JOB_ID"
+fi
+exit "$rc"
+'
 # --no-kill: the step, too, goes on without a node that failed.
 srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 --no-kill \
+  bash -c "$worker_task" dca-worker-task "$master_node" "$DCA_ON_TIME_LIMIT" "$DCA_CONNECT_TIMEOUT_S" "${job_out:-/dev/null}" \
   "${cmd[@]}" --connect "$connect" --connect-timeout-s "$DCA_CONNECT_TIMEOUT_S" --on-term abandon \
   "${slot_args[@]}" "${worker_key_args[@]}" &
 worker_pid=$!

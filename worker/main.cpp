@@ -67,8 +67,9 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   int connect_timeout_s = 0;
   app.add_option("--connect-timeout-s", connect_timeout_s,
-                 "exit with code 4, naming the address and port, when no master has answered "
-                 "this long after start (0: keep trying for ever)")
+                 "exit with code 4, naming the address and port, when no master has welcomed "
+                 "this worker this long after its start or after it lost the master (0: keep "
+                 "trying for ever)")
       ->check(CLI::Range(0, 100000000))
       ->capture_default_str();
   std::string on_term = "finish";

@@ -22,7 +22,8 @@ struct WorkerOptions {
   std::optional<std::filesystem::path> keys;  // CURVE key directory; unset: plain TCP
   OnTerm on_term = OnTerm::kFinish;
   // Give up (exit code kExitUnreached) when no master has welcomed this worker this long after
-  // it started; 0: keep trying for ever (a master that starts later is found).
+  // it started or lost its master; 0: keep trying for ever (a master that starts later is
+  // found).
   std::chrono::seconds connect_timeout{0};
 };
 

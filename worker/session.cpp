@@ -44,7 +44,7 @@ Session::Session(WorkerOptions options, std::optional<transport::ClientKeys> key
       host_(std::move(host)),
       pid_(pid),
       last_log_(Clock::now()),
-      started_(Clock::now()) {}
+      unreached_since_(Clock::now()) {}
 
 Session::~Session() {
   // Games in progress end before the sockets and the context go.
@@ -158,6 +158,9 @@ void Session::Disconnect(Clock::time_point now) {
                  Silence().count(), backoff_.count(),
                  keys_ ? " (is this worker's public key in the master's authorized_workers?)" : "");
   }
+  if (link_ == Link::kWelcomed) {
+    unreached_since_ = now;
+  }
   connection_.reset();
   link_ = Link::kDown;
   reconnect_at_ = now + backoff_;
@@ -165,17 +168,21 @@ void Session::Disconnect(Clock::time_point now) {
 }
 
 void Session::CheckReached(Clock::time_point now) {
-  if (connections_ > 0 || options_.connect_timeout.count() == 0 ||
-      now - started_ < options_.connect_timeout) {
+  if (!unreached_since_ || options_.connect_timeout.count() == 0 ||
+      now - *unreached_since_ < options_.connect_timeout) {
     return;
   }
   // A wrong address, a firewall or a route that does not exist all look the same to ZeroMQ:
   // silence. Name what was tried, so that a job's log says which node could not reach what.
   spdlog::error(
-      "cannot reach the master at {} from {}: no answer in {} s (--connect-timeout-s); check "
-      "that this host can reach that address and port{}",
+      "cannot reach the master at {} from {}: no answer in {} s (--connect-timeout-s){}",
       DescribeEndpoint(options_.endpoint), host_, options_.connect_timeout.count(),
-      keys_ ? " and that the master authorizes this worker's key" : "");
+      connections_ > 0 ? fmt::format("; it was lost after {} connection(s), with {} games in "
+                                     "progress and {} results unacknowledged",
+                                     connections_, in_pool_.size(), unacknowledged_.size())
+      : keys_ ? "; check that this host can reach that address and port, and that the master "
+                "authorizes this worker's key"
+              : "; check that this host can reach that address and port");
   exit_code_ = kExitUnreached;
 }
 
@@ -286,6 +293,7 @@ void Session::OnWelcome(const wire::Welcome& welcome) {
   link_ = Link::kWelcomed;
   connection_->SetMasterReadsBatches(welcome.batches);
   ++connections_;
+  unreached_since_.reset();
   backoff_ = seconds(1);
   spdlog::info("welcome to run '{}' ({} games, heartbeat {} ms, liveness {}){}", run_,
                factory_->kind(), heartbeat_ms_, liveness_,
@@ -517,8 +525,8 @@ milliseconds Session::PollTimeout(Clock::time_point now) const {
     }
   }
   next = std::min(next, last_log_ + kProgressEvery);
-  if (connections_ == 0 && options_.connect_timeout.count() > 0) {
-    next = std::min(next, started_ + options_.connect_timeout);
+  if (unreached_since_ && options_.connect_timeout.count() > 0) {
+    next = std::min(next, *unreached_since_ + options_.connect_timeout);
   }
   if (ack_deadline_) {
     next = std::min(next, *ack_deadline_);

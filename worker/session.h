@@ -55,7 +55,8 @@ class Session {
   void Step();
   void Connect();
   void Disconnect(Clock::time_point now);
-  // Ends the session when options_.connect_timeout has passed without a welcome.
+  // Ends the session when options_.connect_timeout has passed without a master: from the start,
+  // or from the loss of one (in a Slurm job: its node died, and the job must end or requeue).
   void CheckReached(Clock::time_point now);
   void Send(wire::Message message);  // queued until the next step's poll (Connection::Flush)
 
@@ -118,7 +119,9 @@ class Session {
   int64_t games_cancelled_ = 0;
   int64_t games_at_last_log_ = 0;
   Clock::time_point last_log_;
-  Clock::time_point started_;
+  // Since when no master has welcomed this worker: its start, then each loss of the master;
+  // unset while welcomed.
+  std::optional<Clock::time_point> unreached_since_;
 };
 
 }  // namespace dca::worker

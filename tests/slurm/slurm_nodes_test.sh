@@ -12,7 +12,7 @@
 #                ends on dca-n1 and dca-n2 with the reference table, dca-n3's leases are back
 #                within the liveness, no game counts twice, Slurm marks dca-n3 down and does
 #                not kill the job; once its slurmd is back, the next job uses dca-n3 again
-#   master-loss  dca-n1, the master's node, dies mid-run: Slurm requeues the job, it starts
+#   master-loss  dca-n1, the master's node, dies mid-run: the workers left requeue the job, it starts
 #                on dca-n2 and dca-n3 and resumes from the database, and ends with the table
 #   unreachable  the workers are given an address dca-n3 has no route to: its worker exits
 #                naming that address and port, the job's output says so, the run ends on the
@@ -145,8 +145,8 @@ wait_gone() {
 
 # Waits until database $1 holds at least $2 tests and $3 workers have said hello.
 wait_playing() {
-  local db=$1 want=$2 workers=$3
-  for _ in $(seq 240); do
+  local db=$1 want=$2 workers=$3 deadline=$((SECONDS + 60))
+  while [ "$SECONDS" -lt "$deadline" ]; do
     if [ -e "$db" ] && [ "$(tests_in "$db")" -ge "$want" ] &&
       [ "$("$master" workers --db "$db" --format csv 2>/dev/null | tail -n +2 | wc -l)" -ge "$workers" ]; then
       return 0
@@ -168,6 +168,18 @@ expect_completed() {
 expect_in_output() {
   grep -qF -- "$2" "$work/slurm-$1.out" || fail "job $1's output lacks: $2"
 }
+
+# Every node idle before a job: a node still completing the last test's job would make a job
+# that asks for 2-3 nodes start on two.
+wait_idle() {
+  local deadline=$((SECONDS + 60))
+  while [ "$SECONDS" -lt "$deadline" ]; do
+    [ "$(sinfo -h -N -o %t | grep -cx idle)" = 3 ] && return 0
+    sleep 0.25
+  done
+  fail "the nodes are not all idle after 60 s: $(sinfo -h -N -o '%N %t' | tr '\n' ' ')"
+}
+wait_idle
 
 # --- the reference: the same config, uninterrupted, without workers.
 "$master" run --config "$config" --db "$work/reference.db" --in-process >/dev/null 2>&1 ||
@@ -246,8 +258,9 @@ case "$case_name" in
       sleep 0.25
     done
     [ -n "$down_ms" ] || fail "Slurm did not mark dca-n3 down within 60 s (state $(node_state dca-n3))"
-    [ "$(field "$job" JobState)" = RUNNING ] && [ "$(tests_in "$db")" -lt "$(($(wc -l <"$work/reference.csv") - 1))" ] ||
+    if [ "$(field "$job" JobState)" != RUNNING ] || [ "$(tests_in "$db")" -ge "$(($(wc -l <"$work/reference.csv") - 1))" ]; then
       fail "the run was no longer playing when Slurm marked dca-n3 down (job $job $(field "$job" JobState))"
+    fi
     say "Slurm marked dca-n3 down after $(((down_ms - killed_ms) / 1000)) s; job $job is $(field "$job" JobState)"
     wait_gone "$job" 240
     expect_completed "$job"
@@ -269,6 +282,7 @@ case "$case_name" in
     # The node comes back and the next job uses it: a finished run, submitted again, starts its
     # workers on all three nodes.
     "$cluster" --nodes 3 --start-node dca-n3 >/dev/null
+    wait_idle
     again=$(submit 3 DCA_DB="$db")
     wait_gone "$again" 120
     expect_completed "$again"
@@ -279,8 +293,10 @@ case "$case_name" in
 
   master-loss)
     db=$work/master-loss.db
-    # --nodes=2-3: a job requeued after its first node died may start on the two left.
-    job=$(submit 2-3 DCA_DB="$db" DCA_ON_TIME_LIMIT=requeue)
+    # --nodes=2-3: a job requeued after its first node died may start on the two left. The
+    # workers left give up on the dead master after 15 s, and requeue the job once Slurm has
+    # marked its node down.
+    job=$(submit 2-3 DCA_DB="$db" DCA_ON_TIME_LIMIT=requeue DCA_CONNECT_TIMEOUT_S=15)
     say "job $job submitted on two to three nodes"
     wait_playing "$db" 3 3
     [ "$(field "$job" NodeList)" = "dca-n[1-3]" ] || fail "job $job runs on $(field "$job" NodeList), not dca-n[1-3]"
@@ -297,8 +313,10 @@ case "$case_name" in
     say "job $job running again on $(field "$job" NodeList) $restart_s s after the kill"
     wait_gone "$job" 240
     expect_completed "$job"
+    [ "$(field "$job" Restarts)" = 1 ] || fail "job $job was requeued $(field "$job" Restarts) times, not once"
     [ "$(field "$job" NodeList)" = "dca-n[2-3]" ] ||
       fail "the requeued job $job ran on $(field "$job" NodeList), not dca-n[2-3]"
+    expect_in_output "$job" "the master's node dca-n1 is down: requeueing job $job, which resumes from the database"
     expect_in_output "$job" "(number 2 of this chain)"
     expect_in_output "$job" "resuming"
     expect_in_output "$job" "--connect tcp://10.99.30.2:$port"
@@ -321,6 +339,7 @@ case "$case_name" in
     wait_gone "$job" 240
     expect_completed "$job"
     expect_in_output "$job" "cannot reach the master at address $unreachable_address port $port (tcp://$unreachable_address:$port) from dca-n3: no answer in 10 s"
+    expect_in_output "$job" "srun: error: dca-n3: task 2: Exited with exit code 4"
     same_as_reference "$db" unreachable
     hosts=$("$master" workers --db "$db" --format csv | tail -n +2 | cut -d, -f1 | sed 's/:.*//' | sort -u | tr '\n' ' ')
     [ "$hosts" = "dca-n1 dca-n2 " ] || fail "the run's workers are on '$hosts', not dca-n1 dca-n2"

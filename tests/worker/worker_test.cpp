@@ -441,6 +441,18 @@ TEST_F(WorkerTest, ConnectTimeoutEndsNothingOnceAMasterWelcomedTheWorker) {
   ExpectPlayed(ExpectResult(master), job);
 }
 
+TEST_F(WorkerTest, WorkerThatLosesItsMasterExitsWithCode4AfterTheConnectTimeout) {
+  FakeMaster master;
+  StartWorker(master.endpoint(), {"--slots", "1", "--connect-timeout-s", "1"});
+  // Liveness 5 x 100 ms: silent for half a second, the master is lost; a second later, given up.
+  Handshake(master, Welcome(5), 1);
+  EXPECT_EQ(worker_->Wait(kWait), 4);
+  EXPECT_NE(worker_->Log().find("cannot reach the master at address 127.0.0.1"), std::string::npos)
+      << worker_->Log();
+  EXPECT_NE(worker_->Log().find("it was lost after 1 connection(s)"), std::string::npos)
+      << worker_->Log();
+}
+
 TEST_F(WorkerTest, RunsNoMoreGamesAtOnceThanSlotsAndLosesNone) {
   FakeMaster master;
   StartWorker(master.endpoint(), {"--slots", "2"});
