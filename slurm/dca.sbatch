@@ -100,12 +100,15 @@ esac
 container=()
 if [ -n "$DCA_CONTAINER" ]; then
   read -ra container <<<"$DCA_CONTAINER"
+  # ch-run takes the image as its first argument; the others a subcommand first.
+  words=3
   case "$(basename -- "${container[0]}")" in
     podman | docker | apptainer | singularity) ;;
-    *) die "DCA_CONTAINER must start with podman, docker, apptainer or singularity, not '${container[0]}'" ;;
+    ch-run) words=2 ;;
+    *) die "DCA_CONTAINER must start with podman, docker, apptainer, singularity or ch-run, not '${container[0]}'" ;;
   esac
-  [ ${#container[@]} -ge 3 ] ||
-    die "DCA_CONTAINER must end in the image, e.g. \"podman run IMAGE\" or \"apptainer exec dca.sif\", not '$DCA_CONTAINER'"
+  [ ${#container[@]} -ge "$words" ] ||
+    die "DCA_CONTAINER must end in the image, e.g. \"podman run IMAGE\", \"apptainer exec dca.sif\" or \"ch-run DIR\", not '$DCA_CONTAINER'"
 fi
 case "$DCA_DRAIN_S" in
   *[!0-9]*) die "DCA_DRAIN_S must be whole seconds, not '$DCA_DRAIN_S'" ;;
@@ -147,6 +150,8 @@ cleanup() {
   for pid in "$master_pid" "$worker_pid" "$tail_pid" "$serve_pid"; do
     if [ -n "$pid" ]; then kill -TERM "$pid" 2>/dev/null || true; fi
   done
+  # The mount point ch-run needed for this job's scratch directory (dca_cmd), empty.
+  if [ "$(basename -- "${container[0]:-}")" = ch-run ]; then rmdir -- "${container[-1]}$scratch" 2>/dev/null || true; fi
   if [ "$master_started" = no ]; then
     rm -rf -- "$scratch"
   elif [ "$DCA_DB_STAGE" = yes ] && [ -e "$run_db" ]; then
@@ -204,6 +209,7 @@ dca_cmd() {
         options+=(--user "$(id -u):$(id -g)")
       fi
       ;;
+    ch-run) options=(--cd "$workdir") ;;
     *) options=(--pwd "$workdir") ;;
   esac
   for dir in "$workdir" "$@"; do
@@ -211,10 +217,20 @@ dca_cmd() {
     seen+="$dir "
     case "$engine" in
       podman | docker) options+=(--volume "$dir:$dir") ;;
+      ch-run)
+        # ch-run mounts only on a directory the image has, and its images are read-only: in an
+        # image directory you may write, the mount points are made here (empty directories).
+        if [ -d "${container[-1]}" ] && [ -w "${container[-1]}" ]; then mkdir -p -- "${container[-1]}$dir"; fi
+        options+=(--bind "$dir")
+        ;;
       *) options+=(--bind "$dir") ;;
     esac
   done
-  cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" "$name")
+  if [ "$engine" = ch-run ]; then
+    cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" -- "$name")
+  else
+    cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" "$name")
+  fi
 }
 
 [ -f "$DCA_CONFIG" ] || die "config $DCA_CONFIG not found (relative to $workdir)"

@@ -40,3 +40,14 @@ foreach(case run node-loss master-loss unreachable)
   set_tests_properties(Slurm.Nodes.${case} PROPERTIES
     SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "slurm;nodes" RESOURCE_LOCK dca_slurm_nodes)
 endforeach()
+
+# The same run as Slurm.Nodes.run, submitted as the unprivileged user nobody with master and
+# workers through Charliecloud's ch-run, from this build tree's worker image (Container.Images)
+# converted with ch-convert. Skipped without charliecloud, podman or the image.
+add_test(NAME Slurm.Nodes.charliecloud
+  COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/slurm_nodes_test.sh charliecloud
+          $<TARGET_FILE:dca-master> $<TARGET_FILE:dca-worker> ${PROJECT_SOURCE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR} localhost/dca-worker:${DCA_IMAGE_TAG})
+set_tests_properties(Slurm.Nodes.charliecloud PROPERTIES
+  FIXTURES_REQUIRED dca_images SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "slurm;nodes;container"
+  RESOURCE_LOCK "dca_slurm_nodes;dca_worker_image_containers")

@@ -72,9 +72,10 @@ expect_refusal bad-lock-wait "DCA_LOCK_WAIT_S must be whole seconds" DCA_LOCK_WA
 expect_refusal bad-connect-timeout "DCA_CONNECT_TIMEOUT_S must be whole seconds above 0" DCA_CONNECT_TIMEOUT_S=0
 expect_refusal missing-config "config $work/nope.json not found" DCA_CONFIG="$work/nope.json"
 expect_refusal missing-binaries "holds no executable dca-master" DCA_BIN="$work/bin"
-expect_refusal bad-container-engine "DCA_CONTAINER must start with podman, docker, apptainer or singularity" \
+expect_refusal bad-container-engine "DCA_CONTAINER must start with podman, docker, apptainer, singularity or ch-run" \
   DCA_CONTAINER="enroot start dca"
 expect_refusal container-without-image "DCA_CONTAINER must end in the image" DCA_CONTAINER="podman run"
+expect_refusal ch-run-without-image "DCA_CONTAINER must end in the image" DCA_CONTAINER="ch-run"
 
 # Lint the shell scripts when shellcheck is there (scripts/install-deps.sh installs it).
 if command -v shellcheck >/dev/null; then

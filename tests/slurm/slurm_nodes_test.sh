@@ -17,8 +17,11 @@
 #   unreachable  the workers are given an address dca-n3 has no route to: its worker exits
 #                naming that address and port, the job's output says so, the run ends on the
 #                other two nodes
+#   charliecloud IMAGE (this tree's worker image) converted with ch-convert, and the run of
+#                `run` submitted as the unprivileged user nobody with master and workers
+#                through ch-run (DCA_CONTAINER="ch-run DIR"): the table of the reference
 #
-# Usage: slurm_nodes_test.sh CASE DCA_MASTER DCA_WORKER SOURCE_DIR WORK_DIR
+# Usage: slurm_nodes_test.sh CASE DCA_MASTER DCA_WORKER SOURCE_DIR WORK_DIR [IMAGE]
 # Exit codes: 0 passed, 1 failed, 77 skipped (no cluster of three nodes here; the reason is
 # printed).
 set -euo pipefail
@@ -28,6 +31,7 @@ master=$(realpath "$2")
 worker=$(realpath "$3")
 src=$(realpath "$4")
 work=$(realpath "$5")/slurm-nodes-$case_name
+image=${6:-}
 config=$src/tests/slurm/slurm-demo.json
 script=$src/slurm/dca.sbatch
 cluster=$src/scripts/slurm-test-cluster.sh
@@ -42,9 +46,9 @@ skip() {
 say() { echo "[slurm nodes $case_name +$(($(date +%s) - t0))s] $*"; }
 
 case "$case_name" in
-  run | node-loss | master-loss | unreachable) ;;
+  run | node-loss | master-loss | unreachable | charliecloud) ;;
   *)
-    echo "unknown case '$case_name' (run, node-loss, master-loss or unreachable)" >&2
+    echo "unknown case '$case_name' (run, node-loss, master-loss, unreachable or charliecloud)" >&2
     exit 2
     ;;
 esac
@@ -53,6 +57,19 @@ if [ ! -x "$master" ] || [ ! -x "$worker" ]; then skip "dca binaries not built: 
 for tool in sbatch squeue scontrol scancel sinfo slurmctld slurmd ip nsenter unshare; do
   command -v "$tool" >/dev/null || skip "no $tool: scripts/slurm-test-cluster.sh --nodes 3 installs Slurm (as root)"
 done
+
+if [ "$case_name" = charliecloud ]; then
+  [ -n "$image" ] || skip "no image given"
+  for tool in ch-run ch-convert podman runuser; do
+    command -v "$tool" >/dev/null || skip "no $tool: apt-get install charliecloud podman"
+  done
+  mkdir -p "$work.conf"
+  "$src/tests/docker/containers-conf.sh" >"$work.conf/containers.conf"
+  export CONTAINERS_CONF=$work.conf/containers.conf
+  podman image exists "$image" || skip "no image $image: Container.Images makes it (it was skipped or not run)"
+  runuser -u nobody -- unshare -U true 2>/dev/null ||
+    skip "the user nobody cannot make a user namespace here, which ch-run needs"
+fi
 
 # One run of these tests at a time on a machine: they kill and restart the cluster's nodes.
 exec 9>"/tmp/dca-slurm-nodes-test.lock"
@@ -344,5 +361,36 @@ case "$case_name" in
     hosts=$("$master" workers --db "$db" --format csv | tail -n +2 | cut -d, -f1 | sed 's/:.*//' | sort -u | tr '\n' ' ')
     [ "$hosts" = "dca-n1 dca-n2 " ] || fail "the run's workers are on '$hosts', not dca-n1 dca-n2"
     say "passed: dca-n3's worker named $unreachable_address port $port and exited; the run ended on dca-n1 and dca-n2"
+    ;;
+
+  charliecloud)
+    # The image as a directory, as a user would unpack it into their home: converted once per
+    # image (by root, who holds the podman storage) and given to the user.
+    ch_image=$(dirname "$work")/charliecloud-$(tr -c 'A-Za-z0-9._-' '_' <<<"$image")
+    if [ ! -x "$ch_image/usr/local/bin/dca-worker" ]; then
+      rm -rf "$ch_image"
+      ch-convert -i podman "$image" "$ch_image" >"$work/ch-convert.log" 2>&1 ||
+        fail "ch-convert of $image failed: $(tail -n 5 "$work/ch-convert.log")"
+    fi
+    chown -R nobody:nogroup "$ch_image" "$work"
+    db=$work/charliecloud.db
+    # As nobody (sbatch --uid, which root may use): its HOME and USER are set, ch-run needs them.
+    job=$(cd "$work" && env DCA_CONFIG="$config" DCA_CONTAINER="ch-run $ch_image" DCA_SLOTS=32 \
+      DCA_PORT="$port" DCA_KEYS="$work/keys" DCA_DB="$db" USER=nobody HOME="$work" \
+      sbatch --parsable --uid=nobody --gid=nogroup --nodes=3 --job-name="$name" --time=10 \
+      --output="$work/slurm-%j.out" "$script")
+    say "job $job submitted as nobody, master and workers through ch-run $ch_image"
+    wait_gone "$job" 240
+    expect_completed "$job"
+    expect_in_output "$job" "master: ch-run --cd $work"
+    expect_in_output "$job" "$ch_image -- dca-master run --config $config"
+    expect_in_output "$job" "$ch_image -- dca-worker --connect tcp://10.99.30.1:$port"
+    [ "$(stat -c %U "$db")" = nobody ] || fail "$db belongs to $(stat -c %U "$db"), not to the job's user nobody"
+    [ "$(stat -c %U "$work/keys")" = nobody ] || fail "the keys were not made by nobody"
+    grep -qx "host dca-n1" "$db.lock" || fail "the master did not run on dca-n1: $(cat "$db.lock")"
+    same_as_reference "$db" charliecloud
+    hosts=$("$master" workers --db "$db" --format csv | tail -n +2 | cut -d, -f1 | sed 's/:.*//' | sort -u | tr '\n' ' ')
+    [ "$hosts" = "dca-n1 dca-n2 dca-n3 " ] || fail "the run's workers are on '$hosts', not dca-n1 dca-n2 dca-n3"
+    say "passed: as nobody through ch-run on three nodes, the table of the reference"
     ;;
 esac
