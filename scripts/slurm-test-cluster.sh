@@ -19,13 +19,15 @@
 # state and pid files, so both can run at once). Its config is /etc/slurm-dca-nodes/slurm.conf:
 # commands reach it with SLURM_CONF set to that file (the script prints the line). Node i is
 # named dca-ni, a slurmd in network namespace dca-ni and its own UTS namespace (host name
-# dca-ni), with address 10.99.30.i on a bridge dcabr0 that only this machine has (no
-# forwarding, no route out); slurmctld runs on the host at 10.99.30.254. Every node sees this
-# machine's file system: any directory is the cluster's shared file system. Idempotent too
-# (about 3 s from nothing once the packages are installed). --kill-node takes the node off the
-# bridge and SIGKILLs everything in its namespace (slurmd, job steps, workers) at once, as a
-# power loss would; Slurm notices within SlurmdTimeout (5 s) and marks it down. --start-node
-# starts its slurmd again, and the node returns to service when it registers.
+# dca-ni), with address 10.99.30.i on a bridge dcabr0 that the script makes; the nodes have no
+# route but to that subnet, so their traffic stays on this machine. slurmctld runs on the host
+# at 10.99.30.254. Every node sees this machine's file system: any directory is the cluster's
+# shared file system. Idempotent too: about 2 s from nothing once the packages are installed,
+# 1.5 s when it is up. --kill-node takes the node off the bridge and SIGKILLs everything in its
+# namespace (slurmd, job steps, workers) at once, as a power loss would; Slurm marks it down
+# about 25 s later (SlurmdTimeout 5 s plus its pings' timeouts). --start-node starts its slurmd
+# again, and the node returns to service when it registers. --stop also removes the
+# namespaces and the bridge.
 #
 # Needs root (it writes the config and runs the daemons as root). The daemons are
 # started directly, not through systemd (CI and containers have none). The configuration is for
