@@ -453,14 +453,15 @@ deadline=$((SECONDS + wait_s))
 while :; do
   state=$(sinfo -h -n "$master_node" -o %t 2>/dev/null | head -n 1)
   case "$state" in
-    down*) break ;;
-    *"*") ;;
-    *) exit "$rc" ;;
+    down*) break ;;     # Slurm declared it dead
+    *"*") ;;            # not responding: Slurm has not decided yet
+    *) exit "$rc" ;;    # up: the master is only out of reach from here
   esac
   [ "$SECONDS" -lt "$deadline" ] || exit "$rc"
   sleep 2
 done
 restarts=$(scontrol show job -o "$SLURM_JOB_ID" 2>/dev/null | sed -nE "s/.* Restarts=([0-9]+).*/\1/p")
+# Another node'"'"'s task may have requeued or cancelled the job already.
 [ "$(squeue -h -j "$SLURM_JOB_ID" -o %T 2>/dev/null)" = RUNNING ] || exit "$rc"
 [ "${restarts:-0}" = "${SLURM_RESTART_COUNT:-0}" ] || exit "$rc"
 if [ "$on_lost" = stop ]; then
