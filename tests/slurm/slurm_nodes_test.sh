@@ -250,6 +250,8 @@ case "$case_name" in
     for n in dca-n1 dca-n2 dca-n3; do
       grep -q "$n:" "$work/status.txt" || fail "status does not list a worker on $n: $(cat "$work/status.txt")"
     done
+    grep -q "link      tcp://0.0.0.0:$port (CURVE: only workers with an authorized key can join)" "$work/status.txt" ||
+      fail "the link was not TCP with CURVE keys: $(grep link "$work/status.txt")"
     # Every attempt names its node, and every node played.
     expect_each_game_once "$db"
     bad=$(awk '$3 !~ /^dca-n[123]:[0-9]+$/' "$work/attempts.txt" | head -n 3)
