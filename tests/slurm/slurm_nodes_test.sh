@@ -367,10 +367,12 @@ case "$case_name" in
 
   charliecloud)
     # The image as a directory, as a user would unpack it into their home: converted once per
-    # image (by root, who holds the podman storage) and given to the user.
-    ch_image=$(dirname "$work")/charliecloud-$(tr -c 'A-Za-z0-9._-' '_' <<<"$image")
+    # image id (by root, who holds the podman storage; an older conversion goes) and given to
+    # the user.
+    image_id=$(podman image inspect --format '{{.Id}}' "$image" | cut -c1-12)
+    ch_image=$(dirname "$work")/charliecloud-$image_id
     if [ ! -x "$ch_image/usr/local/bin/dca-worker" ]; then
-      rm -rf "$ch_image"
+      rm -rf "$(dirname "$work")"/charliecloud-*
       ch-convert -i podman "$image" "$ch_image" >"$work/ch-convert.log" 2>&1 ||
         fail "ch-convert of $image failed: $(tail -n 5 "$work/ch-convert.log")"
     fi
