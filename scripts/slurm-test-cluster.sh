@@ -180,7 +180,7 @@ mn_start_slurmd() {
 }
 
 mn_write_conf() {
-  local node_line cpus rest new
+  local node_line node_lines rest new
   node_line=$(slurmd -C | head -n 1)
   case "$node_line" in
     NodeName=*) ;;
@@ -188,9 +188,9 @@ mn_write_conf() {
   esac
   # Every node claims this machine's CPUs and memory: they share them (a test cluster).
   rest=$(sed -E 's/^NodeName=[^ ]+ //; s/ UpTime=.*//' <<<"$node_line")
-  cpus=""
+  node_lines=""
   for i in $(seq "$nodes"); do
-    cpus+="NodeName=$(mn_name "$i") NodeAddr=$mn_net.$i NodeHostname=$(mn_name "$i") $rest State=UNKNOWN"$'\n'
+    node_lines+="NodeName=$(mn_name "$i") NodeAddr=$mn_net.$i NodeHostname=$(mn_name "$i") $rest State=UNKNOWN"$'\n'
   done
   new=$(
     cat <<CONF
@@ -225,11 +225,9 @@ MailProg=/bin/true
 # A node that failed is down until its slurmd registers again; then it is back in service.
 ReturnToService=2
 SlurmdTimeout=$mn_slurmd_timeout
-# How often slurmctld looks at the nodes' answers (the default is SlurmdTimeout/3 as well).
-HealthCheckInterval=0
 KillWait=10
 MinJobAge=600
-${cpus}PartitionName=debug Nodes=dca-n[1-$nodes] Default=YES MaxTime=INFINITE State=UP
+${node_lines}PartitionName=debug Nodes=dca-n[1-$nodes] Default=YES MaxTime=INFINITE State=UP
 CONF
   )
   if [ ! -f "$mn_conf" ] || [ "$(cat "$mn_conf")" != "$new" ]; then
