@@ -31,7 +31,8 @@ set_tests_properties(Slurm.ContainerRun PROPERTIES
 # namespaces, real slurmds): a run, a node lost mid-run, the master's node lost mid-run, and a
 # node that cannot reach the master. Skipped (with the reason) without root, namespaces or
 # Slurm. They take turns (a machine-wide lock in the script: they kill and restart nodes), so
-# each timeout leaves room for the others.
+# each timeout leaves room for the others. On 2 cores: run 14 s, node-loss 63 s, master-loss
+# 75 s, unreachable 17 s.
 foreach(case run node-loss master-loss unreachable)
   add_test(NAME Slurm.Nodes.${case}
     COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/slurm_nodes_test.sh ${case}
@@ -43,7 +44,8 @@ endforeach()
 
 # The same run as Slurm.Nodes.run, submitted as the unprivileged user nobody with master and
 # workers through Charliecloud's ch-run, from this build tree's worker image (Container.Images)
-# converted with ch-convert. Skipped without charliecloud, podman or the image.
+# converted with ch-convert. Skipped without charliecloud, podman or the image. 15 s (30 s
+# when the image is new and converted first).
 add_test(NAME Slurm.Nodes.charliecloud
   COMMAND ${DCA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/slurm_nodes_test.sh charliecloud
           $<TARGET_FILE:dca-master> $<TARGET_FILE:dca-worker> ${PROJECT_SOURCE_DIR}
