@@ -17,7 +17,9 @@
 #
 #SBATCH --job-name=dca
 #SBATCH --nodes=1
-#SBATCH --ntasks-per-node=1
+# Whole nodes. Not --ntasks-per-node=1: with it a job that asks for a range (--nodes=2-8, so
+# that a requeued job can start on fewer nodes) is given only the smallest number; the workers'
+# srun below asks for one task per node itself.
 #SBATCH --exclusive
 #SBATCH --time=1-00:00:00
 # USR1 to this batch shell (B:) 300 s before the limit; Slurm may send it up to 60 s earlier.
@@ -27,6 +29,9 @@
 #SBATCH --requeue
 # A requeued job keeps its id: append to its output instead of overwriting it.
 #SBATCH --open-mode=append
+# A node that fails (not the first) must not end the job: the master gives that node's games to
+# the other workers, which play on. Without it Slurm kills the whole job (docs/slurm.md).
+#SBATCH --no-kill
 
 set -euo pipefail
 
@@ -56,6 +61,9 @@ set -euo pipefail
 : "${DCA_CONTAINER:=}"
 : "${DCA_MAX_JOBS:=100}"               # a chain stops after this many jobs (a guard against a loop)
 : "${DCA_WORKER_GRACE:=30}"            # seconds the workers get to end after the master stopped
+# Seconds a worker tries to reach the master before it exits naming the address and port (a
+# node that cannot reach the master's). It must cover the master's start, lock wait included.
+: "${DCA_CONNECT_TIMEOUT_S:=}"          # empty: DCA_LOCK_WAIT_S + 300
 # Seconds the master lets games in progress end after the time-limit signal, leasing nothing
 # more, before it stops (0: abandon them at once). Empty: half of the --signal margin above.
 : "${DCA_DRAIN_S:=}"
@@ -92,18 +100,25 @@ esac
 container=()
 if [ -n "$DCA_CONTAINER" ]; then
   read -ra container <<<"$DCA_CONTAINER"
+  # ch-run takes the image as its first argument; the others a subcommand first.
+  words=3
   case "$(basename -- "${container[0]}")" in
     podman | docker | apptainer | singularity) ;;
-    *) die "DCA_CONTAINER must start with podman, docker, apptainer or singularity, not '${container[0]}'" ;;
+    ch-run) words=2 ;;
+    *) die "DCA_CONTAINER must start with podman, docker, apptainer, singularity or ch-run, not '${container[0]}'" ;;
   esac
-  [ ${#container[@]} -ge 3 ] ||
-    die "DCA_CONTAINER must end in the image, e.g. \"podman run IMAGE\" or \"apptainer exec dca.sif\", not '$DCA_CONTAINER'"
+  [ ${#container[@]} -ge "$words" ] ||
+    die "DCA_CONTAINER must end in the image, e.g. \"podman run IMAGE\", \"apptainer exec dca.sif\" or \"ch-run DIR\", not '$DCA_CONTAINER'"
 fi
 case "$DCA_DRAIN_S" in
   *[!0-9]*) die "DCA_DRAIN_S must be whole seconds, not '$DCA_DRAIN_S'" ;;
 esac
 case "$DCA_LOCK_WAIT_S" in
   "" | *[!0-9]*) die "DCA_LOCK_WAIT_S must be whole seconds, not '$DCA_LOCK_WAIT_S'" ;;
+esac
+case "$DCA_CONNECT_TIMEOUT_S" in
+  "") DCA_CONNECT_TIMEOUT_S=$((DCA_LOCK_WAIT_S + 300)) ;;
+  0 | *[!0-9]*) die "DCA_CONNECT_TIMEOUT_S must be whole seconds above 0, not '$DCA_CONNECT_TIMEOUT_S'" ;;
 esac
 
 workdir=$PWD
@@ -135,6 +150,8 @@ cleanup() {
   for pid in "$master_pid" "$worker_pid" "$tail_pid" "$serve_pid"; do
     if [ -n "$pid" ]; then kill -TERM "$pid" 2>/dev/null || true; fi
   done
+  # The mount point ch-run needed for this job's scratch directory (dca_cmd), empty.
+  if [ "$(basename -- "${container[0]:-}")" = ch-run ]; then rmdir -- "${container[-1]}$scratch" 2>/dev/null || true; fi
   if [ "$master_started" = no ]; then
     rm -rf -- "$scratch"
   elif [ "$DCA_DB_STAGE" = yes ] && [ -e "$run_db" ]; then
@@ -192,6 +209,7 @@ dca_cmd() {
         options+=(--user "$(id -u):$(id -g)")
       fi
       ;;
+    ch-run) options=(--cd "$workdir") ;;
     *) options=(--pwd "$workdir") ;;
   esac
   for dir in "$workdir" "$@"; do
@@ -199,10 +217,20 @@ dca_cmd() {
     seen+="$dir "
     case "$engine" in
       podman | docker) options+=(--volume "$dir:$dir") ;;
+      ch-run)
+        # ch-run mounts only on a directory the image has, and its images are read-only: in an
+        # image directory you may write, the mount points are made here (empty directories).
+        if [ -d "${container[-1]}" ] && [ -w "${container[-1]}" ]; then mkdir -p -- "${container[-1]}$dir"; fi
+        options+=(--bind "$dir")
+        ;;
       *) options+=(--bind "$dir") ;;
     esac
   done
-  cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" "$name")
+  if [ "$engine" = ch-run ]; then
+    cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" -- "$name")
+  else
+    cmd=("${container[@]:0:${#container[@]}-1}" "${options[@]}" "${container[-1]}" "$name")
+  fi
 }
 
 [ -f "$DCA_CONFIG" ] || die "config $DCA_CONFIG not found (relative to $workdir)"
@@ -397,9 +425,59 @@ fi
 worker_key_args=()
 if [ "${key_args[0]:-}" = --keys ]; then worker_key_args=("${key_args[@]}"); fi
 dca_cmd dca-worker "${key_dirs[@]}" "${link_dirs[@]}"
-log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}"
-srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 \
-  "${cmd[@]}" --connect "$connect" --on-term abandon "${slot_args[@]}" "${worker_key_args[@]}" &
+log "workers: srun on $nodes node(s): ${cmd[*]} --connect $connect ${slot_args[*]} ${worker_key_args[*]}" \
+  "--connect-timeout-s $DCA_CONNECT_TIMEOUT_S"
+# Each node's task is the worker inside a small shell, for the case this script cannot handle:
+# the death of its own node, the master's. Slurm 22.05 then keeps a --no-kill job running on
+# the other nodes without its batch script (it removes the failed node from the job, batch host
+# or not), until the time limit. The workers there lose the master and give up after
+# DCA_CONNECT_TIMEOUT_S (exit code 4); the shell, once Slurm has marked the master's node down,
+# does what this script would have done: requeue the job (DCA_ON_TIME_LIMIT resubmit or
+# requeue; it keeps its id and resumes from the database), or cancel it (stop). A node that is
+# up means the master is only unreachable from here: the worker's exit code stands.
+job_out=$(scontrol show job "$SLURM_JOB_ID" -o 2>/dev/null | sed -nE 's/.*StdOut=([^ ]+).*/\1/p')
+# shellcheck disable=SC2016  # expanded by the task's shell
+worker_task='
+master_node=$1 on_lost=$2 wait_s=$3 out=$4
+shift 4
+say() { echo "[dca.sbatch $(date +%H:%M:%S)] $(hostname -s): $*" | tee -a "$out" >&2 2>/dev/null; }
+"$@" &
+pid=$!
+trap "kill -TERM $pid 2>/dev/null" TERM INT
+while :; do
+  if wait "$pid"; then rc=0; else rc=$?; fi
+  kill -0 "$pid" 2>/dev/null || break
+done
+[ "$rc" -eq 4 ] || exit "$rc"
+deadline=$((SECONDS + wait_s))
+while :; do
+  state=$(sinfo -h -n "$master_node" -o %t 2>/dev/null | head -n 1)
+  case "$state" in
+    down*) break ;;     # Slurm declared it dead
+    *"*") ;;            # not responding: Slurm has not decided yet
+    *) exit "$rc" ;;    # up: the master is only out of reach from here
+  esac
+  [ "$SECONDS" -lt "$deadline" ] || exit "$rc"
+  sleep 2
+done
+restarts=$(scontrol show job -o "$SLURM_JOB_ID" 2>/dev/null | sed -nE "s/.* Restarts=([0-9]+).*/\1/p")
+# Another node'"'"'s task may have requeued or cancelled the job already.
+[ "$(squeue -h -j "$SLURM_JOB_ID" -o %T 2>/dev/null)" = RUNNING ] || exit "$rc"
+[ "${restarts:-0}" = "${SLURM_RESTART_COUNT:-0}" ] || exit "$rc"
+if [ "$on_lost" = stop ]; then
+  say "the master'"'"'s node $master_node is down: cancelling job $SLURM_JOB_ID (DCA_ON_TIME_LIMIT=stop); submit again to resume"
+  scancel "$SLURM_JOB_ID"
+else
+  say "the master'"'"'s node $master_node is down: requeueing job $SLURM_JOB_ID, which resumes from the database"
+  scontrol requeue "$SLURM_JOB_ID"
+fi
+exit "$rc"
+'
+# --no-kill: the step, too, goes on without a node that failed.
+srun --job-name=dca-workers --nodes="$nodes" --ntasks="$nodes" --ntasks-per-node=1 --kill-on-bad-exit=0 --no-kill \
+  bash -c "$worker_task" dca-worker-task "$master_node" "$DCA_ON_TIME_LIMIT" "$DCA_CONNECT_TIMEOUT_S" "${job_out:-/dev/null}" \
+  "${cmd[@]}" --connect "$connect" --connect-timeout-s "$DCA_CONNECT_TIMEOUT_S" --on-term abandon \
+  "${slot_args[@]}" "${worker_key_args[@]}" &
 worker_pid=$!
 
 # Wait for the master. A `wait` returns early when a trapped signal arrives (the trap has run
