@@ -13,8 +13,9 @@ packages=(
 test_packages=(chromium graphviz fonts-dejavu-core)
 # The container tests (tests/docker, Slurm.ContainerRun) build and run the images with podman on
 # a base image mmdebstrap makes; runc because crun refuses some machines' cgroups, catatonit for
-# the pause image of podman's pods. Best effort: where they cannot be had those tests skip.
-container_packages=(podman runc mmdebstrap catatonit)
+# the pause image of podman's pods; Charliecloud for Slurm.Nodes.charliecloud, which runs the
+# worker image without root. Best effort: where they cannot be had those tests skip.
+container_packages=(podman runc mmdebstrap catatonit charliecloud)
 
 sudo=""
 [ "$(id -u)" -ne 0 ] && sudo="sudo"
