@@ -64,6 +64,31 @@ TestRecord Confirm(const TestRecord& answer, const Config& config, const BudgetP
   return verdict.better ? confirmation : ledger.Test(initial.index);
 }
 
+// A model-guided run whose budget grew on resume (docs/statistics.md "A budget that grows"):
+// each growth from `first_budget` on races the model's proposals against the answer with the
+// new games, as phase-2 candidates, and confirms the winner again.
+TestRecord RaceGrowths(TestRecord best, const Config& config, int64_t first_budget,
+                       TestLedger& ledger, Judge& judge) {
+  if (config.budget.grown_from.empty()) {
+    return best;
+  }
+  std::vector<int64_t> budgets(config.budget.grown_from.begin() + 1,
+                               config.budget.grown_from.end());
+  budgets.push_back(config.budget.games);
+  int64_t before = first_budget;
+  for (int64_t after : budgets) {
+    const BudgetPlan grown(BudgetConfig{after, {}}, static_cast<int>(config.opponents.size()),
+                           static_cast<int>(config.elements.size()), true);
+    spdlog::info("the budget grew from {} to {} games: the model's proposals race test {}", before,
+                 after, best.index);
+    best =
+        RaceModelProposals(best, 2, config.elements, grown, grown.RaceLimit(before), ledger, judge);
+    best = Confirm(best, config, &grown, ledger, judge);
+    before = after;
+  }
+  return best;
+}
+
 }  // namespace
 
 TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserver& observer) {
@@ -103,24 +128,7 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
     best = Confirm(best, config, budget, ledger, judge);
   }
   if (config.model.enabled && plan) {
-    // Each growth of the budget: the model's proposals race the answer again with the new
-    // games, among the phase-2 candidates, and the winner is confirmed again.
-    std::vector<int64_t> budgets;
-    if (!config.budget.grown_from.empty()) {
-      budgets.assign(config.budget.grown_from.begin() + 1, config.budget.grown_from.end());
-      budgets.push_back(config.budget.games);
-    }
-    int64_t before = plan->total();
-    for (int64_t after : budgets) {
-      const BudgetPlan grown(BudgetConfig{after, {}}, static_cast<int>(config.opponents.size()),
-                             static_cast<int>(config.elements.size()), true);
-      spdlog::info("the budget grew from {} to {} games: the model's proposals race test {}",
-                   before, after, best.index);
-      best = RaceModelProposals(best, 2, config.elements, grown, grown.RaceLimit(before), ledger,
-                                judge);
-      best = Confirm(best, config, &grown, ledger, judge);
-      before = after;
-    }
+    best = RaceGrowths(best, config, plan->total(), ledger, judge);
   }
   ledger.Finished(best);
   return best;

@@ -8,7 +8,9 @@
 
 namespace dca {
 
-// Runs phase 1 and, if enabled, phase 2; returns the best test of the last phase run.
+// Runs phase 1 and, if enabled, phase 2; model-guided, races the fitness model's proposals;
+// sequential, confirms the answer against test 0 (and, for a budget that grew, races and
+// confirms again). Returns the answer.
 TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserver& observer);
 
 }  // namespace dca
