@@ -102,9 +102,8 @@ fail() {
   exit 1
 }
 
-field() { scontrol show job "$1" -o 2>/dev/null | tr ' ' '\n' | sed -n "s/^$2=//p" | head -n 1; }
-in_queue() { squeue -h -j "$1" -o %i 2>/dev/null | grep -q .; }
-tests_in() { "$master" tests --db "$1" --format csv 2>/dev/null | tail -n +2 | wc -l; }
+# shellcheck source=tests/slurm/slurm_jobs.sh
+source "$(dirname "${BASH_SOURCE[0]}")/slurm_jobs.sh"
 
 # A free TCP port on loopback for the master (other tests may run at the same time).
 port=""
@@ -126,14 +125,6 @@ submit() {
 }
 
 # Waits until job $1 has left the queue (at most $2 seconds).
-wait_gone() {
-  local id=$1 limit=$2
-  for _ in $(seq $((limit * 2))); do
-    in_queue "$id" || return 0
-    sleep 0.5
-  done
-  fail "job $id still in the queue after ${limit}s (state $(field "$id" JobState))"
-}
 
 # Waits until database $1 holds at least $2 tests, while job $3 runs (after it started: it may
 # queue behind jobs that are not this test's).
@@ -152,30 +143,11 @@ wait_tests() {
   fail "fewer than $want tests in $db after 60 s"
 }
 
-expect_completed() {
-  local id=$1 state code
-  state=$(field "$id" JobState)
-  code=$(field "$id" ExitCode)
-  if [ "$state" != COMPLETED ] || [ "$code" != 0:0 ]; then
-    fail "job $id: state $state, exit code $code (want COMPLETED 0:0)"
-  fi
-}
-
-expect_in_output() {
-  grep -qF -- "$2" "$work/slurm-$1.out" || fail "job $1's output lacks: $2"
-}
-
 # --- the reference: the same config, uninterrupted, without workers.
 "$master" run --config "$config" --db "$work/reference.db" --in-process >/dev/null 2>&1 ||
   fail "the --in-process reference run failed"
 "$master" tests --db "$work/reference.db" --format csv >"$work/reference.csv"
 say "reference: $(($(wc -l <"$work/reference.csv") - 1)) tests (--in-process)"
-
-same_as_reference() {
-  "$master" tests --db "$1" --format csv >"$work/$2.csv"
-  diff -u "$work/reference.csv" "$work/$2.csv" >"$work/$2.diff" ||
-    fail "$2: the per-test table differs from the uninterrupted run: $(head -c 3000 "$work/$2.diff")"
-}
 
 # --- 1. resubmit mode.
 db1=$work/resubmit.db

@@ -132,9 +132,8 @@ fail() {
   exit 1
 }
 
-field() { scontrol show job "$1" -o 2>/dev/null | tr ' ' '\n' | sed -n "s/^$2=//p" | head -n 1; }
-in_queue() { squeue -h -j "$1" -o %i 2>/dev/null | grep -q .; }
-tests_in() { "$master" tests --db "$1" --format csv 2>/dev/null | tail -n +2 | wc -l; }
+# shellcheck source=tests/slurm/slurm_jobs.sh
+source "$(dirname "${BASH_SOURCE[0]}")/slurm_jobs.sh"
 now_ms() { date +%s%3N; }
 
 # The master's port: any, since each node has its own network; a random one all the same, so
@@ -151,15 +150,6 @@ submit() {
     sbatch --parsable --nodes="$nodes" --job-name="$name" --time=10 --output="$work/slurm-%j.out" "$script")
 }
 
-wait_gone() {
-  local id=$1 limit=$2
-  for _ in $(seq $((limit * 2))); do
-    in_queue "$id" || return 0
-    sleep 0.5
-  done
-  fail "job $id still in the queue after ${limit}s (state $(field "$id" JobState))"
-}
-
 # Waits until database $1 holds at least $2 tests and $3 workers have said hello.
 wait_playing() {
   local db=$1 want=$2 workers=$3 deadline=$((SECONDS + 60))
@@ -171,19 +161,6 @@ wait_playing() {
     sleep 0.25
   done
   fail "$db: not $want tests and $workers workers after 60 s"
-}
-
-expect_completed() {
-  local id=$1 state code
-  state=$(field "$id" JobState)
-  code=$(field "$id" ExitCode)
-  if [ "$state" != COMPLETED ] || [ "$code" != 0:0 ]; then
-    fail "job $id: state $state, exit code $code (want COMPLETED 0:0)"
-  fi
-}
-
-expect_in_output() {
-  grep -qF -- "$2" "$work/slurm-$1.out" || fail "job $1's output lacks: $2"
 }
 
 # Every node idle before a job: a node still completing the last test's job would make a job
@@ -202,12 +179,6 @@ wait_idle
 "$master" run --config "$config" --db "$work/reference.db" --in-process >/dev/null 2>&1 ||
   fail "the --in-process reference run failed"
 "$master" tests --db "$work/reference.db" --format csv >"$work/reference.csv"
-
-same_as_reference() {
-  "$master" tests --db "$1" --format csv >"$work/$2.csv"
-  diff -u "$work/reference.csv" "$work/$2.csv" >"$work/$2.diff" ||
-    fail "$2: the per-test table differs from the uninterrupted run: $(head -c 3000 "$work/$2.diff")"
-}
 
 # The attempts of database $1 as "job attempt worker result ended_at" lines (the export's CSV;
 # no field of these holds a comma).
