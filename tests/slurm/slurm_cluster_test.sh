@@ -102,7 +102,7 @@ fail() {
   exit 1
 }
 
-# shellcheck source=tests/slurm/slurm_jobs.sh
+# shellcheck disable=SC1091  # slurm_jobs.sh beside it, linted on its own
 source "$(dirname "${BASH_SOURCE[0]}")/slurm_jobs.sh"
 
 # A free TCP port on loopback for the master (other tests may run at the same time).

@@ -132,7 +132,7 @@ fail() {
   exit 1
 }
 
-# shellcheck source=tests/slurm/slurm_jobs.sh
+# shellcheck disable=SC1091  # slurm_jobs.sh beside it, linted on its own
 source "$(dirname "${BASH_SOURCE[0]}")/slurm_jobs.sh"
 now_ms() { date +%s%3N; }
 
