@@ -146,6 +146,21 @@ class StoringObserver : public SearchObserver {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
+// Why `config` may not replace the stored budget, or "" when it may: only a model-guided
+// search's budget grows (docs/statistics.md "A budget that grows"), and never shrinks.
+std::string BudgetGrowthRefused(const nlohmann::json& stored, const Config& config) {
+  const nlohmann::json& search = stored.at("search");
+  const bool was_model = search.contains("model") && search["model"].value("enabled", false);
+  if (!config.model.enabled || !was_model) {
+    return "only a model-guided run's budget may change, and only grow";
+  }
+  const int64_t before = search.at("budget").at("games").get<int64_t>();
+  if (config.budget.games < before) {
+    return "the run's budget is " + std::to_string(before) + " games; it may grow, never shrink";
+  }
+  return "";
+}
+
 }  // namespace
 
 std::vector<std::string> DifferingPaths(const nlohmann::json& a, const nlohmann::json& b,
@@ -195,21 +210,6 @@ bool IsOperationalPath(const std::string& path) {
     }
   }
   return false;
-}
-
-// Why `config` may not replace the stored budget, or "" when it may: only a model-guided
-// search's budget grows (docs/statistics.md "A budget that grows"), and never shrinks.
-static std::string BudgetGrowthRefused(const nlohmann::json& stored, const Config& config) {
-  const nlohmann::json& search = stored.at("search");
-  const bool was_model = search.contains("model") && search["model"].value("enabled", false);
-  if (!config.model.enabled || !was_model) {
-    return "only a model-guided run's budget may change, and only grow";
-  }
-  const int64_t before = search.at("budget").at("games").get<int64_t>();
-  if (config.budget.games < before) {
-    return "the run's budget is " + std::to_string(before) + " games; it may grow, never shrink";
-  }
-  return "";
 }
 
 void CheckSameRun(const Config& config, RunStore& store, const std::string& kind) {

@@ -318,7 +318,7 @@ double FitnessModel::ShareWithinTwoErrors() const {
   for (const TestFit& fit : test_fits_) {
     if (fit.std_error > 0.0) {
       ++tests;
-      within += std::abs(fit.measured - fit.predicted) <= 2.0 * fit.std_error;
+      within += fit.within_two_errors();
     }
   }
   return tests == 0 ? 0.0 : static_cast<double>(within) / tests;

@@ -10,6 +10,7 @@
 // index inform the fit, so the seeds' luck cancels as it does in the paired decisions.
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include "common/design_point.h"
@@ -55,7 +56,8 @@ class FitnessModel {
   struct TestFit {
     double measured = 0.0;
     double predicted = 0.0;
-    double std_error = 0.0;
+    double std_error = 0.0;  // 0 for a test without games
+    bool within_two_errors() const { return std::abs(measured - predicted) <= 2.0 * std_error; }
   };
   const std::vector<TestFit>& test_fits() const { return test_fits_; }
   // Share of tests with at least two games whose measured mean lies within two standard errors

@@ -346,13 +346,12 @@ std::string ModelSection(const RunView& run) {
     if (fits[t].std_error <= 0.0) {
       continue;  // no games stored
     }
-    const bool within = std::abs(fits[t].measured - fits[t].predicted) <= 2.0 * fits[t].std_error;
     out += fmt::format(
         "<tr><td class=\"num\">{}</td><td class=\"design\">{}</td><td class=\"num\">{}</td>"
         "<td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"center\">{}</td></tr>\n",
         m.tests[t].index, html::Escape(m.tests[t].design.ToString()),
         html::Fixed(fits[t].measured, 4), html::Fixed(fits[t].predicted, 4),
-        html::Fixed(fits[t].std_error, 4), within ? "yes" : "no");
+        html::Fixed(fits[t].std_error, 4), fits[t].within_two_errors() ? "yes" : "no");
   }
   return out + "</tbody></table>\n</details>\n</section>\n";
 }

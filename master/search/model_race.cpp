@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "master/model/fitness_model.h"
@@ -107,9 +107,9 @@ TestRecord RaceModelProposals(const TestRecord& answer, int phase,
     judge.SetPrecision(
         plan.Race(ledger.IndicesLeft() * plan.opponents(), static_cast<int>(proposals.size())));
     for (const Proposal& proposal : proposals) {
-      char note[160];
-      std::snprintf(note, sizeof note, "model proposal: %+.4f (se %.4f) over test %d",
-                    proposal.over_answer.mean, proposal.over_answer.std_error, best.index);
+      const std::string note =
+          fmt::format("model proposal: {:+.4f} (se {:.4f}) over test {}", proposal.over_answer.mean,
+                      proposal.over_answer.std_error, best.index);
       int index = 0;
       try {
         index = ledger.Evaluate(phase, proposal.design, plan.TestCap(), note).index;

@@ -91,17 +91,6 @@ cleanup() {
 }
 trap cleanup EXIT
 
-fail() {
-  echo "FAIL: $*"
-  for out in "$work"/slurm-*.out; do
-    [ -e "$out" ] || continue
-    echo "----- $out (last 40 lines)"
-    tail -n 40 "$out"
-  done
-  squeue -a 2>/dev/null || true
-  exit 1
-}
-
 # shellcheck disable=SC1091  # slurm_jobs.sh beside it, linted on its own
 source "$(dirname "${BASH_SOURCE[0]}")/slurm_jobs.sh"
 

@@ -1,8 +1,21 @@
 # shellcheck shell=bash
 # shellcheck disable=SC2154  # $master and $work are the sourcing script's
 # The Slurm tests' shared helpers for jobs and their run databases, sourced by
-# slurm_cluster_test.sh and slurm_nodes_test.sh after they set $master (dca-master), $work (the
-# test's folder, with reference.csv) and fail().
+# slurm_cluster_test.sh and slurm_nodes_test.sh after they set $master (dca-master) and $work
+# (the test's folder, with reference.csv).
+
+# Ends the test as failed (its EXIT trap cleans up), with the jobs' last output and the queue.
+fail() {
+  echo "FAIL: $*"
+  for out in "$work"/slurm-*.out; do
+    [ -e "$out" ] || continue
+    echo "----- $out (last 60 lines)"
+    tail -n 60 "$out"
+  done
+  squeue -a 2>/dev/null || true
+  sinfo -N 2>/dev/null || true
+  exit 1
+}
 
 field() { scontrol show job "$1" -o 2>/dev/null | tr ' ' '\n' | sed -n "s/^$2=//p" | head -n 1; }
 

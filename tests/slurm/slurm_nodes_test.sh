@@ -120,20 +120,9 @@ cleanup() {
 }
 trap cleanup EXIT
 
-fail() {
-  echo "FAIL: $*"
-  for out in "$work"/slurm-*.out; do
-    [ -e "$out" ] || continue
-    echo "----- $out (last 60 lines)"
-    tail -n 60 "$out"
-  done
-  squeue -a 2>/dev/null || true
-  sinfo -N 2>/dev/null || true
-  exit 1
-}
-
 # shellcheck disable=SC1091  # slurm_jobs.sh beside it, linted on its own
 source "$(dirname "${BASH_SOURCE[0]}")/slurm_jobs.sh"
+
 now_ms() { date +%s%3N; }
 
 # The master's port: any, since each node has its own network; a random one all the same, so
