@@ -22,6 +22,7 @@ using config_parsing::KeyPath;
 using config_parsing::ParseDesign;
 using config_parsing::ParseEvaluate;
 using config_parsing::ParseEvaluation;
+using config_parsing::ParseFitness;
 using config_parsing::ParseLogging;
 using config_parsing::ParseOpponents;
 using config_parsing::ParseProcess;
@@ -110,9 +111,10 @@ std::vector<double> Config::OpponentWeights() const {
 }
 
 Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& base_dir) {
-  const Section root(document, "",
-                     {"run", "design", "opponents", "evaluation", "surrogate", "rcss", "process",
-                      "search", "transport", "store", "logging", "evaluate", "tournament"});
+  const Section root(
+      document, "",
+      {"run", "design", "opponents", "evaluation", "surrogate", "rcss", "process", "fitness",
+       "search", "transport", "store", "logging", "evaluate", "tournament"});
   const json empty = json::object();
   const json* surrogate = root.Find("surrogate");
   const json* search = root.Find("search");
@@ -157,6 +159,8 @@ Config ParseConfig(const nlohmann::json& document, const std::filesystem::path& 
     Fail("process", "only allowed when evaluation.kind is \"process\"");
   }
   ParseSearch(search ? *search : empty, &config);
+  const json* fitness = root.Find("fitness");
+  config.fitness = ParseFitness(fitness ? *fitness : empty, base_dir, config);
   config.transport = ParseTransport(transport ? *transport : empty);
   config.store = ParseStore(store ? *store : empty);
   config.log_level = ParseLogging(logging ? *logging : empty);

@@ -98,6 +98,20 @@ struct ModelConfig {
   bool enabled = false;
 };
 
+// How a test's fitness weighs the opponents: by their own `weight`s ("opponents"), or by dynamic
+// Nash weights, re-solved from the opponents' round robin and the search's best design point
+// whenever the best moves (docs/evaluation.md "Dynamic Nash weights").
+struct FitnessConfig {
+  std::string weights = "opponents";  // or "dynamic-nash"
+  std::filesystem::path tournament;   // dynamic-nash: the round robin's database or JSON file
+  std::string tournament_as_written;  // as the config spells it: what `effective` keeps
+  // The round robin's payoff among the opponents, in config order (row against column): set by
+  // the master from `tournament` (LoadTournamentPayoff), never read from a config file.
+  std::vector<std::vector<double>> tournament_payoff = {};
+
+  bool dynamic_nash() const { return weights == "dynamic-nash"; }
+};
+
 struct Phase2Config {
   bool enabled = true;
   int reevaluate_games = 16000;
@@ -206,6 +220,7 @@ struct Config {
   std::vector<Element> elements;
   DesignPoint initial;
   std::vector<OpponentConfig> opponents;
+  FitnessConfig fitness;
   std::string evaluation_kind;       // "surrogate", "table", "rcss" or "process"
   std::filesystem::path table_file;  // for "table", resolved against the config's folder
   bool alternate_sides = true;

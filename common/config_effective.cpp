@@ -102,6 +102,11 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
                 {"quarantine_after", config.transport.quarantine_after}}},
               {"store", {{"synchronous", config.store.synchronous}}},
               {"logging", {{"level", config.log_level}}}};
+  if (config.fitness
+          .dynamic_nash()) {  // likewise: runs weighed by the opponents' weights have none
+    out["fitness"] = {{"weights", config.fitness.weights},
+                      {"tournament", config.fitness.tournament_as_written}};
+  }
   // Only real-game runs have the section, so the effective config (and the hash) of every
   // other run stays what it was before rcss existed.
   if (config.evaluation_kind == "rcss") {

@@ -154,4 +154,63 @@ void ParseOpponents(const json& value, Config* config) {
   }
 }
 
+FitnessConfig ParseFitness(const json& value, const std::filesystem::path& base_dir,
+                           const Config& config) {
+  const Section fitness(value, "fitness", {"weights", "tournament"});
+  FitnessConfig out;
+  const std::string weights_path = fitness.PathOf("weights");
+  if (const json* weights = fitness.Find("weights")) {
+    out.weights = ReadString(*weights, weights_path);
+  }
+  if (out.weights != "opponents" && !out.dynamic_nash()) {
+    Fail(weights_path, "expected \"opponents\" or \"dynamic-nash\", got \"" + out.weights + "\"");
+  }
+  const std::string tournament_path = fitness.PathOf("tournament");
+  const json* tournament = fitness.Find("tournament");
+  if (!out.dynamic_nash()) {
+    if (tournament != nullptr) {
+      Fail(tournament_path, "only allowed when fitness.weights is \"dynamic-nash\"");
+    }
+    return out;
+  }
+  if (config.evaluation_kind == "table") {
+    Fail(weights_path,
+         "\"dynamic-nash\" re-scores tests from their games, and evaluation.kind \"table\" has "
+         "none; use \"opponents\"");
+  }
+  if (config.opponents.size() < 2) {
+    Fail(weights_path, "\"dynamic-nash\" weighs a pool of at least 2 opponents, got " +
+                           std::to_string(config.opponents.size()));
+  }
+  if (!config.sequential.enabled) {
+    Fail(weights_path,
+         "\"dynamic-nash\" needs search.sequential.enabled: a fixed-sample search answers with "
+         "the highest fitness, which later weights would change after the fact, while "
+         "sequential decisions mark the best they settle");
+  }
+  // The effective config keeps every weight at its default 1, so only another value is refused.
+  for (size_t i = 0; i < config.opponents.size(); ++i) {
+    if (config.opponents[i].weight != 1.0) {
+      Fail(KeyPath(IndexPath("opponents", i), "weight"),
+           "has no effect with fitness.weights \"dynamic-nash\", which solves the weights; "
+           "leave it out");
+    }
+  }
+  if (tournament == nullptr) {
+    Fail(tournament_path,
+         "missing; expected the file of the opponents' round robin (a `dca-master tournament` "
+         "database, or its `table --format json`)");
+  }
+  // Resolved but not opened: a worker parses the master's config where the file is not, and
+  // the master reads it (LoadTournamentPayoff) before a run starts.
+  out.tournament_as_written = ReadString(*tournament, tournament_path);
+  if (out.tournament_as_written.empty()) {
+    Fail(tournament_path, "expected a file name, got an empty string");
+  }
+  out.tournament =
+      std::filesystem::absolute(base_dir / std::filesystem::path(out.tournament_as_written))
+          .lexically_normal();
+  return out;
+}
+
 }  // namespace dca::config_parsing

@@ -23,6 +23,9 @@ void ParseDesign(const json& value, Config* config);
 std::string ParseEvaluation(const json& value, const std::filesystem::path& base_dir,
                             Config* config);
 void ParseOpponents(const json& value, Config* config);
+// fitness: how the opponents are weighed (after the opponents, the evaluation and the search).
+FitnessConfig ParseFitness(const json& value, const std::filesystem::path& base_dir,
+                           const Config& config);
 
 // surrogate, and the goal lines and strengths it must keep valid (common/config_surrogate.cpp).
 SurrogateConfig ParseSurrogate(const json& value, const Config& config);

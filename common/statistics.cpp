@@ -1,6 +1,8 @@
 #include "common/statistics.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -130,6 +132,31 @@ Fitness PoolFitness(const std::vector<OpponentResult>& results,
   fitness.std_error = std::sqrt(variance) / weight_sum;
   fitness.points = points / weight_sum;
   return fitness;
+}
+
+std::vector<double> WeightedGameScores(const std::vector<std::vector<double>>& by_opponent,
+                                       const std::vector<double>& weights) {
+  if (by_opponent.size() != weights.size()) {
+    throw std::invalid_argument("WeightedGameScores: " + std::to_string(by_opponent.size()) +
+                                " opponents for " + std::to_string(weights.size()) + " weights");
+  }
+  double total_weight = 0.0;
+  size_t games = 0;
+  for (size_t o = 0; o < weights.size(); ++o) {
+    total_weight += std::max(weights[o], 0.0);
+    games = std::max(games, by_opponent[o].size());
+  }
+  std::vector<double> scores(games, 0.0);
+  for (size_t g = 0; g < games; ++g) {
+    for (size_t o = 0; o < weights.size(); ++o) {
+      if (weights[o] > 0.0) {
+        scores[g] += g < by_opponent[o].size() ? weights[o] * by_opponent[o][g]
+                                               : std::numeric_limits<double>::quiet_NaN();
+      }
+    }
+    scores[g] /= total_weight;
+  }
+  return scores;
 }
 
 }  // namespace dca

@@ -70,4 +70,10 @@ struct Fitness {
 // a weight is negative, all weights are zero, or an opponent with positive weight has no game.
 Fitness PoolFitness(const std::vector<OpponentResult>& results, const std::vector<double>& weights);
 
+// The score of each game index: sum_o w_o x_o / sum_o w_o over the opponents of positive weight,
+// from each opponent's goal difference by game index (by_opponent[o][g]; NaN for a game that is
+// missing, and then the score is NaN). The mean of the scores is the pooled fitness.
+std::vector<double> WeightedGameScores(const std::vector<std::vector<double>>& by_opponent,
+                                       const std::vector<double>& weights);
+
 }  // namespace dca

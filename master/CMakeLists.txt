@@ -10,6 +10,13 @@ dca_room(dca_evaluator INTERFACE FILES evaluation/evaluator.h ROOMS dca_common)
 # A model of the fitness over all design points, fitted to every game of a run's tests.
 dca_room(dca_model FILES model/fitness_model.cpp model/symmetric_matrix.cpp ROOMS dca_common)
 
+# Nash averaging of a meta-game (GLPK's linear programs), and the dynamic weights built on it.
+dca_room(dca_nash
+  FILES tournament/dynamic_nash.cpp tournament/nash.cpp
+  ROOMS dca_common
+  LIBRARIES GLPK::GLPK
+)
+
 # The DCA search as the paper writes it: it plays through an Evaluator and knows no broker
 # and no store.
 dca_room(dca_search
@@ -22,7 +29,7 @@ dca_room(dca_search
     search/phase1.cpp
     search/phase2.cpp
     search/propose.cpp
-  ROOMS dca_common dca_evaluator dca_records dca_model
+  ROOMS dca_common dca_evaluator dca_records dca_model dca_nash
 )
 
 # The SQLite run database.
@@ -88,10 +95,8 @@ dca_room(dca_report
 dca_room(dca_tournament
   FILES
     tournament/format.cpp
-    tournament/nash.cpp
     tournament/results.cpp
-  ROOMS dca_common dca_store dca_query
-  LIBRARIES GLPK::GLPK
+  ROOMS dca_common dca_store dca_query dca_nash
 )
 
 # What a run puts together: the store, the broker, local workers and the search.

@@ -12,6 +12,7 @@
 #include "master/evaluation/distributed_evaluator.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/evaluation/table_evaluator.h"
+#include "master/query/formats.h"
 #include "master/query/text.h"
 #include "master/search/dca_search.h"
 #include "master/workers.h"
@@ -39,7 +40,7 @@ class ReplayingEvaluator : public Evaluator {
                                  "; it was written by a different version of dca");
       }
       ++replayed_;
-      return {stored.fitness, {}, {}};
+      return {stored.fitness, {}, {}, {}};
     }
     return live_.Evaluate(request);
   }
@@ -56,8 +57,10 @@ class ReplayingEvaluator : public Evaluator {
 class StoringObserver : public SearchObserver {
  public:
   // `budget`: the run's search.budget.games, 0 without a budget.
-  StoringObserver(RunStore& store, size_t stored_tests, size_t stored_constraints, int64_t budget)
+  StoringObserver(RunStore& store, size_t stored_tests, size_t stored_constraints, int64_t budget,
+                  std::vector<std::string> opponents)
       : store_(store),
+        opponents_(std::move(opponents)),
         stored_tests_(stored_tests),
         stored_constraints_(stored_constraints),
         budget_(budget) {}
@@ -103,6 +106,24 @@ class StoringObserver : public SearchObserver {
     }
   }
 
+  void OnWeights(const WeightsRecord& weights, const std::vector<TestRecord>& rescored) override {
+    store_.SaveWeights(weights);
+    for (const TestRecord& test : rescored) {
+      store_.SaveTest(test);
+      tests_.at(static_cast<size_t>(test.index)) = test;
+    }
+    if (!tests_.empty()) {
+      best_ = *BestOfLatestPhase(tests_);
+    }
+    const bool replayed = static_cast<size_t>(weights.from_test) < stored_tests_;
+    spdlog::log(replayed ? spdlog::level::debug : spdlog::level::info,
+                "weights {}{}: {}; {} tests re-scored", weights.number,
+                weights.best < 0 ? std::string(" (the round robin alone)")
+                                 : fmt::format(" from test {}'s row (team share {:.3f})",
+                                               weights.best, weights.team_share),
+                WeightsText(opponents_, weights.weights), rescored.size());
+  }
+
   // The best so far, and the budget's use with a budget, for the evaluator's progress line.
   std::string BestSoFar() const {
     const std::string best =
@@ -118,6 +139,7 @@ class StoringObserver : public SearchObserver {
 
  private:
   RunStore& store_;
+  std::vector<std::string> opponents_;  // names, in config order
   size_t stored_tests_, stored_constraints_;
   size_t constraints_seen_ = 0;
   std::vector<TestRecord> tests_;  // by index, as last reported
@@ -159,6 +181,18 @@ std::string BudgetGrowthRefused(const nlohmann::json& stored, const Config& conf
     return "the run's budget is " + std::to_string(before) + " games; it may grow, never shrink";
   }
   return "";
+}
+
+// A resumed run with dynamic Nash weights must weigh by the round robin it started with: the
+// payoff it stored (info tournament) and the one config.fitness.tournament holds now.
+void CheckSameTournament(const Config& config, const RunStore& store) {
+  const std::optional<nlohmann::json> stored = store.Info("tournament");
+  if (stored && *stored != nlohmann::json(config.fitness.tournament_payoff)) {
+    throw ConfigError("fitness.tournament",
+                      config.fitness.tournament.string() +
+                          " is not the round robin this run started with: its payoff differs "
+                          "from the one in the database; name that round robin to resume");
+  }
 }
 
 }  // namespace
@@ -281,7 +315,13 @@ nlohmann::json RunnerSpec(const Config& config) {
 
 RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& options,
                      const std::atomic<bool>& stop) {
+  if (config.fitness.dynamic_nash()) {
+    CheckSameTournament(config, store);
+  }
   CheckSameRun(config, store);
+  if (config.fitness.dynamic_nash() && !store.Info("tournament")) {
+    store.PutInfo("tournament", config.fitness.tournament_payoff);
+  }
   // A budget that grew: the search plays its first budget's plan again, then each growth.
   Config grown = config;
   if (const std::optional<nlohmann::json> history = store.Info("budget_history");
@@ -307,8 +347,12 @@ RunSummary RunSearch(const Config& config, RunStore& store, const RunOptions& op
   if (!stored_tests.empty()) {
     spdlog::info("resuming: replaying {} stored tests", stored_tests.size());
   }
+  std::vector<std::string> opponents;
+  for (const OpponentConfig& o : config.opponents) {
+    opponents.push_back(o.name);
+  }
   StoringObserver observer(store, stored_tests.size(), stored_constraints.size(),
-                           config.budget.games);
+                           config.budget.games, std::move(opponents));
 
   auto search = [&](Evaluator& live) {
     if (config.sequential.enabled) {

@@ -24,8 +24,10 @@
 #include "master/cli/serve_command.h"
 #include "master/cli/usage.h"
 #include "master/query/formats.h"
+#include "master/query/matches.h"
 #include "master/run.h"
 #include "master/store/run_store.h"
+#include "master/tournament/results.h"
 
 namespace dca {
 
@@ -70,8 +72,15 @@ std::string CommandLine(int argc, char** argv) {
 
 int Run(const std::string& config_file, const std::string& db_file, const std::string& log_level,
         RunOptions options, const std::string& command_line) {
-  const Config config = LoadConfigOrThrow(config_file);
+  Config config = LoadConfigOrThrow(config_file);
   SetUpLogging(log_level.empty() ? config.log_level : log_level);
+  if (config.fitness.dynamic_nash()) {
+    try {
+      config.fitness.tournament_payoff = LoadTournamentPayoff(config);
+    } catch (const ConfigError& e) {
+      throw UsageError("config " + config_file + ": " + e.what());
+    }
+  }
   if (options.keys && !std::filesystem::is_directory(*options.keys)) {
     throw UsageError("--keys " + options.keys->string() +
                      ": not a directory (make one with dca-master keygen --out DIR)");
@@ -80,7 +89,12 @@ int Run(const std::string& config_file, const std::string& db_file, const std::s
   store.SetSynchronous(config.store.synchronous);
   spdlog::debug("database {}: WAL, synchronous={}", db_file, store.Synchronous());
   InstallStopHandlers();
-  const RunSummary summary = RunSearch(config, store, options, g_stop_requested);
+  RunSummary summary;
+  try {
+    summary = RunSearch(config, store, options, g_stop_requested);
+  } catch (const ConfigError& e) {  // the config against what the database holds
+    throw UsageError("config " + config_file + ": " + e.what());
+  }
   if (summary.interrupted) {
     std::cout << "stopped after " << summary.tests << " tests; every finished game is in "
               << db_file << ". Resume with the same command:\n  " << command_line << "\n";
@@ -167,10 +181,18 @@ int Tests(const std::string& db_file, const std::string& format_text) {
   const Format format =
       FormatOrThrow(format_text, {Format::kTable, Format::kCsv, Format::kJson, Format::kMarkdown});
   const RunStore store = RunStore::Open(db_file, RunStore::Mode::kReadOnly);
-  std::cout << FormatTests(store.LoadTests(), format);
+  const std::vector<WeightsRecord> weights = store.LoadWeights();
+  std::cout << FormatTests(store.LoadTests(), format, weights);
   const std::optional<nlohmann::json> config = store.StoredConfig();
   if (config && (format == Format::kTable || format == Format::kMarkdown)) {
     std::cout << "\n" << TestsCaption(*config) << "\n";
+    if (!weights.empty()) {
+      std::cout << "fitness: every goal_diff under weights " << weights.back().number
+                << ", the latest; `weights` names those each test was decided under\n";
+      for (const std::string& line : WeightsLines(weights, OpponentNames(*config))) {
+        std::cout << line << "\n";
+      }
+    }
     // Where a model-guided run's budget grew: the budgets in force, each from its first test.
     const std::optional<nlohmann::json> history = store.Info("budget_history");
     if (history && history->is_array() && !history->empty()) {

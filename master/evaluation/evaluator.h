@@ -26,6 +26,9 @@ struct Evaluation {
   // The weighted goal difference of each game index, first_game first (GameIndexScores);
   // empty like `opponents`.
   std::vector<double> scores;
+  // The goal difference of each game, by opponent then game index (NaN for a missing game), so
+  // the scores can be weighed again; empty like `opponents`.
+  std::vector<std::vector<double>> by_opponent;
 };
 
 class Evaluator {

@@ -1,6 +1,5 @@
 #include "master/evaluation/sharding.h"
 
-#include <algorithm>
 #include <limits>
 
 namespace dca {
@@ -36,37 +35,22 @@ GamePool::GamePool(const Config& config, const EvaluationRequest& request)
     : weights_(config.OpponentWeights()),
       first_game_(request.first_game),
       opponents_(config.opponents.size()),
-      weighted_sum_(static_cast<size_t>(request.games), 0.0),
-      weights_seen_(static_cast<size_t>(request.games), 0) {
-  for (double w : weights_) {
-    positive_weights_ += w > 0.0;
-  }
-}
+      by_opponent_(config.opponents.size(),
+                   std::vector<double>(static_cast<size_t>(request.games),
+                                       std::numeric_limits<double>::quiet_NaN())) {}
 
 void GamePool::Add(const MatchJob& job, const GameOutcome& outcome) {
   opponents_.at(job.opponent).AddGame(outcome.goals_for, outcome.goals_against);
-  const double w = weights_.at(job.opponent);
-  if (w > 0.0) {
-    const size_t g = static_cast<size_t>(job.game_index - first_game_);
-    weighted_sum_.at(g) += w * (outcome.goals_for - outcome.goals_against);
-    ++weights_seen_.at(g);
-  }
+  by_opponent_.at(job.opponent).at(static_cast<size_t>(job.game_index - first_game_)) =
+      outcome.goals_for - outcome.goals_against;
 }
 
 Evaluation GamePool::Finish() const {
-  double total_weight = 0.0;
-  for (double w : weights_) {
-    total_weight += std::max(w, 0.0);
-  }
   Evaluation evaluation;
   evaluation.fitness = PoolFitness(opponents_, weights_);
   evaluation.opponents = opponents_;
-  evaluation.scores.reserve(weighted_sum_.size());
-  for (size_t g = 0; g < weighted_sum_.size(); ++g) {
-    evaluation.scores.push_back(weights_seen_[g] == positive_weights_
-                                    ? weighted_sum_[g] / total_weight
-                                    : std::numeric_limits<double>::quiet_NaN());
-  }
+  evaluation.scores = WeightedGameScores(by_opponent_, weights_);
+  evaluation.by_opponent = by_opponent_;
   return evaluation;
 }
 

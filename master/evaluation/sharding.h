@@ -21,9 +21,8 @@ Side SideOfGame(const Config& config, int game_index);
 std::vector<MatchJob> ShardTest(const Config& config, const EvaluationRequest& request);
 
 // Collects a request's outcomes (in any order, failed games left out) into its Evaluation:
-// per-opponent results pooled with the config's weights, and the score of each game index,
-// sum_o w_o (goals_for - goals_against) / sum_o w_o over the opponents of positive weight
-// (NaN where one of those games is missing), so the mean of the scores is the fitness.
+// per-opponent results pooled with the config's weights, each game's goal difference, and the
+// score of each game index (WeightedGameScores), so the mean of the scores is the fitness.
 class GamePool {
  public:
   GamePool(const Config& config, const EvaluationRequest& request);
@@ -34,9 +33,7 @@ class GamePool {
   std::vector<double> weights_;
   int first_game_;
   std::vector<OpponentResult> opponents_;
-  std::vector<double> weighted_sum_;  // by game index - first_game
-  std::vector<int> weights_seen_;     // opponents of positive weight seen, by game index
-  int positive_weights_ = 0;
+  std::vector<std::vector<double>> by_opponent_;  // goal difference by opponent, game index
 };
 
 }  // namespace dca

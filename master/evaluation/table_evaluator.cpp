@@ -71,7 +71,7 @@ Evaluation TableEvaluator::Evaluate(const EvaluationRequest& request) {
       nearest = &f;
     }
   }
-  return {*nearest, {}, {}};
+  return {*nearest, {}, {}, {}};
 }
 
 }  // namespace dca

@@ -31,7 +31,8 @@ bool AnyStaged(const std::vector<TestRecord>& tests) {
                      [](const TestRecord& t) { return !t.stopped.empty(); });
 }
 
-std::string TestsTable(const std::vector<TestRecord>& tests) {
+std::string TestsTable(const std::vector<TestRecord>& tests,
+                       const std::vector<WeightsRecord>& weights) {
   std::vector<Column> columns = {{"test", true},   {"phase", true},     {"assignment", false},
                                  {"games", true},  {"goal_diff", true}, {"std_error", true},
                                  {"points", true}, {"T", true},         {"P", true},
@@ -39,6 +40,9 @@ std::string TestsTable(const std::vector<TestRecord>& tests) {
   const bool staged = AnyStaged(tests);
   if (staged) {
     columns.push_back({"stopped", false});
+  }
+  if (!weights.empty()) {
+    columns.push_back({"weights", true});
   }
   std::vector<std::vector<std::string>> rows;
   for (const TestRecord& t : tests) {
@@ -49,23 +53,45 @@ std::string TestsTable(const std::vector<TestRecord>& tests) {
     if (staged) {
       rows.back().push_back(t.stopped);
     }
+    if (!weights.empty()) {
+      rows.back().push_back(std::to_string(WeightsOfTest(weights, t.index)));
+    }
   }
   return AlignedTable(columns, rows);
 }
 
-std::string TestsCsv(const std::vector<TestRecord>& tests) {
-  std::string csv = CsvLine({"test", "phase", "assignment", "games", "goal_diff", "std_error",
-                             "points", "temperature", "acceptance", "mark", "note", "stopped"});
+std::string TestsCsv(const std::vector<TestRecord>& tests,
+                     const std::vector<WeightsRecord>& weights) {
+  std::vector<std::string> header = {"test",       "phase",     "assignment", "games",
+                                     "goal_diff",  "std_error", "points",     "temperature",
+                                     "acceptance", "mark",      "note",       "stopped"};
+  if (!weights.empty()) {
+    header.push_back("weights");
+  }
+  std::string csv = CsvLine(header);
   for (const TestRecord& t : tests) {
-    csv += CsvLine({std::to_string(t.index), std::to_string(t.phase), t.design.ToString(),
-                    std::to_string(t.fitness.games), Shortest(t.fitness.goal_diff),
-                    Shortest(t.fitness.std_error), Shortest(t.fitness.points),
-                    Shortest(t.temperature), Shortest(t.acceptance), t.mark, t.note, t.stopped});
+    std::vector<std::string> fields = {std::to_string(t.index),
+                                       std::to_string(t.phase),
+                                       t.design.ToString(),
+                                       std::to_string(t.fitness.games),
+                                       Shortest(t.fitness.goal_diff),
+                                       Shortest(t.fitness.std_error),
+                                       Shortest(t.fitness.points),
+                                       Shortest(t.temperature),
+                                       Shortest(t.acceptance),
+                                       t.mark,
+                                       t.note,
+                                       t.stopped};
+    if (!weights.empty()) {
+      fields.push_back(std::to_string(WeightsOfTest(weights, t.index)));
+    }
+    csv += CsvLine(fields);
   }
   return csv;
 }
 
-std::string TestsJson(const std::vector<TestRecord>& tests) {
+std::string TestsJson(const std::vector<TestRecord>& tests,
+                      const std::vector<WeightsRecord>& weights) {
   nlohmann::ordered_json array = nlohmann::ordered_json::array();
   for (const TestRecord& t : tests) {
     nlohmann::ordered_json object;
@@ -81,18 +107,28 @@ std::string TestsJson(const std::vector<TestRecord>& tests) {
     object["mark"] = t.mark;
     object["note"] = t.note;
     object["stopped"] = t.stopped;
+    if (!weights.empty()) {
+      object["weights"] = WeightsOfTest(weights, t.index);
+    }
     array.push_back(std::move(object));
   }
   return JsonLines(array);
 }
 
-std::string TestsMarkdown(const std::vector<TestRecord>& tests) {
+std::string TestsMarkdown(const std::vector<TestRecord>& tests,
+                          const std::vector<WeightsRecord>& weights) {
   const bool staged = AnyStaged(tests);
-  std::string markdown =
-      staged ? "| Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark | Stopped |\n"
-               "|---:|:---|---:|---:|---:|---:|---:|:---:|:---|\n"
-             : "| Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark |\n"
-               "|---:|:---|---:|---:|---:|---:|---:|:---:|\n";
+  std::string header = "| Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark |";
+  std::string rule = "|---:|:---|---:|---:|---:|---:|---:|:---:|";
+  if (staged) {
+    header += " Stopped |";
+    rule += ":---|";
+  }
+  if (!weights.empty()) {
+    header += " Weights |";
+    rule += "---:|";
+  }
+  std::string markdown = header + "\n" + rule + "\n";
   for (const TestRecord& t : tests) {
     std::vector<std::string> cells = {
         std::to_string(t.index),         t.design.ToString(),
@@ -101,6 +137,9 @@ std::string TestsMarkdown(const std::vector<TestRecord>& tests) {
         Fixed(t.acceptance, 5),          t.mark};
     if (staged) {
       cells.push_back(t.stopped);
+    }
+    if (!weights.empty()) {
+      cells.push_back(std::to_string(WeightsOfTest(weights, t.index)));
     }
     markdown += MarkdownLine(cells);
   }
@@ -292,16 +331,17 @@ std::vector<Format> ConstraintFormats() {
   return {Format::kTable, Format::kCsv, Format::kJson, Format::kMarkdown, Format::kDot};
 }
 
-std::string FormatTests(const std::vector<TestRecord>& tests, Format format) {
+std::string FormatTests(const std::vector<TestRecord>& tests, Format format,
+                        const std::vector<WeightsRecord>& weights) {
   switch (format) {
     case Format::kTable:
-      return TestsTable(tests);
+      return TestsTable(tests, weights);
     case Format::kCsv:
-      return TestsCsv(tests);
+      return TestsCsv(tests, weights);
     case Format::kJson:
-      return TestsJson(tests);
+      return TestsJson(tests, weights);
     case Format::kMarkdown:
-      return TestsMarkdown(tests);
+      return TestsMarkdown(tests, weights);
     case Format::kDot:
       break;
   }
@@ -322,6 +362,62 @@ std::string FormatConstraints(const std::vector<InducedConstraint>& constraints,
       return ConstraintsDot(constraints);
   }
   throw std::invalid_argument("unknown format");
+}
+
+int WeightsOfTest(const std::vector<WeightsRecord>& weights, int test) {
+  int number = -1;
+  for (const WeightsRecord& w : weights) {
+    if (w.from_test <= test) {
+      number = w.number;
+    }
+  }
+  return number;
+}
+
+std::string WeightsText(const std::vector<std::string>& opponents,
+                        const std::vector<double>& weights) {
+  std::string text;
+  for (size_t o = 0; o < weights.size(); ++o) {
+    text += (o ? ", " : "") + (o < opponents.size() ? opponents[o] : "#" + std::to_string(o)) +
+            " " + Fixed(weights[o], 4);
+  }
+  return text;
+}
+
+std::vector<std::string> WeightsLines(const std::vector<WeightsRecord>& weights,
+                                      const std::vector<std::string>& opponents) {
+  std::vector<std::string> lines;
+  for (const WeightsRecord& w : weights) {
+    const std::string origin =
+        w.best < 0 ? "the round robin alone"
+                   : "from test " + std::to_string(w.best) + " (phase " + std::to_string(w.phase) +
+                         (w.team_dominates ? ", the team loses to no opponent: the round robin's)"
+                                           : ", team share " + Fixed(w.team_share, 3) + ")");
+    lines.push_back("weights " + std::to_string(w.number) + "  " + origin + ": " +
+                    WeightsText(opponents, w.weights));
+  }
+  return lines;
+}
+
+std::vector<std::string> WeightsByPhase(const std::vector<WeightsRecord>& weights,
+                                        const std::vector<std::string>& opponents) {
+  std::vector<std::string> phases;
+  for (size_t i = 0; i < weights.size(); ++i) {
+    const bool last_of_phase = i + 1 == weights.size() || weights[i + 1].phase != weights[i].phase;
+    if (!last_of_phase) {
+      continue;
+    }
+    size_t first = i;
+    while (first > 0 && weights[first - 1].phase == weights[i].phase) {
+      --first;
+    }
+    const std::string numbers = first == i ? "weights " + std::to_string(weights[i].number)
+                                           : "weights " + std::to_string(weights[first].number) +
+                                                 "-" + std::to_string(weights[i].number);
+    phases.push_back("phase " + std::to_string(weights[i].phase) + ": " + numbers + ", the last " +
+                     WeightsText(opponents, weights[i].weights));
+  }
+  return phases;
 }
 
 }  // namespace dca

@@ -35,9 +35,27 @@ std::vector<Format> ConstraintFormats();  // table, csv, json, markdown, dot
 //   json      an array of objects with the csv keys, assignment as an array of elements, null
 //             for absent values, numbers exact
 //   markdown  | Test | Assignment | Goal diff. | Std. error | Games | T | P | Mark |
-// The table and markdown add a `stopped` column when any test was played in stages.
-// Throws std::invalid_argument for kDot.
-std::string FormatTests(const std::vector<TestRecord>& tests, Format format);
+// The table and markdown add a `stopped` column when any test was played in stages. With the
+// history of dynamic Nash weights, every format adds `weights`: the number of the weights each
+// test was decided under (its fitness is under the latest). Throws std::invalid_argument for
+// kDot.
+std::string FormatTests(const std::vector<TestRecord>& tests, Format format,
+                        const std::vector<WeightsRecord>& weights = {});
+
+// The number of the weights test `test` was published, and so decided, under: the latest whose
+// from_test is at most `test`; -1 without weights.
+int WeightsOfTest(const std::vector<WeightsRecord>& weights, int test);
+// "A 0.3333, B 0.5000": each opponent's weight, for a person.
+std::string WeightsText(const std::vector<std::string>& opponents,
+                        const std::vector<double>& weights);
+// One line per weights of the history: "weights 2  from test 7 (phase 1, team share 0.214): A
+// 0.3333, B ...", for the tests table's caption and the report.
+std::vector<std::string> WeightsLines(const std::vector<WeightsRecord>& weights,
+                                      const std::vector<std::string>& opponents);
+// The weights of each phase, for `status`: "phase 1: weights 0-4, the last A 0.3333, ...", one
+// entry per phase that brought weights into force.
+std::vector<std::string> WeightsByPhase(const std::vector<WeightsRecord>& weights,
+                                        const std::vector<std::string>& opponents);
 
 // How the run's tests were played, from its effective config, for a person reading a table:
 // "games per test: fixed, as in the paper; common random numbers: on", or the sequential

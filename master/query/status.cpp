@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "master/query/formats.h"
+#include "master/query/matches.h"
 #include "master/query/text.h"
 
 namespace dca {
@@ -225,6 +227,9 @@ std::string StatusTable(const RunStatus& s) {
   line("phase", PhaseName(s.phase));
   line("tests", std::to_string(s.tests) + " stored (" + std::to_string(s.phase1_tests) +
                     " in phase 1, " + std::to_string(s.phase2_tests) + " in phase 2)");
+  for (const std::string& phase : WeightsByPhase(s.weights, s.opponents)) {
+    line("weights", phase);
+  }
   if (s.current) {
     const CurrentTest& c = *s.current;
     line(c.stored ? "last test" : "test",
@@ -490,6 +495,16 @@ nlohmann::ordered_json StatusToJson(const RunStatus& s) {
   } else {
     o["best"] = nullptr;
   }
+  o["weights"] = Json::array();
+  for (const WeightsRecord& w : s.weights) {
+    o["weights"].push_back({{"number", w.number},
+                            {"best", w.best < 0 ? Json(nullptr) : Json(w.best)},
+                            {"phase", w.phase},
+                            {"from_test", w.from_test},
+                            {"weights", w.weights},
+                            {"team_share", w.team_share},
+                            {"team_dominates", w.team_dominates}});
+  }
   return o;
 }
 
@@ -659,6 +674,8 @@ RunStatus ReadStatus(const RunStore& store, system_clock::time_point now) {
       }
     }
     s.budget = ReadBudgetUse(config, tests, s);
+    s.weights = store.LoadWeights();
+    s.opponents = OpponentNames(config);
     // Info gives a discarded value for text that is not JSON; a half-written key is no status.
     if (std::optional<nlohmann::json> broker = store.Info("broker");
         broker && !broker->is_discarded()) {

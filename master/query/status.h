@@ -88,6 +88,10 @@ struct RunStatus {
   std::optional<BudgetUse> budget;       // a search with a game budget
   std::optional<nlohmann::json> broker;  // info "broker" as the master wrote it
   std::optional<TestRecord> best;        // the search's answer so far: BestOfLatestPhase
+  // Dynamic Nash weights as they came into force (RunStore::LoadWeights), and the opponents'
+  // names they weigh; empty for other runs.
+  std::vector<WeightsRecord> weights;
+  std::vector<std::string> opponents;
 };
 
 // Reads everything in one snapshot of the store.

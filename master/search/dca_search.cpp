@@ -1,6 +1,7 @@
 #include "master/search/dca_search.h"
 
 #include <optional>
+#include <stdexcept>
 
 #include <spdlog/spdlog.h>
 
@@ -97,6 +98,12 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
     staging = TestLedger::Staging{config.sequential.first_stage, config.sequential.stage};
   }
   TestLedger ledger(evaluator, observer, config.OpponentWeights(), staging);
+  if (config.fitness.dynamic_nash()) {
+    if (config.fitness.tournament_payoff.empty()) {
+      throw std::logic_error("RunDcaSearch: dynamic Nash weights without the tournament's payoff");
+    }
+    ledger.WeighByDynamicNash(config.fitness.tournament_payoff);
+  }
   Judge judge(config.sequential, config.phase1.threshold_se, ledger);
   std::optional<BudgetPlan> plan;
   if (config.budget.games > 0) {
@@ -129,6 +136,11 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
   }
   if (config.model.enabled && plan) {
     best = RaceGrowths(best, config, plan->total(), ledger, judge);
+  }
+  if (config.fitness.dynamic_nash()) {
+    // The weights in force at the end are the answer's.
+    ledger.NewBest(best.index);
+    best = ledger.Test(best.index);
   }
   ledger.Finished(best);
   return best;

@@ -1,8 +1,11 @@
 #include "master/search/ledger.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
+
+#include "master/tournament/dynamic_nash.h"
 
 namespace dca {
 
@@ -52,10 +55,34 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
   if (staging_) {
     state.record.stopped = kFirstStage;
   }
-  state.opponents = std::move(evaluation.opponents);
-  state.scores = std::move(evaluation.scores);
+  state.opponents.resize(evaluation.opponents.size());
+  state.by_opponent.resize(payoff_ ? evaluation.by_opponent.size() : 0);
+  AddGames(state, evaluation);
   tests_.push_back(std::move(state));
   return tests_.back().record;
+}
+
+void TestLedger::AddGames(TestState& state, Evaluation& evaluation) {
+  if (evaluation.opponents.size() != state.opponents.size()) {
+    throw std::logic_error("TestLedger: staged tests need per-game results");
+  }
+  for (size_t o = 0; o < evaluation.opponents.size(); ++o) {
+    state.opponents[o].Merge(evaluation.opponents[o]);
+  }
+  if (!payoff_) {
+    state.scores.insert(state.scores.end(), evaluation.scores.begin(), evaluation.scores.end());
+    return;
+  }
+  // The evaluator weighs by the config; dynamic weights are the ledger's to apply.
+  if (evaluation.by_opponent.size() != state.by_opponent.size()) {
+    throw std::logic_error("TestLedger: dynamic weights need each game's result");
+  }
+  for (size_t o = 0; o < state.by_opponent.size(); ++o) {
+    state.by_opponent[o].insert(state.by_opponent[o].end(), evaluation.by_opponent[o].begin(),
+                                evaluation.by_opponent[o].end());
+  }
+  state.scores = WeightedGameScores(state.by_opponent, weights_);
+  state.record.fitness = PoolFitness(state.opponents, weights_);
 }
 
 void TestLedger::Publish(const TestRecord& record) {
@@ -67,6 +94,57 @@ void TestLedger::Publish(const TestRecord& record) {
   latest_.insert_or_assign(record.design, record.index);
   ++published_;
   observer_.OnTest(record);
+}
+
+void TestLedger::WeighByDynamicNash(std::vector<std::vector<double>> payoff) {
+  if (!tests_.empty()) {
+    throw std::logic_error("TestLedger: dynamic weights start before the first test");
+  }
+  const MetaGameWeights solved = DynamicNashWeights(payoff, {});
+  payoff_ = std::move(payoff);
+  weights_ = solved.opponents;
+  WeightsRecord record;
+  record.weights = weights_;
+  observer_.OnWeights(record, {});
+}
+
+void TestLedger::NewBest(int index) {
+  if (!payoff_) {
+    return;
+  }
+  const TestState& best = tests_.at(index);
+  std::vector<double> row;
+  for (const OpponentResult& o : best.opponents) {
+    row.push_back(o.goal_diff.mean());
+  }
+  const MetaGameWeights solved = DynamicNashWeights(*payoff_, row);
+  // The solver's noise is about 1e-9: a smaller change is the same equilibrium.
+  bool changed = false;
+  for (size_t o = 0; o < weights_.size(); ++o) {
+    changed = changed || std::abs(solved.opponents[o] - weights_[o]) > 1e-7;
+  }
+  if (!changed) {
+    return;
+  }
+  weights_ = solved.opponents;
+  WeightsRecord record;
+  record.number = ++weights_number_;
+  record.best = index;
+  record.phase = best.record.phase;
+  record.from_test = static_cast<int>(published_);
+  record.weights = weights_;
+  record.team_share = solved.team_share;
+  record.team_dominates = solved.team_dominates;
+  std::vector<TestRecord> rescored;
+  for (size_t t = 0; t < tests_.size(); ++t) {
+    TestState& state = tests_[t];
+    state.scores = WeightedGameScores(state.by_opponent, weights_);
+    state.record.fitness = PoolFitness(state.opponents, weights_);
+    if (t < published_) {
+      rescored.push_back(state.record);
+    }
+  }
+  observer_.OnWeights(record, rescored);
 }
 
 void TestLedger::Annotate(const TestRecord& record) {
@@ -123,13 +201,7 @@ bool TestLedger::Extend(int index, int games) {
   }
   Evaluation more =
       evaluator_.Evaluate({index, state.record.design, target - have, state.record.phase, have});
-  if (more.opponents.size() != state.opponents.size()) {
-    throw std::logic_error("TestLedger: staged tests need per-game results");
-  }
-  for (size_t o = 0; o < more.opponents.size(); ++o) {
-    state.opponents[o].Merge(more.opponents[o]);
-  }
-  state.scores.insert(state.scores.end(), more.scores.begin(), more.scores.end());
+  AddGames(state, more);
   games_played_ += static_cast<int64_t>(target - have) * opponents_;
   state.record.fitness = PoolFitness(state.opponents, weights_);
   if (static_cast<size_t>(index) < published_) {

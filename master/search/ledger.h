@@ -1,6 +1,7 @@
 // The search's record of tests: numbers them, asks the evaluator for their games, remembers
 // every evaluated design point (so nothing is evaluated twice unless the search asks for it),
-// plays staged tests on when a decision needs more games, and tells the observer.
+// plays staged tests on when a decision needs more games, weighs the opponents (the config's
+// weights, or dynamic Nash weights that follow the best), and tells the observer.
 #pragma once
 
 #include <algorithm>
@@ -94,6 +95,15 @@ class TestLedger {
   // The score of each game index so far (Evaluation::scores), for paired comparisons.
   const std::vector<double>& Scores(int index) const { return tests_.at(index).scores; }
 
+  // Dynamic Nash weights (docs/evaluation.md "Dynamic Nash weights"): weighs the opponents by
+  // the Nash equilibrium of their round robin `payoff` (weights number 0) until NewBest adds the
+  // best's row. Call before the first test.
+  void WeighByDynamicNash(std::vector<std::vector<double>> payoff);
+  // The search's best is now test `index`. With dynamic weights, re-solves them with its row (its
+  // mean goal difference against each opponent) and, when they changed, re-scores every test
+  // from its games and tells the observer. Without, does nothing.
+  void NewBest(int index);
+
   void Induced(const InducedConstraint& constraint) { observer_.OnConstraint(constraint); }
   void Decided(const DecisionRecord& decision) { observer_.OnDecision(decision); }
   // Games asked for so far, every test and every opponent together.
@@ -108,7 +118,11 @@ class TestLedger {
     int cap = 0;
     std::vector<OpponentResult> opponents;
     std::vector<double> scores;
+    std::vector<std::vector<double>> by_opponent;  // with dynamic weights only
   };
+
+  // Adds an evaluation's games to a test, and pools them with the weights in force.
+  void AddGames(TestState& state, Evaluation& evaluation);
 
   Evaluator& evaluator_;
   SearchObserver& observer_;
@@ -121,6 +135,9 @@ class TestLedger {
   std::optional<int64_t> limit_;
   int opponents_;
   std::map<DesignPoint, int> latest_;  // test index by design point
+  // Dynamic Nash weights: the opponents' round robin, and the number of the weights in force.
+  std::optional<std::vector<std::vector<double>>> payoff_;
+  int weights_number_ = 0;
 };
 
 }  // namespace dca

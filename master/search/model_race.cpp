@@ -126,7 +126,8 @@ TestRecord RaceModelProposals(const TestRecord& answer, int phase,
       }
       ledger.Publish(record);
       if (beats) {
-        best = record;
+        ledger.NewBest(index);
+        best = ledger.Test(index);
       }
     }
   }

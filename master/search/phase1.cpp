@@ -27,6 +27,7 @@ class Phase1 {
     best_so_far_ = first.fitness;
     ledger_.Publish(first);
     current_ = first.index;
+    ledger_.NewBest(current_);
     const int n = static_cast<int>(initial.size());
     // What the scans so far played per new test, in tie_pairs: the plan's guess until then.
     double tie_pair_tests = 0.0;
@@ -133,6 +134,7 @@ class Phase1 {
       record.mark = "*";
       ledger_.Annotate(record);
     }
+    ledger_.NewBest(index);
   }
 
   // The peak and its neighbour differ by swapping e with one element y; if the judge finds them

@@ -34,6 +34,7 @@ TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1
   }
   first.mark = "*";
   ledger.Publish(first);
+  ledger.NewBest(first.index);
   int current = first.index;
   int best = first.index;
 
@@ -92,6 +93,7 @@ TestRecord RunPhase2(const Phase2Config& config, uint64_t run_seed, const Phase1
     ledger.Publish(candidate);
     if (new_best) {
       best = index;
+      ledger.NewBest(best);
     }
     if (accepted) {
       current = index;

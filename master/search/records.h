@@ -34,6 +34,21 @@ struct TestRecord {
   std::string stopped;
 };
 
+// Opponent weights that came into force during a run with dynamic Nash weights
+// (docs/evaluation.md "Dynamic Nash weights"): number 0 is the opponents' round robin alone,
+// each later one the meta-game with the row of test `best`, the search's new best. The tests
+// from `from_test` on were published, and so decided, under them until the next weights; every
+// test's fitness is under the latest.
+struct WeightsRecord {
+  int number = 0;
+  int best = -1;                // the test whose row the weights were solved with; -1 for number 0
+  int phase = 1;                // the phase of that test
+  int from_test = 0;            // the first test published under them
+  std::vector<double> weights;  // one per opponent, in config order, summing to 1
+  double team_share = 0.0;      // the equilibrium's weight of the team itself
+  bool team_dominates = false;  // the team lost to no opponent (DynamicNashWeights)
+};
+
 // The search's answer among `tests` (in index order), as RunDcaSearch returns it: the best
 // test of the latest phase (phase 2 re-evaluates with more games, so a phase-1 number is never
 // compared with a phase-2 one). In a phase of fixed-sample tests that is the highest fitness; in
@@ -100,6 +115,13 @@ class SearchObserver {
   virtual void OnTest(const TestRecord& test) = 0;
   virtual void OnConstraint(const InducedConstraint& constraint) = 0;
   virtual void OnDecision(const DecisionRecord& decision) { (void)decision; }
+  // New weights, and every published test re-scored under them from its games.
+  virtual void OnWeights(const WeightsRecord& weights, const std::vector<TestRecord>& rescored) {
+    (void)weights;
+    for (const TestRecord& test : rescored) {
+      OnTest(test);
+    }
+  }
   virtual void OnFinished(const TestRecord& best) = 0;
 };
 

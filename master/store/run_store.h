@@ -337,6 +337,11 @@ class RunStore {
   void SaveTest(const TestRecord& test);
   // Appends an induced constraint; its id is the order of saving.
   void SaveConstraint(const InducedConstraint& constraint);
+  // Dynamic Nash weights as they came into force (info weights, by number): saving a number
+  // again replaces it (a resumed search solves them again), the next one is appended, and any
+  // later one throws std::logic_error.
+  void SaveWeights(const WeightsRecord& weights);
+  std::vector<WeightsRecord> LoadWeights() const;  // by number; empty for other runs
 
   // "running" (from the start, and again when a master resumes the run), "stopped" (the master
   // stopped before the end: a signal, a time limit, a failure; one that was killed leaves

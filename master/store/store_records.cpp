@@ -3,6 +3,7 @@
 #include "master/store/run_store.h"
 
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -191,6 +192,55 @@ std::vector<StoredEvent> RunStore::LoadEvents() const {
     events.push_back({select.Int(0), select.Text(1), select.Text(2), select.Text(3)});
   }
   return events;
+}
+
+namespace {
+
+nlohmann::json WeightsJson(const WeightsRecord& w) {
+  return {{"number", w.number},
+          {"best", w.best},
+          {"phase", w.phase},
+          {"from_test", w.from_test},
+          {"weights", w.weights},
+          {"team_share", w.team_share},
+          {"team_dominates", w.team_dominates}};
+}
+
+}  // namespace
+
+void RunStore::SaveWeights(const WeightsRecord& weights) {
+  nlohmann::json history = Info("weights").value_or(nlohmann::json::array());
+  const size_t number = static_cast<size_t>(weights.number);
+  if (!history.is_array() || number > history.size()) {
+    throw std::logic_error("RunStore::SaveWeights: weights " + std::to_string(weights.number) +
+                           " before weights " + std::to_string(history.size()));
+  }
+  if (number == history.size()) {
+    history.push_back(WeightsJson(weights));
+  } else {
+    history[number] = WeightsJson(weights);
+  }
+  PutInfo("weights", history);
+}
+
+std::vector<WeightsRecord> RunStore::LoadWeights() const {
+  std::vector<WeightsRecord> out;
+  const std::optional<nlohmann::json> history = Info("weights");
+  if (!history || !history->is_array()) {
+    return out;
+  }
+  for (const nlohmann::json& item : *history) {
+    WeightsRecord w;
+    w.number = item.at("number").get<int>();
+    w.best = item.at("best").get<int>();
+    w.phase = item.at("phase").get<int>();
+    w.from_test = item.at("from_test").get<int>();
+    w.weights = item.at("weights").get<std::vector<double>>();
+    w.team_share = item.at("team_share").get<double>();
+    w.team_dominates = item.at("team_dominates").get<bool>();
+    out.push_back(std::move(w));
+  }
+  return out;
 }
 
 }  // namespace dca

@@ -1,7 +1,10 @@
 #include "master/tournament/results.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include "common/config.h"
@@ -117,6 +120,124 @@ TournamentResults ReadTournament(const RunStore& store) {
     });
   });
   return results;
+}
+
+namespace {
+
+// A round robin as read from its file: teams, the payoff among them, and what it lacks.
+struct RoundRobin {
+  std::vector<std::string> teams;
+  std::vector<std::vector<double>> payoff;
+  std::string incomplete;  // empty when every pair has its games
+};
+
+RoundRobin FromDatabase(const std::filesystem::path& file) {
+  const RunStore store = RunStore::Open(file, RunStore::Mode::kReadOnly);
+  const TournamentResults results = ReadTournament(store);
+  RoundRobin out;
+  out.teams = results.teams;
+  int missing = 0;
+  for (size_t i = 0; i < results.teams.size(); ++i) {
+    for (size_t j = i + 1; j < results.teams.size(); ++j) {
+      missing += results.pairs[i][j].games() < results.games;
+    }
+  }
+  if (missing > 0) {
+    out.incomplete = std::to_string(missing) + " pairs of teams have fewer than their " +
+                     std::to_string(results.games) + " games";
+    return out;
+  }
+  out.payoff = Summarise(results).payoff;
+  return out;
+}
+
+RoundRobin FromJson(const nlohmann::json& document) {
+  RoundRobin out;
+  out.teams = document.at("teams").get<std::vector<std::string>>();
+  if (!document.at("complete").get<bool>()) {
+    out.incomplete = "its \"complete\" is false";
+    return out;
+  }
+  const nlohmann::json& payoff = document.at("payoff");
+  const size_t n = out.teams.size();
+  if (payoff.size() != n) {
+    throw std::invalid_argument("\"payoff\" has " + std::to_string(payoff.size()) + " rows for " +
+                                std::to_string(n) + " teams");
+  }
+  out.payoff.assign(n, std::vector<double>(n, 0.0));
+  for (size_t i = 0; i < n; ++i) {
+    if (payoff[i].size() != n) {
+      throw std::invalid_argument("\"payoff\" row " + std::to_string(i) + " has " +
+                                  std::to_string(payoff[i].size()) + " entries for " +
+                                  std::to_string(n) + " teams");
+    }
+    for (size_t j = 0; j < n; ++j) {
+      if (i != j) {
+        out.payoff[i][j] = payoff[i][j].get<double>();
+      }
+    }
+  }
+  return out;
+}
+
+std::string Joined(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& name : names) {
+    out += (out.empty() ? "" : ", ") + name;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::vector<double>> LoadTournamentPayoff(const Config& config) {
+  const std::string path = "fitness.tournament";
+  const std::filesystem::path& file = config.fitness.tournament;
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(file, error)) {
+    throw ConfigError(path, "file " + file.string() + " does not exist or is not a regular file");
+  }
+  RoundRobin round_robin;
+  try {
+    if (RunStore::IsRunDatabase(file)) {
+      round_robin = FromDatabase(file);
+    } else {
+      std::ifstream in(file);
+      round_robin = FromJson(nlohmann::json::parse(in));
+    }
+  } catch (const std::exception& e) {
+    throw ConfigError(path, file.string() +
+                                " is not a round robin: expected a `dca-master tournament` "
+                                "database or its `table --format json` (" +
+                                e.what() + ")");
+  }
+  if (!round_robin.incomplete.empty()) {
+    throw ConfigError(path, file.string() + ": the round robin is not finished (" +
+                                round_robin.incomplete +
+                                "); finish it with the same "
+                                "`dca-master tournament` command");
+  }
+  std::vector<std::string> opponents;
+  for (const OpponentConfig& o : config.opponents) {
+    opponents.push_back(o.name);
+  }
+  std::vector<size_t> column;  // round_robin's index of each opponent
+  for (const std::string& name : opponents) {
+    auto it = std::find(round_robin.teams.begin(), round_robin.teams.end(), name);
+    if (it == round_robin.teams.end() || round_robin.teams.size() != opponents.size()) {
+      throw ConfigError(path, file.string() + " is a round robin of " + Joined(round_robin.teams) +
+                                  ", not of the opponents " + Joined(opponents));
+    }
+    column.push_back(static_cast<size_t>(it - round_robin.teams.begin()));
+  }
+  std::vector<std::vector<double>> payoff(opponents.size(),
+                                          std::vector<double>(opponents.size(), 0.0));
+  for (size_t i = 0; i < opponents.size(); ++i) {
+    for (size_t j = 0; j < opponents.size(); ++j) {
+      payoff[i][j] = round_robin.payoff[column[i]][column[j]];
+    }
+  }
+  return payoff;
 }
 
 }  // namespace dca

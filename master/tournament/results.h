@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/config.h"
 #include "common/statistics.h"
 #include "master/store/run_store.h"
 #include "master/tournament/nash.h"
@@ -53,5 +54,11 @@ TournamentResults ReadTournament(const RunStore& store);
 // without reading every game; `stored_config` is the tournament's effective config.
 TournamentResults TournamentFromTotals(const nlohmann::json& stored_config,
                                        const std::vector<OutcomeTotals>& totals);
+
+// The payoff matrix among config.opponents (in their order) of the round robin that
+// config.fitness.tournament names: a `dca-master tournament` database, or the JSON of its
+// `table --format json`. Throws ConfigError naming fitness.tournament when the file is missing or
+// neither, holds other teams than the opponents, or is not complete.
+std::vector<std::vector<double>> LoadTournamentPayoff(const Config& config);
 
 }  // namespace dca

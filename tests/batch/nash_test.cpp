@@ -1,8 +1,10 @@
 // Nash averaging: the max-entropy Nash equilibrium of antisymmetric payoff matrices whose
 // equilibria are known in closed form (rock-paper-scissors, dominated teams, redundant copies,
 // a transitive ranking), and, for random matrices, that the answer is an equilibrium with the
-// odd support that generic antisymmetric matrices have.
+// odd support that generic antisymmetric matrices have. Dynamic Nash weights: the same with the
+// optimised team's row added, on rock-paper-scissors with a fourth strategy.
 #include "master/tournament/nash.h"
+#include "master/tournament/dynamic_nash.h"
 
 #include <gtest/gtest.h>
 
@@ -186,6 +188,54 @@ TEST(Nash, SolvesAFortyTeamTournamentQuickly) {
               nash.iterations, ms);
   ExpectEquilibrium(a, nash.weights);
   EXPECT_LT(ms, 5000.0);
+}
+
+// Rock (beats paper by 1), paper (beats scissors by 3), scissors (beats rock by 2): the cycle
+// [[0, x, -y], [-x, 0, z], [y, -z, 0]] has the unique equilibrium (z, y, x) / (x + y + z), here
+// (1/2, 1/3, 1/6). A fourth strategy loses to rock and paper by 1 and beats scissors by 0.5:
+// the equilibrium beats it by (3 + 2 - 0.5) / 6 > 0, so it gets no weight.
+const Matrix kRockPaperScissorsAndFourth = {
+    {0, 1, -2, 1}, {-1, 0, 3, 1}, {2, -3, 0, -0.5}, {-1, -1, 0.5, 0}};
+
+void ExpectWeights(const std::vector<double>& weights, const std::vector<double>& expected) {
+  ASSERT_EQ(weights.size(), expected.size());
+  for (size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_NEAR(weights[i], expected[i], kTolerance) << "opponent " << i;
+  }
+}
+
+TEST(DynamicNash, WithoutTheTeamsRowTheRoundRobinsEquilibrium) {
+  const MetaGameWeights alone = DynamicNashWeights(kRockPaperScissorsAndFourth, {});
+  ExpectWeights(alone.opponents, {1.0 / 2, 1.0 / 3, 1.0 / 6, 0.0});
+  EXPECT_EQ(alone.team_share, 0.0);
+  EXPECT_FALSE(alone.team_dominates);
+}
+
+TEST(DynamicNash, ATeamThatPlaysLikePaperSharesPapersWeight) {
+  // The team's row is paper's (and it draws with paper): twins, between which the max-entropy
+  // equilibrium splits paper's 1/3. The opponents keep rock 1/2, paper 1/6, scissors 1/6 of the
+  // whole, renormalised over their 5/6: (3/5, 1/5, 1/5, 0).
+  const MetaGameWeights twins = DynamicNashWeights(kRockPaperScissorsAndFourth, {-1, 0, 3, 1});
+  ExpectWeights(twins.opponents, {3.0 / 5, 1.0 / 5, 1.0 / 5, 0.0});
+  EXPECT_NEAR(twins.team_share, 1.0 / 6, kTolerance);
+  EXPECT_FALSE(twins.team_dominates);
+}
+
+TEST(DynamicNash, ATeamBeatenByTheEquilibriumChangesNothing) {
+  const MetaGameWeights beaten = DynamicNashWeights(kRockPaperScissorsAndFourth, {-1, -1, -1, 2});
+  ExpectWeights(beaten.opponents, {1.0 / 2, 1.0 / 3, 1.0 / 6, 0.0});
+  EXPECT_NEAR(beaten.team_share, 0.0, kTolerance);
+}
+
+TEST(DynamicNash, ATeamThatLosesToNobodyLeavesTheRoundRobinsWeights) {
+  const MetaGameWeights dominant = DynamicNashWeights(kRockPaperScissorsAndFourth, {1, 2, 0.5, 3});
+  EXPECT_TRUE(dominant.team_dominates);
+  EXPECT_NEAR(dominant.team_share, 1.0, kTolerance);
+  ExpectWeights(dominant.opponents, {1.0 / 2, 1.0 / 3, 1.0 / 6, 0.0});
+}
+
+TEST(DynamicNash, RejectsARowOfTheWrongSize) {
+  EXPECT_THROW(DynamicNashWeights(kRockPaperScissorsAndFourth, {1, 2}), std::invalid_argument);
 }
 
 }  // namespace

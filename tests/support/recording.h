@@ -71,7 +71,7 @@ class FunctionEvaluator : public Evaluator {
       : value_(std::move(value)), std_error_(std_error) {}
   Evaluation Evaluate(const EvaluationRequest& request) override {
     ++requests[request.design];
-    return {{value_(request.design), std_error_, 0.0, request.games}, {}, {}};
+    return {{value_(request.design), std_error_, 0.0, request.games}, {}, {}, {}};
   }
   std::map<DesignPoint, int> requests;
 
