@@ -11,11 +11,8 @@ dca_room(dca_evaluator INTERFACE FILES evaluation/evaluator.h ROOMS dca_common)
 dca_room(dca_model FILES model/fitness_model.cpp model/symmetric_matrix.cpp ROOMS dca_common)
 
 # Nash averaging of a meta-game (GLPK's linear programs), and the dynamic weights built on it.
-dca_room(dca_nash
-  FILES tournament/dynamic_nash.cpp tournament/nash.cpp
-  ROOMS dca_common
-  LIBRARIES GLPK::GLPK
-)
+dca_room(dca_nash FILES tournament/dynamic_nash.cpp tournament/nash.cpp LIBRARIES GLPK::GLPK)
+target_include_directories(dca_nash PUBLIC ${PROJECT_SOURCE_DIR})  # it needs no room for them
 
 # The DCA search as the paper writes it: it plays through an Evaluator and knows no broker
 # and no store.

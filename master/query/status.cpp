@@ -495,7 +495,8 @@ nlohmann::ordered_json StatusToJson(const RunStatus& s) {
   } else {
     o["best"] = nullptr;
   }
-  o["weights"] = Json::array();
+  // null for a run weighed by the opponents' own weights, as `budget` for a run without one.
+  o["weights"] = s.weights.empty() ? Json(nullptr) : Json::array();
   for (const WeightsRecord& w : s.weights) {
     o["weights"].push_back({{"number", w.number},
                             {"best", w.best < 0 ? Json(nullptr) : Json(w.best)},

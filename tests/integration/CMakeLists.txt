@@ -6,6 +6,7 @@ add_executable(dca_integration_tests
   one_master_test.cpp
   resume_test.cpp
   budget_test.cpp
+  dynamic_weights_test.cpp
   run_checks.cpp)
 target_link_libraries(dca_integration_tests PRIVATE dca_master_lib dca_test_support GTest::gtest_main)
 target_compile_definitions(dca_integration_tests PRIVATE

@@ -593,7 +593,8 @@ TEST_F(QueryCommandsTest, StatusJson) {
             "    \"goal_diff\": -0.5,\n"
             "    \"std_error\": 0.4,\n"
             "    \"points\": 1.2\n"
-            "  }\n"
+            "  },\n"
+            "  \"weights\": null\n"
             "}\n");
 }
 
@@ -671,7 +672,8 @@ TEST_F(QueryCommandsTest, StatusOfAFinishedRunJson) {
             "    \"goal_diff\": 0.30000000000000004,\n"
             "    \"std_error\": 0.25,\n"
             "    \"points\": 1.75\n"
-            "  }\n"
+            "  },\n"
+            "  \"weights\": null\n"
             "}\n");
 }
 

@@ -219,7 +219,7 @@ TEST(ConfigTest, RootMustBeAnObject) {
 TEST(ConfigTest, UnknownTopLevelKey) {
   ExpectError(With(Minimal(), "/foo", 1), "foo",
               "unknown key (expected one of: run, design, opponents, evaluation, surrogate, "
-              "rcss, process, search, transport, store, logging, evaluate, tournament)");
+              "rcss, process, fitness, search, transport, store, logging, evaluate, tournament)");
 }
 
 TEST(ConfigTest, UnknownNestedKey) {
@@ -854,6 +854,43 @@ TEST(ConfigTest, ModelSection) {
   json unbudgeted = With(Minimal(), "/search/sequential", json{{"enabled", true}});
   ExpectError(With(unbudgeted, "/search/model/enabled", true), "search.model.enabled",
               "needs search.budget.games");
+}
+
+TEST(ConfigTest, FitnessSection) {
+  // Absent: the opponents' own weights, and no section in the effective config (nor the hash).
+  EXPECT_FALSE(ParseConfig(Minimal(), {}).fitness.dynamic_nash());
+  EXPECT_FALSE(ParseConfig(Minimal(), {}).effective.contains("fitness"));
+  EXPECT_FALSE(ParseConfig(With(Minimal(), "/fitness/weights", "opponents"), {}).fitness.dynamic_nash());
+
+  json pool = With(Minimal(), "/search/sequential", json{{"enabled", true}});
+  pool["opponents"].push_back(
+      {{"name", "mt"}, {"surrogate", {{"goals_for", {0.5, 2.5}}, {"goals_against", {3.0, 0.5}}}}});
+  const json dynamic =
+      With(pool, "/fitness", {{"weights", "dynamic-nash"}, {"tournament", "rr/round-robin.db"}});
+  const Config config = ParseConfig(dynamic, "/experiments");
+  EXPECT_TRUE(config.fitness.dynamic_nash());
+  EXPECT_EQ(config.fitness.tournament, "/experiments/rr/round-robin.db")
+      << "resolved against the config's folder, not opened: a worker parses it too";
+  EXPECT_EQ(config.effective["fitness"],
+            json({{"weights", "dynamic-nash"}, {"tournament", "rr/round-robin.db"}}));
+  EXPECT_TRUE(config.fitness.tournament_payoff.empty()) << "the master's to read";
+  // Its effective config parses again as it is (workers and queries do).
+  EXPECT_TRUE(ParseConfig(config.effective, ".").fitness.dynamic_nash());
+
+  ExpectError(With(pool, "/fitness/weights", "nash"), "fitness.weights",
+              "expected \"opponents\" or \"dynamic-nash\"");
+  ExpectError(With(pool, "/fitness/tournament", "rr.db"), "fitness.tournament",
+              "only allowed when fitness.weights is \"dynamic-nash\"");
+  ExpectError(Without(dynamic, "/fitness/tournament"), "fitness.tournament", "missing");
+  ExpectError(With(dynamic, "/fitness/tournament", ""), "fitness.tournament", "empty");
+  ExpectError(With(dynamic, "/fitness/extra", 1), "fitness.extra", "unknown key");
+  ExpectError(With(dynamic, "/opponents/1/weight", 0.5), "opponents[1].weight",
+              "has no effect with fitness.weights \"dynamic-nash\"");
+  ExpectError(Without(dynamic, "/search/sequential"), "fitness.weights",
+              "needs search.sequential.enabled");
+  json one = dynamic;
+  one["opponents"].erase(1);
+  ExpectError(one, "fitness.weights", "at least 2 opponents");
 }
 
 TEST(ConfigTest, CommonRandomNumbersAreOnUnlessTurnedOff) {
