@@ -21,11 +21,10 @@ namespace {
 constexpr int kMostForecasts = 60;
 
 // Each test's scores by game index, from its done jobs: sum_o w_o (goals_for - goals_against)
-// / sum_o w_o over the opponents of positive weight, up to the games it counted, and only as
-// far as every game index has all of them.
-std::vector<ModelTest> StoredGames(const RunStore& store, const Config& config,
+// / sum_o w_o over the opponents of positive weight `weights`, up to the games it counted, and only
+// as far as every game index has all of them.
+std::vector<ModelTest> StoredGames(const RunStore& store, const std::vector<double>& weights,
                                    const std::vector<TestRecord>& tests) {
-  const std::vector<double> weights = config.OpponentWeights();
   const int opponents = static_cast<int>(weights.size());
   double total_weight = 0.0;
   int positive = 0;
@@ -112,7 +111,10 @@ RunModel ReadRunModel(const RunStore& store, bool forecasts) {
     }
     config = ParseConfig(*stored, ".");
     out.tests = store.LoadTests();
-    out.games = StoredGames(store, config, out.tests);
+    // Dynamic Nash weights: the latest, which every stored test's fitness is under.
+    const std::vector<WeightsRecord> history = store.LoadWeights();
+    out.games = StoredGames(
+        store, history.empty() ? config.OpponentWeights() : history.back().weights, out.tests);
   });
   out.run = config.name;
   const bool any = std::any_of(out.games.begin(), out.games.end(),

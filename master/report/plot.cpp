@@ -1,6 +1,7 @@
 #include "master/report/plot.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 
@@ -426,6 +427,96 @@ std::string AnnealingPlotSvg(const std::vector<TestRecord>& tests) {
         R"(<circle cx="{}" cy="20" r="4" fill="{}" stroke="{}" stroke-width="1.5"/><text x="{}" y="20" dominant-baseline="middle">{}</text>)",
         Num(lx), std::string(mark) == "r" ? "#ffffff" : colour, colour, Num(lx + 10), meaning);
     lx += 10 + 6.6 * static_cast<double>(std::string_view(meaning).size()) + 26;
+  }
+  svg += "</g>";
+  return svg + "</svg>";
+}
+
+std::string WeightsPlotSvg(const std::vector<WeightsRecord>& weights,
+                           const std::vector<std::string>& opponents, int tests) {
+  if (weights.empty()) {
+    return "";
+  }
+  // Colour-blind-safe (Okabe and Ito), repeated past eight opponents.
+  constexpr std::array<const char*, 8> kColours = {"#0072b2", "#d55e00", "#009e73", "#cc79a7",
+                                                   "#e69f00", "#56b4e9", "#000000", "#f0e442"};
+  constexpr double kWeightsHeight = 300;
+  const double plot_bottom = kWeightsHeight - kBottom;
+  const double right = kWidth - kRight;
+  const int x_hi = std::max(tests, weights.back().from_test + 1);
+  const Ticks x_ticks = NiceTicks(0, x_hi, 24, /*integral=*/true);
+  const Scale x(-0.5, x_hi + 0.5, kLeft, right);
+  const Scale y(0.0, 1.0, plot_bottom, kTop);
+
+  std::string svg = fmt::format(
+      R"(<svg class="plot weights" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {} {}" role="img" aria-labelledby="weights-title" font-family="system-ui, -apple-system, 'Segoe UI', Roboto, 'DejaVu Sans', sans-serif">)",
+      Num(kWidth), Num(kWeightsHeight));
+  svg += R"(<title id="weights-title">Each opponent's dynamic Nash weight over the tests</title>)";
+  svg += fmt::format(R"(<rect x="0" y="0" width="{}" height="{}" fill="#ffffff"/>)", Num(kWidth),
+                     Num(kWeightsHeight));
+  svg += R"(<g font-size="12" fill="#333">)";
+  for (const double value : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    svg += fmt::format(R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#e3e3e3"/>)", Num(kLeft),
+                       Num(y(value)), Num(right), Num(y(value)));
+    svg += fmt::format(
+        R"(<text class="tick" x="{}" y="{}" text-anchor="end" dominant-baseline="middle">{}</text>)",
+        Num(kLeft - 8), Num(y(value)), html::Fixed(value, 2));
+  }
+  svg += fmt::format(R"(<line x1="{0}" y1="{1}" x2="{0}" y2="{2}" stroke="#333"/>)", Num(kLeft),
+                     Num(kTop), Num(plot_bottom));
+  svg += fmt::format(R"(<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#333"/>)", Num(kLeft),
+                     Num(plot_bottom), Num(right), Num(plot_bottom));
+  for (const double value : x_ticks.values) {
+    if (value <= x_hi) {
+      svg += fmt::format(R"(<text class="tick" x="{}" y="{}" text-anchor="middle">{}</text>)",
+                         Num(x(value)), Num(plot_bottom + 19), html::Fixed(value, 0));
+    }
+  }
+  const double middle = (kTop + plot_bottom) / 2;
+  svg += fmt::format(
+      R"svg(<text x="18" y="{0}" font-size="13" text-anchor="middle" transform="rotate(-90 18 {0})">Weight</text>)svg",
+      Num(middle));
+  svg += fmt::format(R"(<text x="{}" y="{}" font-size="13" text-anchor="middle">Test</text>)",
+                     Num((kLeft + right) / 2), Num(kWeightsHeight - 12));
+  svg += "</g>";
+
+  const size_t n = weights.front().weights.size();
+  for (size_t o = 0; o < n; ++o) {
+    std::string path;
+    for (size_t i = 0; i < weights.size(); ++i) {
+      const double from = x(weights[i].from_test - 0.5);
+      const double to = x((i + 1 < weights.size() ? weights[i + 1].from_test : x_hi) - 0.5);
+      const double at = y(o < weights[i].weights.size() ? weights[i].weights[o] : 0.0);
+      path += fmt::format("{}{} {} L{} {} ", path.empty() ? "M" : "L", Num(from), Num(at), Num(to),
+                          Num(at));
+    }
+    svg += fmt::format(
+        R"(<path class="opponent-weight" d="{}" fill="none" stroke="{}" stroke-width="2"/>)", path,
+        kColours[o % kColours.size()]);
+  }
+  svg += R"(<g class="changes">)";
+  for (const WeightsRecord& w : weights) {
+    std::string title = "weights " + std::to_string(w.number) +
+                        (w.best < 0 ? ", the round robin alone"
+                                    : ", from test " + std::to_string(w.best) + "'s row") +
+                        ", from test " + std::to_string(w.from_test) + ":";
+    for (size_t o = 0; o < w.weights.size(); ++o) {
+      title += "\n" + (o < opponents.size() ? opponents[o] : "#" + std::to_string(o)) + " " +
+               html::Fixed(w.weights[o], 4);
+    }
+    svg += fmt::format(
+        R"(<g class="weights" data-number="{0}"><title>{1}</title><line x1="{2}" y1="{3}" x2="{2}" y2="{4}" stroke="#999" stroke-dasharray="3 3"/></g>)",
+        w.number, html::Escape(title), Num(x(w.from_test - 0.5)), Num(kTop), Num(plot_bottom));
+  }
+  svg += "</g>";
+  svg += R"(<g class="legend" font-size="13">)";
+  double lx = kLeft;
+  for (size_t o = 0; o < n; ++o) {
+    const std::string name = o < opponents.size() ? opponents[o] : "#" + std::to_string(o);
+    svg += fmt::format(
+        R"(<line x1="{0}" y1="20" x2="{1}" y2="20" stroke="{2}" stroke-width="2"/><text x="{3}" y="20" dominant-baseline="middle">{4}</text>)",
+        Num(lx), Num(lx + 18), kColours[o % kColours.size()], Num(lx + 24), html::Escape(name));
+    lx += 24 + 6.6 * static_cast<double>(name.size()) + 22;
   }
   svg += "</g>";
   return svg + "</svg>";

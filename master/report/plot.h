@@ -40,4 +40,10 @@ std::string GoalDiffPlotSvg(const std::vector<TestRecord>& tests);
 // temperature are left out; nullopt-free `tests` without any gives an empty string.
 std::string AnnealingPlotSvg(const std::vector<TestRecord>& tests);
 
+// Dynamic Nash weights over the run: each opponent's weight (0 to 1) as a step line over the
+// test index, from each weights' first test to the last of the run's `tests` tests. Each
+// weights is a <g class="weights"> with a <title>. An empty history gives an empty string.
+std::string WeightsPlotSvg(const std::vector<WeightsRecord>& weights,
+                           const std::vector<std::string>& opponents, int tests);
+
 }  // namespace dca::report

@@ -119,6 +119,7 @@ RunView LoadRun(const RunStore& store) {
   run.broker = store.Info("broker");
   run.tests = store.LoadTests();
   run.constraints = store.LoadConstraints();
+  run.weights = store.LoadWeights();
   run.jobs_done = store.CountJobs("done");
   run.jobs_queued = store.CountJobs("queued");
   run.jobs_failed = store.CountJobs("failed");

@@ -280,6 +280,18 @@ std::string PlotSection(const RunView& run) {
       "&plusmn;1 standard error. Hover over a point for its design point. The dashed line is "
       "the search's best so far; it starts again with phase 2, which re-evaluates the "
       "phase-1 best with more games.</p>\n";
+  if (!run.weights.empty()) {
+    out += "<h3 id=\"weights\">Dynamic Nash weights</h3>\n<div class=\"figure\">" +
+           WeightsPlotSvg(run.weights, OpponentNames(run), static_cast<int>(run.tests.size())) +
+           "</div>\n";
+    out += fmt::format(
+        "<p class=\"legend\">The opponents' weights of the Nash equilibrium of their round robin "
+        "and the search's best design point, re-solved each time the best moved ({} times). "
+        "Every test's goal difference above is under the latest weights; the tests table "
+        "names the weights each test was decided under. Hover over a dashed line for the "
+        "weights from that test on.</p>\n",
+        run.weights.size() - 1);
+  }
   return out + "</section>\n";
 }
 
@@ -367,7 +379,9 @@ std::string TestsSection(const RunView& run, const TestLink& link) {
       "<th class=\"center\">Phase</th><th>Assignment</th><th class=\"num\">Games</th>"
       "<th class=\"num\">Goal diff.</th><th class=\"num\">Std. error</th>"
       "<th class=\"num\">T</th><th class=\"num\">P</th><th class=\"center\">Mark</th>"
-      "<th>Note</th></tr></thead>\n<tbody>\n";
+      "<th>Note</th>" +
+      std::string(run.weights.empty() ? "" : "<th class=\"num\">Weights</th>") +
+      "</tr></thead>\n<tbody>\n";
   for (size_t i = 0; i < run.tests.size(); ++i) {
     const TestRecord& test = run.tests[i];
     std::string classes;
@@ -391,7 +405,11 @@ std::string TestsSection(const RunView& run, const TestLink& link) {
     out += "<td class=\"num\">" + html::FixedOrBlank(test.temperature, 2) + "</td>";
     out += "<td class=\"num\">" + html::FixedOrBlank(test.acceptance, 5) + "</td>";
     out += "<td class=\"center\">" + MarkHtml(test.mark) + "</td>";
-    out += "<td class=\"note-cell\">" + html::Escape(test.note) + "</td></tr>\n";
+    out += "<td class=\"note-cell\">" + html::Escape(test.note) + "</td>";
+    if (!run.weights.empty()) {
+      out += fmt::format("<td class=\"num\">{}</td>", WeightsOfTest(run.weights, test.index));
+    }
+    out += "</tr>\n";
   }
   out += "</tbody></table>\n";
   out += fmt::format(
@@ -400,6 +418,12 @@ std::string TestsSection(const RunView& run, const TestLink& link) {
       "temperature and P the probability of accepting the candidate. The highlighted row is "
       "the best design point (test {}).</p>\n",
       MarkHtml("*"), MarkHtml("a"), MarkHtml("r"), best->index);
+  if (!run.weights.empty()) {
+    out += fmt::format(
+        "<p class=\"legend\">Goal differences are under the dynamic Nash weights {}, the "
+        "latest; Weights names those each test was decided under.</p>\n",
+        run.weights.back().number);
+  }
   return out + "</section>\n";
 }
 

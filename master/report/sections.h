@@ -31,6 +31,7 @@ struct RunView {
   std::optional<nlohmann::json> broker;
   std::vector<TestRecord> tests;
   std::vector<InducedConstraint> constraints;
+  std::vector<WeightsRecord> weights;  // dynamic Nash weights as they came into force
   int64_t jobs_done = 0, jobs_queued = 0, jobs_failed = 0;
   // The results per opponent of each test, in the order of `tests`.
   std::vector<TestBreakdown> breakdowns;

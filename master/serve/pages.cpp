@@ -393,6 +393,7 @@ report::RunView ViewOf(const RunSnapshot& run) {
   view.broker = run.status.broker;
   view.tests = run.tests;
   view.constraints = run.constraints;
+  view.weights = run.status.weights;
   view.jobs_done = run.status.games.done;
   view.jobs_failed = run.status.games.failed;
   view.jobs_queued = run.status.games.queued();

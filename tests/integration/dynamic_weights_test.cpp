@@ -140,8 +140,8 @@ TEST(DynamicWeights, WorkersReScoreTheStoredTestsAndAKillMinus9ResumesTheSameRun
   EXPECT_NE(tests.out.find("weights 0  the round robin alone: A 0.3333, B 0.3333, C 0.3333"),
             std::string::npos)
       << tests.out;
-  EXPECT_NE(tests.out.find("every goal_diff under weights " +
-                           std::to_string(history.size() - 1) + ", the latest"),
+  EXPECT_NE(tests.out.find("every goal_diff under weights " + std::to_string(history.size() - 1) +
+                           ", the latest"),
             std::string::npos)
       << tests.out;
   const CommandResult text = RunCommand(integration::kMaster + " status --db " + db);

@@ -735,6 +735,66 @@ TEST(ServeBatchRunsTest, EvaluateAndTournamentShowTheirTables) {
   }
 }
 
+// A run with dynamic Nash weights: its page plots each opponent's weight over the tests, one
+// marker per weights of its history, and its tests table names the weights of each test; the
+// HTML report shows the same.
+TEST(ServeDynamicWeightsTest, TheRunPageAndTheReportPlotTheWeights) {
+  testing::TempDir dir;
+  const json tournament = {
+      {"complete", true},
+      {"teams", {"A", "B", "C"}},
+      {"payoff", {{nullptr, 1.0, -1.0}, {-1.0, nullptr, 1.0}, {1.0, -1.0, nullptr}}},
+      {"games", {{0, 100, 100}, {100, 0, 100}, {100, 100, 0}}}};
+  testing::WriteFile(dir.File("round-robin.json"), tournament.dump());
+  json opponents = json::array();
+  for (const auto& [name, against] : {std::pair{"A", 3.0}, {"B", 5.0}, {"C", 3.0}}) {
+    opponents.push_back(
+        {{"name", name},
+         {"surrogate", {{"goals_for", {0.0, 2.0}}, {"goals_against", {against, 0.3}}}}});
+  }
+  const json config = {
+      {"run", {{"name", "dynamic"}, {"seed", 5}}},
+      {"design", {{"initial", {11, 2, 3, 10, 9, 6, 4, 5, 7, 8}}}},
+      {"opponents", opponents},
+      {"evaluation", {{"kind", "surrogate"}}},
+      {"fitness", {{"weights", "dynamic-nash"}, {"tournament", "round-robin.json"}}},
+      {"search", {{"sequential", {{"enabled", true}}}, {"budget", {{"games", 6000}}}}}};
+  testing::WriteFile(dir.File("config.json"), config.dump(2));
+  const std::string db = dir.File("dynamic.db");
+  const testing::CommandResult r =
+      testing::RunCommand(std::string(DCA_MASTER_BINARY) + " run --in-process --config " +
+                          dir.File("config.json") + " --db " + db);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json status = StatusNow(db);
+  ASSERT_TRUE(status["weights"].is_array()) << status.dump();
+  const size_t weights = status["weights"].size();
+  ASSERT_GE(weights, 2u) << "the weights moved with the best";
+
+  serve::RunCatalog catalog(std::vector<fs::path>{fs::path(db)});
+  ServerThread serving(catalog);
+  httplib::Client client = serving.Client();
+  const httplib::Result api = client.Get("/api/runs/dynamic");
+  ASSERT_TRUE(api);
+  EXPECT_EQ(json::parse(api->body)["weights"], status["weights"]);
+  const httplib::Result page = client.Get("/runs/dynamic");
+  ASSERT_TRUE(page);
+  const std::string report_file = dir.File("report.html");
+  ASSERT_EQ(testing::RunCommand(std::string(DCA_MASTER_BINARY) + " report --db " + db + " --out " +
+                                report_file)
+                .exit_code,
+            0);
+  for (const std::string& html : {page->body, testing::ReadFile(report_file)}) {
+    EXPECT_NE(html.find("<svg class=\"plot weights\""), std::string::npos);
+    size_t markers = 0;
+    for (size_t at = html.find("<g class=\"weights\""); at != std::string::npos;
+         at = html.find("<g class=\"weights\"", at + 1)) {
+      ++markers;
+    }
+    EXPECT_EQ(markers, weights);
+    EXPECT_NE(html.find("<th class=\"num\">Weights</th>"), std::string::npos);
+  }
+}
+
 TEST(ServeCatalogTest, AFolderShowsItsRunDatabasesAsTheyAppear) {
   testing::TempDir dir;
   serve::RunCatalog catalog(serve::RunCatalog::Folder{dir.path(), std::chrono::milliseconds(0)});

@@ -860,7 +860,8 @@ TEST(ConfigTest, FitnessSection) {
   // Absent: the opponents' own weights, and no section in the effective config (nor the hash).
   EXPECT_FALSE(ParseConfig(Minimal(), {}).fitness.dynamic_nash());
   EXPECT_FALSE(ParseConfig(Minimal(), {}).effective.contains("fitness"));
-  EXPECT_FALSE(ParseConfig(With(Minimal(), "/fitness/weights", "opponents"), {}).fitness.dynamic_nash());
+  EXPECT_FALSE(
+      ParseConfig(With(Minimal(), "/fitness/weights", "opponents"), {}).fitness.dynamic_nash());
 
   json pool = With(Minimal(), "/search/sequential", json{{"enabled", true}});
   pool["opponents"].push_back(
