@@ -116,12 +116,13 @@ class StoringObserver : public SearchObserver {
       best_ = *BestOfLatestPhase(tests_);
     }
     const bool replayed = static_cast<size_t>(weights.from_test) < stored_tests_;
-    spdlog::log(replayed ? spdlog::level::debug : spdlog::level::info,
-                "weights {}{}: {}; {} tests re-scored", weights.number,
+    spdlog::log(replayed ? spdlog::level::debug : spdlog::level::info, "weights {}{}: {}{}",
+                weights.number,
                 weights.best < 0 ? std::string(" (the round robin alone)")
                                  : fmt::format(" from test {}'s row (team share {:.3f})",
                                                weights.best, weights.team_share),
-                WeightsText(opponents_, weights.weights), rescored.size());
+                WeightsText(opponents_, weights.weights),
+                rescored.empty() ? "" : fmt::format("; {} tests re-scored", rescored.size()));
   }
 
   // The best so far, and the budget's use with a budget, for the evaluator's progress line.

@@ -58,11 +58,14 @@ TestRecord TestLedger::Evaluate(int phase, const DesignPoint& design, int games,
   state.opponents.resize(evaluation.opponents.size());
   state.by_opponent.resize(payoff_ ? evaluation.by_opponent.size() : 0);
   AddGames(state, evaluation);
+  if (payoff_) {  // the evaluator pooled with the config's weights
+    state.record.fitness = PoolFitness(state.opponents, weights_);
+  }
   tests_.push_back(std::move(state));
   return tests_.back().record;
 }
 
-void TestLedger::AddGames(TestState& state, Evaluation& evaluation) {
+void TestLedger::AddGames(TestState& state, const Evaluation& evaluation) {
   if (evaluation.opponents.size() != state.opponents.size()) {
     throw std::logic_error("TestLedger: staged tests need per-game results");
   }
@@ -82,7 +85,6 @@ void TestLedger::AddGames(TestState& state, Evaluation& evaluation) {
                                 evaluation.by_opponent[o].end());
   }
   state.scores = WeightedGameScores(state.by_opponent, weights_);
-  state.record.fitness = PoolFitness(state.opponents, weights_);
 }
 
 void TestLedger::Publish(const TestRecord& record) {

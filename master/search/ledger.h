@@ -121,8 +121,8 @@ class TestLedger {
     std::vector<std::vector<double>> by_opponent;  // with dynamic weights only
   };
 
-  // Adds an evaluation's games to a test, and pools them with the weights in force.
-  void AddGames(TestState& state, Evaluation& evaluation);
+  // Adds an evaluation's games to a test, and its scores under the weights in force.
+  void AddGames(TestState& state, const Evaluation& evaluation);
 
   Evaluator& evaluator_;
   SearchObserver& observer_;

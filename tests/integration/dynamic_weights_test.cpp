@@ -183,6 +183,76 @@ TEST(DynamicWeights, ATournamentThatCannotWeighTheOpponentsIsRefused) {
   }
 }
 
+// The round robin as `dca-master tournament` stores it: a finished one weighs the run, one
+// stopped half-way is refused as not finished.
+TEST(DynamicWeights, ATournamentDatabaseWeighsTheRunOnceItIsFinished) {
+  TempDir dir;
+  const std::string run_config = WriteDynamicConfig(dir, dir.File("round-robin.db"));
+  std::ifstream in(run_config);
+  nlohmann::json tournament = nlohmann::json::parse(in);
+  tournament.erase("fitness");
+  tournament.erase("search");
+  tournament["tournament"] = {{"games", 100}};
+  tournament["surrogate"] = {{"game_seconds", 0.05}};
+  for (auto& [opponent, strength] :
+       std::vector<std::pair<nlohmann::json*, double>>{{&tournament["opponents"][0], 0.6},
+                                                       {&tournament["opponents"][1], 0.5},
+                                                       {&tournament["opponents"][2], 0.4}}) {
+    (*opponent)["surrogate"]["strength"] = strength;
+  }
+  const std::string tournament_config = dir.File("tournament.json");
+  testing::WriteFile(tournament_config, tournament.dump(2));
+  const std::string round_robin = dir.File("round-robin.db");
+  {
+    // Stopped once it has games: 300 games of 50 ms on 4 slots take seconds.
+    ChildProcess stopped({integration::kMaster, "tournament", "--config", tournament_config, "--db",
+                          round_robin, "--worker-slots", "4"},
+                         dir.File("tournament.log"));
+    ASSERT_TRUE(WaitFor(
+        [&] {
+          return std::filesystem::exists(round_robin) &&
+                 integration::QueryInt(round_robin,
+                                       "SELECT COUNT(*) FROM jobs WHERE state = 'done'") > 0;
+        },
+        60s))
+        << ReadFile(dir.File("tournament.log"));
+    stopped.Signal(SIGINT);
+    stopped.Wait(30s);
+  }
+  ASSERT_EQ(
+      integration::QueryInt(round_robin, "SELECT value = 'stopped' FROM meta WHERE key = 'state'"),
+      1)
+      << ReadFile(dir.File("tournament.log"));
+  const std::string db = dir.File("run.db");
+  const std::string run =
+      integration::kMaster + " run --in-process --config " + run_config + " --db " + db;
+  const CommandResult refused = RunCommand(run);
+  EXPECT_EQ(refused.exit_code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("fitness.tournament: "), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("the round robin is not finished"), std::string::npos) << refused.err;
+  EXPECT_FALSE(std::filesystem::exists(db));
+
+  ASSERT_EQ(RunCommand(integration::kMaster + " tournament --config " + tournament_config +
+                       " --db " + round_robin + " --worker-slots 4")
+                .exit_code,
+            0)
+      << "the same command finishes it";
+  const CommandResult weighed = RunCommand(run);
+  ASSERT_EQ(weighed.exit_code, 0) << weighed.err;
+  // Weights 0 are the round robin's own Nash weights, as `table` prints them.
+  const CommandResult table =
+      RunCommand(integration::kMaster + " table --db " + round_robin + " --format json");
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  const nlohmann::json records = nlohmann::json::parse(table.out)["records"];
+  const nlohmann::json history = StatusJson(db)["weights"];
+  ASSERT_FALSE(history.empty());
+  for (size_t o = 0; o < 3; ++o) {
+    EXPECT_NEAR(history[0]["weights"][o].get<double>(), records[o]["nash_weight"].get<double>(),
+                1e-6)
+        << o;
+  }
+}
+
 // A resume must weigh by the round robin the run started with.
 TEST(DynamicWeights, AResumeWithAnotherRoundRobinIsRefused) {
   TempDir dir;
