@@ -210,9 +210,11 @@ TEST(DynamicWeights, ATournamentDatabaseWeighsTheRunOnceItIsFinished) {
                          dir.File("tournament.log"));
     ASSERT_TRUE(WaitFor(
         [&] {
-          return std::filesystem::exists(round_robin) &&
-                 integration::QueryInt(round_robin,
-                                       "SELECT COUNT(*) FROM jobs WHERE state = 'done'") > 0;
+          try {  // the master may still be making the file
+            return RunStore::Open(round_robin, RunStore::Mode::kReadOnly).CountJobs("done") > 0;
+          } catch (const StoreError&) {
+            return false;
+          }
         },
         60s))
         << ReadFile(dir.File("tournament.log"));
