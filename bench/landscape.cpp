@@ -296,6 +296,9 @@ const std::vector<FamilyInfo>& Families() {
        true},
       {Family::kWeakestLine, "weakest-line",
        "the team as strong as its weakest line of a 4-3-3, 1-3 opponents", true},
+      {Family::kIntransitive, "intransitive",
+       "3-4 opponents beating each other in a cycle, each beaten by another line of the team",
+       true},
   };
   return families;
 }
@@ -358,6 +361,12 @@ class SurrogateGames : public LandscapeGames {
       : model_(config.surrogate, config.opponents), runner_(model_) {}
   MatchRunner& runner() override { return runner_; }
   double Truth(const DesignPoint& design) override { return model_.TrueFitness(design); }
+  std::vector<double> TruthByOpponent(const DesignPoint&) override {
+    throw std::logic_error("the surrogate's landscapes give no truth by opponent");
+  }
+  json Ask(const json& request) override {
+    throw std::logic_error("a surrogate landscape has no program to ask " + request.dump());
+  }
   const SurrogateModel& model() const { return model_; }
 
  private:
@@ -375,7 +384,7 @@ class ProgramLandscapeGames : public LandscapeGames {
                 0) {}
   MatchRunner& runner() override { return runner_; }
   double Truth(const DesignPoint& design) override {
-    const json answer = Ask({{"id", "truth"}, {"truth", true}, {"design", design.order()}});
+    const json answer = AskTruth(design);
     const auto it = answer.find("goal_difference");
     if (it == answer.end() || !it->is_number()) {
       throw std::runtime_error("the landscape program answered " + answer.dump() +
@@ -383,9 +392,22 @@ class ProgramLandscapeGames : public LandscapeGames {
     }
     return it->get<double>();
   }
-  json Ask(const json& request) { return runner_.Ask(request); }
+  std::vector<double> TruthByOpponent(const DesignPoint& design) override {
+    const json answer = AskTruth(design);
+    const auto it = answer.find("by_opponent");
+    if (it == answer.end() || !it->is_array()) {
+      throw std::runtime_error("the landscape program answered " + answer.dump() +
+                               " to a truth request: no array \"by_opponent\"");
+    }
+    return it->get<std::vector<double>>();
+  }
+  json Ask(const json& request) override { return runner_.Ask(request); }
 
  private:
+  json AskTruth(const DesignPoint& design) {
+    return Ask({{"id", "truth"}, {"truth", true}, {"design", design.order()}});
+  }
+
   ProgramRunner runner_;
 };
 
@@ -447,6 +469,7 @@ Landscape DrawProgramLandscape(uint64_t seed, int index, const LandscapeOptions&
   landscape.document = document;
   landscape.config = ParseConfig(document, ".");
   landscape.games = std::make_shared<ProgramLandscapeGames>(landscape.config);
+  landscape.description = description;
   landscape.optimum = DesignPoint(description.at("optimum").get<std::vector<Element>>());
   landscape.optimum.Validate(landscape.config.elements);
   landscape.truth_initial = landscape.Truth(landscape.config.initial);
@@ -519,7 +542,8 @@ Landscape DrawLandscape(uint64_t seed, int index, const LandscapeOptions& option
                         .truth_optimum = truth_optimum,
                         .additive_share = 0.0,
                         .max_coupling_ratio = max_coupling / mean_weight,
-                        .interactions = static_cast<int>(config.surrogate.interactions.size())};
+                        .interactions = static_cast<int>(config.surrogate.interactions.size()),
+                        .description = nullptr};
     landscape.additive_share = landscape.ShareOf(ByRoleWeight(config.surrogate));
     return landscape;
   }

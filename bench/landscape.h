@@ -30,6 +30,9 @@ enum class Family {
   kTriples,      // couplings of three roles that pay only when all three are strong
   kSaturating,   // goals saturate in the attacking and defending strengths
   kWeakestLine,  // the team is as strong as its weakest line of a 4-3-3
+  // Opponents that beat each other in a cycle, each beaten by another line of the team, and a
+  // round robin among them (the program answers tournament requests): dca-bench-weights.
+  kIntransitive,
 };
 
 struct FamilyInfo {
@@ -66,6 +69,12 @@ class LandscapeGames {
   virtual MatchRunner& runner() = 0;
   // The exact expected weighted goal difference against the pool: what the search maximises.
   virtual double Truth(const DesignPoint& design) = 0;
+  // The exact expected goal difference against each opponent (the program families).
+  virtual std::vector<double> TruthByOpponent(const DesignPoint& design) = 0;
+  // A request of the benchmark's protocol to the landscape program (docs/evaluation.md
+  // "Landscapes for the search benchmark"); the surrogate's landscapes have none and throw
+  // std::logic_error.
+  virtual nlohmann::json Ask(const nlohmann::json& request) = 0;
 };
 
 struct Landscape {
@@ -81,6 +90,8 @@ struct Landscape {
   double additive_share = 0.0;
   double max_coupling_ratio = 0.0;  // largest |coupling| / mean role weight (surrogate)
   int interactions = 0;
+  // The program's answer to "describe" (the program families; null for the surrogate's).
+  nlohmann::json description;
 
   MatchRunner& runner() const { return games->runner(); }
   double Truth(const DesignPoint& design) const { return games->Truth(design); }

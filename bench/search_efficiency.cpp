@@ -477,7 +477,7 @@ int Main(int argc, char** argv) {
   app.add_option("--family", family,
                  "landscape family (default mixed): mixed, neighbours, groups, deceptive, "
                  "one-opponent, many-opponents, low-scoring; from a game program: triples, "
-                 "saturating, weakest-line");
+                 "saturating, weakest-line, intransitive");
   plan.landscape.program = DCA_LANDSCAPE_GAME_BINARY;
   app.add_option("--landscape-program", plan.landscape.program,
                  "dca-bench-landscape-game, for the families from a program");

@@ -1,11 +1,12 @@
 // dca-bench-landscape-game: a game program of the process kind (docs/evaluation.md "Games from a
 // program") whose landscapes lie outside an additive or pairwise model's class, for
-// dca-bench-search. It draws landscape `index` of `family` from `seed` and then answers dca's
-// game requests, and the benchmark's two landscape requests ("describe" and "truth",
-// docs/evaluation.md "Landscapes for the search benchmark").
+// dca-bench-search and dca-bench-weights. It draws landscape `index` of `family` from `seed` and
+// then answers dca's game requests (a tournament's too, in the intransitive family), and the
+// benchmark's landscape requests ("describe", "truth" and "optimise", docs/evaluation.md
+// "Landscapes for the search benchmark").
 //
-//   dca-bench-landscape-game --family triples|saturating|weakest-line --seed S --index I
-//                            [--elements N]
+//   dca-bench-landscape-game --family triples|saturating|weakest-line|intransitive --seed S
+//                            --index I [--elements N]
 //
 // The model. Elements 2..N+1 are the team's roles; a design point gives rank r (0-based) to its
 // r-th role, and rank r brings quality x_r = 1 - r / (N - 1): 1 for the coach's first pick, 0 for
@@ -20,7 +21,14 @@
 // game of one index shares it (common random numbers), while the Poisson draws take fresh
 // noise from (seed, test) as the surrogate's binomial draws do. The expected weighted goal
 // difference is then exact: the means at form 1, weighted by the opponents' weights.
+//
+// The intransitive family is about the pool rather than the team: three opponents beat each
+// other in a cycle (0 beats 1, 1 beats 2, 2 beats 0), half the time with a fourth of mixed
+// results, and each is beaten by another strength of the team (its defence, midfield or attack
+// line), so a design point trades one opponent against another and the opponents' weights
+// decide which design point is best. Their duels are Poisson with the same day form.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -40,7 +48,8 @@ using dca::Mix64;
 using dca::Rng;
 using nlohmann::json;
 
-enum class Family { kTriples, kSaturating, kWeakestLine };
+// The values are part of every landscape's random stream: new families go at the end.
+enum class Family { kTriples, kSaturating, kWeakestLine, kIntransitive };
 
 double Uniform(Rng& rng, double lo, double hi) {
   return lo + (hi - lo) * rng.NextDouble();
@@ -83,36 +92,70 @@ struct Saturation {
   double At(double s) const { return (Raw(s) - Raw(0.0)) / (Raw(1.0) - Raw(0.0)); }
 };
 
+// The lines of a formation, defence first: 4-3-3 for ten roles, an empty line dropped.
+std::vector<std::vector<int>> FormationLines(int n) {
+  const int defence = std::max(1, static_cast<int>(std::lround(0.4 * n)));
+  const int midfield = std::max(1, static_cast<int>(std::lround(0.3 * n)));
+  std::vector<std::vector<int>> lines(3);
+  for (int i = 0; i < n; ++i) {
+    lines[i < defence ? 0 : i < defence + midfield ? 1 : 2].push_back(i);
+  }
+  std::erase_if(lines, [](const std::vector<int>& line) { return line.empty(); });
+  return lines;
+}
+
+struct Strengths {
+  double attack = 0.0;
+  double defence = 0.0;
+  double midfield = 0.0;  // intransitive family only
+};
+
 struct Opponent {
   std::string name;
   double weight = 1.0;
   Line goals_for, goals_against;
   Saturation attack, defence;  // saturating family only
+  // Intransitive family: how much each of the team's strengths counts against this opponent.
+  Strengths needs;
 };
 
-struct Strengths {
-  double attack = 0.0;
-  double defence = 0.0;
-};
+// Intransitive family: the team's strength against `o`, its lines' strengths by o's needs.
+double StrengthAgainst(const Strengths& s, const Opponent& o) {
+  return o.needs.attack * s.attack + o.needs.defence * s.defence + o.needs.midfield * s.midfield;
+}
 
 class Landscape {
  public:
   Landscape(Family family, uint64_t seed, int index, int elements);
 
-  // {"id", "elements", "initial", "opponents": [{"name", "weight"}], "optimum"}.
+  // {"id", "elements", "initial", "opponents": [{"name", "weight"}], "optimum"}, and in the
+  // intransitive family "payoff": the opponents' expected goal differences in their duels.
   json Describe();
   double Truth(const std::vector<int>& roles_by_rank) const;
+  // The expected goal difference against each opponent, which Truth weighs.
+  std::vector<double> ByOpponent(const std::vector<int>& roles_by_rank) const;
+  // The design point of the largest weighted truth under `weights` (one per opponent), or of
+  // the largest worst case over the opponents when `weights` is empty, by exhaustive search:
+  // {"design", "by_opponent", "value"}.
+  json Optimise(const std::vector<double>& weights) const;
   // Goals for and against of one game.
   std::pair<int, int> Play(const std::vector<int>& roles_by_rank, int opponent, uint64_t seed,
                            uint64_t test) const;
+  // Goals of `team` and `opponent` in one duel of the opponents' round robin; throws
+  // std::invalid_argument in a family without duels.
+  std::pair<int, int> PlayDuel(int team, int opponent, uint64_t seed, uint64_t test) const;
   // The roles (0-based) by rank of a design's elements; throws std::invalid_argument if the
   // design is not a permutation of the landscape's elements.
   std::vector<int> RolesOf(const json& design) const;
   int opponents() const { return static_cast<int>(opponents_.size()); }
 
  private:
+  void DrawOpponents(Rng& rng);
+  void DrawCycle(Rng& rng);
   std::vector<double> QualityOf(const std::vector<int>& roles_by_rank) const;
   Strengths RawStrengths(const std::vector<double>& quality) const;
+  // A line's strength (defence 0, midfield 1, attack 2) in the intransitive family.
+  double LineStrength(const std::vector<double>& quality, size_t line) const;
   // Mapped onto [0, 1] by the range over all design points.
   Strengths MappedStrengths(const std::vector<int>& roles_by_rank) const;
   // The expected goals for and against at form 1.
@@ -133,9 +176,12 @@ class Landscape {
   std::vector<Triple> triples_;
   std::vector<std::vector<int>> lines_;  // weakest-line: defence, midfield, attack
   std::vector<double> line_factor_;      // how much of its line's strength counts
-  double whole_team_share_ = 0.0;        // weakest-line: weight of the whole team's strength
+  double whole_team_share_ = 0.0;        // weakest-line, intransitive: the whole team's share
   Strengths lo_, hi_;                    // raw strengths' range over all design points
   std::vector<Opponent> opponents_;
+  // Intransitive family: the duels' expected goal differences (row against column) and each
+  // pair's mean goals per side.
+  std::vector<std::vector<double>> duel_payoff_, duel_goals_;
   std::vector<int> initial_;
 };
 
@@ -161,31 +207,44 @@ Landscape::Landscape(Family family, uint64_t seed, int index, int elements)
     }
   } else if (family_ == Family::kSaturating) {
     defence_weights_ = DrawWeights(n_, rng);
-  } else {
+  } else if (family_ == Family::kWeakestLine) {
     // 4-3-3 for ten roles, as the neighbours family of bench/landscape.cpp.
-    const int defence = std::max(1, static_cast<int>(std::lround(0.4 * n_)));
-    const int midfield = std::max(1, static_cast<int>(std::lround(0.3 * n_)));
-    lines_.resize(3);
-    for (int i = 0; i < n_; ++i) {
-      lines_[i < defence ? 0 : i < defence + midfield ? 1 : 2].push_back(i);
-    }
-    std::erase_if(lines_, [](const std::vector<int>& line) { return line.empty(); });
+    lines_ = FormationLines(n_);
     for (size_t l = 0; l < lines_.size(); ++l) {
       line_factor_.push_back(Uniform(rng, 0.6, 1.0));
     }
     whole_team_share_ = Uniform(rng, 0.1, 0.4);
+  } else {
+    // The lines share the best ranks: what one line gets, the others do not.
+    lines_ = FormationLines(n_);
+    whole_team_share_ = Uniform(rng, 0.0, 0.15);
   }
 
-  lo_ = {1e300, 1e300};
-  hi_ = {-1e300, -1e300};
+  lo_ = {1e300, 1e300, 1e300};
+  hi_ = {-1e300, -1e300, -1e300};
   EveryDesign([&](const std::vector<int>& roles) {
     const Strengths s = RawStrengths(QualityOf(roles));
-    lo_ = {std::min(lo_.attack, s.attack), std::min(lo_.defence, s.defence)};
-    hi_ = {std::max(hi_.attack, s.attack), std::max(hi_.defence, s.defence)};
+    lo_ = {std::min(lo_.attack, s.attack), std::min(lo_.defence, s.defence),
+           std::min(lo_.midfield, s.midfield)};
+    hi_ = {std::max(hi_.attack, s.attack), std::max(hi_.defence, s.defence),
+           std::max(hi_.midfield, s.midfield)};
   });
 
-  // Opponents from much weaker to much stronger, as bench/landscape.cpp's, with Poisson means
-  // of up to 5 goals a game.
+  if (family_ == Family::kIntransitive) {
+    DrawCycle(rng);
+  } else {
+    DrawOpponents(rng);
+  }
+  initial_.resize(n_);
+  std::iota(initial_.begin(), initial_.end(), 0);
+  for (int i = n_; i > 1; --i) {
+    std::swap(initial_[i - 1], initial_[rng.NextBelow(i)]);
+  }
+}
+
+// Opponents from much weaker to much stronger, as bench/landscape.cpp's, with Poisson means of
+// up to 5 goals a game.
+void Landscape::DrawOpponents(Rng& rng) {
   constexpr double kMostGoals = 5.0;
   const int count = 1 + static_cast<int>(rng.NextBelow(3));
   for (int o = 0; o < count; ++o) {
@@ -203,10 +262,83 @@ Landscape::Landscape(Family family, uint64_t seed, int index, int elements)
     opponent.defence = {Uniform(rng, 0.0, 0.5), Uniform(rng, 4.0, 12.0)};
     opponents_.push_back(opponent);
   }
-  initial_.resize(n_);
-  std::iota(initial_.begin(), initial_.end(), 0);
-  for (int i = n_; i > 1; --i) {
-    std::swap(initial_[i - 1], initial_[rng.NextBelow(i)]);
+}
+
+// Three opponents in a cycle of duels, each beaten by another line of the team, and half the
+// time a fourth whose duels and needs are mixed. Against each the team's goal difference is
+// linear in its strength there, and zero at most 0.06 above the largest strength the team can
+// have against all of them at once: no design point beats every opponent, and one strong
+// against some is weak against another, so the opponents' weights decide which is best.
+void Landscape::DrawCycle(Rng& rng) {
+  const int count = 3 + static_cast<int>(rng.NextBelow(2));
+  std::array<int, 3> key = {0, 1, 2};  // the line each cycle opponent needs most
+  for (int i = 3; i > 1; --i) {
+    std::swap(key[i - 1], key[rng.NextBelow(i)]);
+  }
+  for (int o = 0; o < count; ++o) {
+    std::array<double, 3> needs{};  // defence, midfield, attack
+    if (o < 3) {
+      const double main = Uniform(rng, 0.75, 0.95);
+      const double split = rng.NextDouble();
+      needs[key[o]] = main;
+      needs[(key[o] + 1) % 3] = (1.0 - main) * split;
+      needs[(key[o] + 2) % 3] = (1.0 - main) * (1.0 - split);
+    } else {
+      double total = 0.0;
+      for (double& n : needs) {
+        n = rng.NextDouble() + 0.1;
+        total += n;
+      }
+      for (double& n : needs) {
+        n /= total;
+      }
+    }
+    Opponent opponent;
+    opponent.name = "opponent" + std::to_string(o);
+    opponent.needs = {.attack = needs[2], .defence = needs[0], .midfield = needs[1]};
+    opponents_.push_back(opponent);
+  }
+  // The largest over design points of the team's smallest strength against an opponent.
+  double maximin = -1e300;
+  EveryDesign([&](const std::vector<int>& roles) {
+    const Strengths s = MappedStrengths(roles);
+    double weakest = 1e300;
+    for (const Opponent& o : opponents_) {
+      weakest = std::min(weakest, StrengthAgainst(s, o));
+    }
+    maximin = std::max(maximin, weakest);
+  });
+  for (Opponent& o : opponents_) {
+    const double zero = maximin + Uniform(rng, 0.0, 0.06);  // where the games are even
+    const double slope = Uniform(rng, 2.5, 5.0);            // goal difference per unit of strength
+    const double attack_share = Uniform(rng, 0.3, 0.7);     // of the slope, from goals scored
+    const double against_range = (1.0 - attack_share) * slope;
+    // Goals conceded from `against_best` (strength 1) up; the goals scored at strength 0 are
+    // what is left of the goal difference there, at least 0.05.
+    const double against_best =
+        std::max(Uniform(rng, 0.2, 0.8), slope * zero + 0.05 - against_range);
+    o.goals_against = {.worst = against_best + against_range, .best = against_best};
+    o.goals_for.worst = o.goals_against.worst - slope * zero;
+    o.goals_for.best = o.goals_for.worst + attack_share * slope;
+  }
+  duel_payoff_.assign(count, std::vector<double>(count, 0.0));
+  duel_goals_.assign(count, std::vector<double>(count, 0.0));
+  auto set = [&](int a, int b, double margin) {
+    duel_payoff_[a][b] = margin;
+    duel_payoff_[b][a] = -margin;
+  };
+  for (int o = 0; o < 3; ++o) {
+    set(o, (o + 1) % 3, Uniform(rng, 0.3, 1.5));
+  }
+  for (int o = 0; o < 3 && count == 4; ++o) {
+    set(3, o, Uniform(rng, -1.2, 1.2));
+  }
+  for (int a = 0; a < count; ++a) {
+    for (int b = a + 1; b < count; ++b) {
+      // Mean goals per side: the winner's base + margin / 2, the loser's base - margin / 2.
+      const double base = std::max(Uniform(rng, 1.0, 2.0), std::abs(duel_payoff_[a][b]) / 2 + 0.2);
+      duel_goals_[a][b] = duel_goals_[b][a] = base;
+    }
   }
 }
 
@@ -246,6 +378,8 @@ Strengths Landscape::RawStrengths(const std::vector<double>& q) const {
     }
     case Family::kSaturating:
       return {WeightedMean(weights_, q, all_), WeightedMean(defence_weights_, q, all_)};
+    case Family::kIntransitive:
+      return {LineStrength(q, 2), LineStrength(q, 0), LineStrength(q, 1)};
     case Family::kWeakestLine: {
       double weakest = 1e300;
       for (size_t l = 0; l < lines_.size(); ++l) {
@@ -259,28 +393,84 @@ Strengths Landscape::RawStrengths(const std::vector<double>& q) const {
   return {};
 }
 
+double Landscape::LineStrength(const std::vector<double>& q, size_t line) const {
+  // A formation of fewer than three lines (two or three roles) lacks the attack: the whole
+  // team stands in for it.
+  const double own = line < lines_.size() ? WeightedMean(weights_, q, lines_[line])
+                                          : WeightedMean(weights_, q, all_);
+  return (1.0 - whole_team_share_) * own + whole_team_share_ * WeightedMean(weights_, q, all_);
+}
+
 Strengths Landscape::MappedStrengths(const std::vector<int>& roles_by_rank) const {
   const Strengths s = RawStrengths(QualityOf(roles_by_rank));
   auto map = [](double x, double lo, double hi) { return hi > lo ? (x - lo) / (hi - lo) : 0.5; };
-  return {map(s.attack, lo_.attack, hi_.attack), map(s.defence, lo_.defence, hi_.defence)};
+  return {map(s.attack, lo_.attack, hi_.attack), map(s.defence, lo_.defence, hi_.defence),
+          map(s.midfield, lo_.midfield, hi_.midfield)};
 }
 
 std::pair<double, double> Landscape::Means(const Strengths& s, const Opponent& o) const {
   if (family_ == Family::kSaturating) {
     return {o.goals_for.At(o.attack.At(s.attack)), o.goals_against.At(o.defence.At(s.defence))};
   }
+  if (family_ == Family::kIntransitive) {
+    const double against_this =
+        o.needs.attack * s.attack + o.needs.defence * s.defence + o.needs.midfield * s.midfield;
+    return {o.goals_for.At(against_this), o.goals_against.At(against_this)};
+  }
   return {o.goals_for.At(s.attack), o.goals_against.At(s.defence)};
 }
 
-double Landscape::Truth(const std::vector<int>& roles_by_rank) const {
+std::vector<double> Landscape::ByOpponent(const std::vector<int>& roles_by_rank) const {
   const Strengths s = MappedStrengths(roles_by_rank);
-  double weighted = 0.0, total = 0.0;
+  std::vector<double> differences;
   for (const Opponent& o : opponents_) {
     const auto [goals_for, goals_against] = Means(s, o);
-    weighted += o.weight * (goals_for - goals_against);
-    total += o.weight;
+    differences.push_back(goals_for - goals_against);
+  }
+  return differences;
+}
+
+double Landscape::Truth(const std::vector<int>& roles_by_rank) const {
+  const std::vector<double> differences = ByOpponent(roles_by_rank);
+  double weighted = 0.0, total = 0.0;
+  for (size_t o = 0; o < opponents_.size(); ++o) {
+    weighted += opponents_[o].weight * differences[o];
+    total += opponents_[o].weight;
   }
   return weighted / total;
+}
+
+json Landscape::Optimise(const std::vector<double>& weights) const {
+  if (!weights.empty() && weights.size() != opponents_.size()) {
+    throw std::invalid_argument("\"weights\" must have one number per opponent (" +
+                                std::to_string(opponents_.size()) + "), got " +
+                                std::to_string(weights.size()));
+  }
+  auto value_of = [&](const std::vector<double>& differences) {
+    if (weights.empty()) {
+      return *std::min_element(differences.begin(), differences.end());
+    }
+    double weighted = 0.0, total = 0.0;
+    for (size_t o = 0; o < differences.size(); ++o) {
+      weighted += weights[o] * differences[o];
+      total += weights[o];
+    }
+    return weighted / total;
+  };
+  std::vector<int> best_roles;
+  double best = -1e300;
+  EveryDesign([&](const std::vector<int>& roles) {
+    const double v = value_of(ByOpponent(roles));
+    if (v > best) {
+      best = v;
+      best_roles = roles;
+    }
+  });
+  json design = json::array();
+  for (int r : best_roles) {
+    design.push_back(r + 2);
+  }
+  return {{"design", design}, {"by_opponent", ByOpponent(best_roles)}, {"value", best}};
 }
 
 // Poisson by inversion: one uniform per draw, so equal means and uniforms give equal goals.
@@ -308,6 +498,30 @@ std::pair<int, int> Landscape::Play(const std::vector<int>& roles_by_rank, int o
   const int goals_for = Poisson(mean_for * form_for, noise);
   const int goals_against = Poisson(mean_against * form_against, noise);
   return {goals_for, goals_against};
+}
+
+std::pair<int, int> Landscape::PlayDuel(int team, int opponent, uint64_t seed,
+                                        uint64_t test) const {
+  if (duel_payoff_.empty()) {
+    throw std::invalid_argument(
+        "this family has no tournament: its opponents meet only the optimised team");
+  }
+  const int count = static_cast<int>(duel_payoff_.size());
+  if (team < 0 || team >= count || opponent < 0 || opponent >= count || team == opponent) {
+    throw std::invalid_argument("no duel of team " + std::to_string(team) + " against opponent " +
+                                std::to_string(opponent) + " among " + std::to_string(count) +
+                                " opponents");
+  }
+  // The same day form and noise streams as the team's games: a duel is a game of the pool.
+  Rng form(Mix64(seed ^ 0x666f726dULL));
+  const double form_team = 2.0 * form.NextDouble();
+  const double form_opponent = 2.0 * form.NextDouble();
+  Rng noise(Mix64(Mix64(seed ^ 0x676f616cULL) + test));
+  const double base = duel_goals_[team][opponent];
+  const double margin = duel_payoff_[team][opponent];
+  const int goals_team = Poisson((base + margin / 2) * form_team, noise);
+  const int goals_opponent = Poisson((base - margin / 2) * form_opponent, noise);
+  return {goals_team, goals_opponent};
 }
 
 std::vector<int> Landscape::RolesOf(const json& design) const {
@@ -357,10 +571,14 @@ json Landscape::Describe() {
   for (const Opponent& o : opponents_) {
     opponents.push_back({{"name", o.name}, {"weight", o.weight}});
   }
-  return {{"elements", elements_of(all_)},
-          {"initial", elements_of(initial_)},
-          {"opponents", opponents},
-          {"optimum", elements_of(optimum)}};
+  json description = {{"elements", elements_of(all_)},
+                      {"initial", elements_of(initial_)},
+                      {"opponents", opponents},
+                      {"optimum", elements_of(optimum)}};
+  if (!duel_payoff_.empty()) {
+    description["payoff"] = duel_payoff_;
+  }
+  return description;
 }
 
 json Answer(Landscape& landscape, const json& request) {
@@ -369,9 +587,25 @@ json Answer(Landscape& landscape, const json& request) {
     answer.update(landscape.Describe());
     return answer;
   }
+  if (request.contains("optimise")) {
+    const json& what = request.at("optimise");
+    answer.update(landscape.Optimise(what.value("worst_case", false)
+                                         ? std::vector<double>{}
+                                         : what.at("weights").get<std::vector<double>>()));
+    return answer;
+  }
+  if (request.contains("team_index")) {
+    const auto [goals_team, goals_opponent] = landscape.PlayDuel(
+        request.at("team_index").get<int>(), request.at("opponent_index").get<int>(),
+        request.at("seed").get<uint64_t>(), request.at("test").get<uint64_t>());
+    answer["goals_for"] = goals_team;
+    answer["goals_against"] = goals_opponent;
+    return answer;
+  }
   const std::vector<int> roles = landscape.RolesOf(request.at("design"));
   if (request.value("truth", false)) {
     answer["goal_difference"] = landscape.Truth(roles);
+    answer["by_opponent"] = landscape.ByOpponent(roles);
     return answer;
   }
   const int opponent = request.at("opponent_index").get<int>();
@@ -387,8 +621,9 @@ json Answer(Landscape& landscape, const json& request) {
 
 int Usage(const std::string& problem) {
   std::cerr << "dca-bench-landscape-game: " << problem
-            << "\nusage: dca-bench-landscape-game --family triples|saturating|weakest-line "
-               "--seed S --index I [--elements N (2..11, default 10)]\n";
+            << "\nusage: dca-bench-landscape-game --family "
+               "triples|saturating|weakest-line|intransitive --seed S --index I [--elements N "
+               "(2..11, default 10)]\n";
   return 2;
 }
 
@@ -429,9 +664,11 @@ int main(int argc, char** argv) {
     family = Family::kSaturating;
   } else if (family_name == "weakest-line") {
     family = Family::kWeakestLine;
+  } else if (family_name == "intransitive") {
+    family = Family::kIntransitive;
   } else {
-    return Usage("--family must be triples, saturating or weakest-line, got \"" + family_name +
-                 "\"");
+    return Usage("--family must be triples, saturating, weakest-line or intransitive, got \"" +
+                 family_name + "\"");
   }
   if (!have_seed || index < 0) {
     return Usage("--seed and --index (at least 0) are required");

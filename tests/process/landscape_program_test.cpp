@@ -1,7 +1,8 @@
 // dca-bench-landscape-game, the search benchmark's game program for the families the surrogate
 // cannot express, through the real protocol (ProgramRunner, the process kind's runner): for
 // each family, the truth it answers is the mean of its own games, its optimum is the best of
-// every design point, and its games keep common random numbers.
+// every design point, and its games keep common random numbers; the intransitive family's
+// tournament is the cycle it describes.
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -181,13 +182,105 @@ TEST_P(LandscapeProgram, DrawsItsLandscapeFromSeedAndIndex) {
   EXPECT_NE(description_, first);
 }
 
+TEST_P(LandscapeProgram, ItsTruthByOpponentWeighsToItsTruth) {
+  Start(6);
+  double total_weight = 0.0;
+  for (const OpponentConfig& o : config_.opponents) {
+    total_weight += o.weight;
+  }
+  std::vector<Element> order = config_.elements;
+  for (int shift = 0; shift < kElements; ++shift) {
+    std::rotate(order.begin(), order.begin() + 1, order.end());
+    const json answer =
+        runner_->Ask({{"id", "t"}, {"truth", true}, {"design", DesignPoint(order).order()}});
+    const std::vector<double> by_opponent = answer.at("by_opponent").get<std::vector<double>>();
+    ASSERT_EQ(by_opponent.size(), config_.opponents.size());
+    double weighted = 0.0;
+    for (size_t o = 0; o < by_opponent.size(); ++o) {
+      weighted += config_.opponents[o].weight * by_opponent[o];
+    }
+    EXPECT_NEAR(weighted / total_weight, answer.at("goal_difference").get<double>(), 1e-12)
+        << DesignPoint(order).ToString();
+  }
+}
+
+// The intransitive family's pool: a cycle in the opponents' own duels, played through the
+// tournament's requests (team against opponent, no design), and its optimise request.
+class IntransitiveLandscapeProgram : public LandscapeProgram {};
+
+TEST_P(IntransitiveLandscapeProgram, ItsTournamentIsACycle) {
+  constexpr int kGames = 4000;
+  for (int index : {0, 1, 2}) {
+    Start(index);
+    const std::vector<std::vector<double>> payoff =
+        description_.at("payoff").get<std::vector<std::vector<double>>>();
+    const size_t teams = config_.opponents.size();
+    ASSERT_EQ(payoff.size(), teams);
+    ASSERT_GE(teams, 3u);
+    // 0 beats 1, 1 beats 2, 2 beats 0 in expectation.
+    EXPECT_GT(payoff[0][1], 0.0) << "landscape " << index;
+    EXPECT_GT(payoff[1][2], 0.0) << "landscape " << index;
+    EXPECT_GT(payoff[2][0], 0.0) << "landscape " << index;
+    ProgramRunner tournament(
+        std::make_shared<const ProgramGames>(MakeProgramGames(config_, BatchGames::kTournament)),
+        0);
+    for (size_t i = 0; i < teams; ++i) {
+      for (size_t j = 0; j < teams; ++j) {
+        ASSERT_DOUBLE_EQ(payoff[i][j], -payoff[j][i]) << i << " against " << j;
+        if (i >= j) {
+          continue;
+        }
+        double sum = 0.0, squares = 0.0;
+        for (int g = 0; g < kGames; ++g) {
+          MatchJob job = Job(config_.initial, static_cast<int>(i), static_cast<int>(j), g);
+          job.side = g % 2 == 0 ? Side::kLeft : Side::kRight;
+          const GameOutcome outcome = tournament.Play(job);
+          const double d = outcome.goals_for - outcome.goals_against;
+          sum += d;
+          squares += d * d;
+        }
+        const double mean = sum / kGames;
+        const double standard_error = std::sqrt((squares / kGames - mean * mean) / kGames);
+        EXPECT_NEAR(mean, payoff[i][j], 4.0 * standard_error)
+            << "landscape " << index << ": team " << i << " against " << j << " over " << kGames
+            << " duels";
+        if (j == i + 1 || (i == 0 && j == 2)) {  // an edge of the cycle: the sign shows
+          EXPECT_GT(std::abs(mean), 4.0 * standard_error) << i << " against " << j;
+          EXPECT_EQ(mean > 0.0, payoff[i][j] > 0.0) << i << " against " << j;
+        }
+      }
+    }
+  }
+}
+
+TEST_P(IntransitiveLandscapeProgram, NoDesignPointBeatsEveryOpponent) {
+  Start(3);
+  const json worst_case = runner_->Ask({{"id", "o"}, {"optimise", {{"worst_case", true}}}});
+  const std::vector<double> by_opponent = worst_case.at("by_opponent").get<std::vector<double>>();
+  EXPECT_LE(*std::min_element(by_opponent.begin(), by_opponent.end()), 0.0);
+  EXPECT_DOUBLE_EQ(worst_case.at("value").get<double>(),
+                   *std::min_element(by_opponent.begin(), by_opponent.end()));
+  // Optimised under the search's own weights, it is the described optimum.
+  std::vector<double> weights;
+  for (const OpponentConfig& o : config_.opponents) {
+    weights.push_back(o.weight);
+  }
+  const json best = runner_->Ask({{"id", "o"}, {"optimise", {{"weights", weights}}}});
+  EXPECT_EQ(best.at("design"), description_.at("optimum"));
+  EXPECT_DOUBLE_EQ(best.at("value").get<double>(), Truth(Optimum()));
+}
+
+std::string FamilyName(const ::testing::TestParamInfo<std::string>& family) {
+  std::string name = family.param;
+  std::erase(name, '-');
+  return name;
+}
+
 INSTANTIATE_TEST_SUITE_P(Families, LandscapeProgram,
-                         ::testing::Values("triples", "saturating", "weakest-line"),
-                         [](const auto& family) {
-                           std::string name = family.param;
-                           std::erase(name, '-');
-                           return name;
-                         });
+                         ::testing::Values("triples", "saturating", "weakest-line", "intransitive"),
+                         FamilyName);
+INSTANTIATE_TEST_SUITE_P(Families, IntransitiveLandscapeProgram, ::testing::Values("intransitive"),
+                         FamilyName);
 
 }  // namespace
 }  // namespace dca
