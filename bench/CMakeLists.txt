@@ -35,7 +35,10 @@ target_link_libraries(dca_bench_landscapes PUBLIC dca_master_lib dca_process)
 add_dependencies(dca_bench_landscapes dca-bench-landscape-game)
 add_executable(dca-bench-search search_efficiency.cpp searches.cpp)
 add_executable(dca-bench-sprt sprt_errors.cpp)
-foreach(binary dca-bench-search dca-bench-sprt)
+# What the opponents' weights buy on the intransitive family (docs/benchmarks.md "Dynamic Nash
+# weights").
+add_executable(dca-bench-weights weights.cpp searches.cpp)
+foreach(binary dca-bench-search dca-bench-sprt dca-bench-weights)
   target_link_libraries(${binary} PRIVATE dca_bench_landscapes dca_bench_support CLI11::CLI11)
   target_compile_definitions(${binary} PRIVATE
     DCA_LANDSCAPE_GAME_BINARY="$<TARGET_FILE:dca-bench-landscape-game>")
