@@ -508,7 +508,9 @@ int Main(int argc, char** argv) {
   app.add_option("--weightings", weightings,
                  "comma list of points, nash, dynamic (default all three)");
   app.add_option("--threads", threads, "landscapes run in parallel (default 1)");
+  std::string csv;
   app.add_option("--format", format, "table (default) or csv: every run, exactly");
+  app.add_option("--csv", csv, "also write every run, exactly, as CSV here");
   CLI11_PARSE(app, argc, argv);
 
   spdlog::set_level(spdlog::level::warn);  // the evaluator's progress lines are noise here
@@ -537,8 +539,10 @@ int Main(int argc, char** argv) {
   const std::vector<LandscapeResult> results = RunAll(plan, landscapes, threads);
   const double seconds = Seconds(Clock::now() - start);
 
+  const Table rows = RowsTable(results);
+  WriteIfAsked(csv, rows.Csv());
   if (format == "csv") {
-    std::cout << RowsTable(results).Csv();
+    std::cout << rows.Csv();
     return 0;
   }
   std::vector<double> budgets;
