@@ -44,8 +44,16 @@ class TestCollector : public SearchObserver {
   void OnTest(const TestRecord& test) override { tests_.insert_or_assign(test.index, test); }
   void OnConstraint(const InducedConstraint&) override {}
   void OnDecision(const DecisionRecord& decision) override { decisions_.push_back(decision); }
+  void OnWeights(const WeightsRecord& weights, const std::vector<TestRecord>& rescored) override {
+    weights_.push_back(weights);
+    for (const TestRecord& test : rescored) {
+      OnTest(test);
+    }
+  }
   void OnFinished(const TestRecord&) override {}
   const std::vector<DecisionRecord>& decisions() const { return decisions_; }
+  // Dynamic Nash weights: every weights that came into force, in order.
+  const std::vector<WeightsRecord>& weights() const { return weights_; }
 
   // In index order, as BestOfLatestPhase wants them.
   std::vector<TestRecord> tests() const {
@@ -59,6 +67,7 @@ class TestCollector : public SearchObserver {
  private:
   std::map<int, TestRecord> tests_;
   std::vector<DecisionRecord> decisions_;
+  std::vector<WeightsRecord> weights_;
 };
 
 }  // namespace dca::bench

@@ -52,6 +52,7 @@ SearchOutcome Budgeted(const Config& config, MatchRunner& games, int64_t budget,
   outcome.tests = static_cast<int>(tests.size());
   outcome.records = tests;
   outcome.decisions = collector.decisions();
+  outcome.weights = collector.weights();
   return outcome;
 }
 

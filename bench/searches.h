@@ -23,6 +23,7 @@ struct SearchOutcome {
   // What it did, for --decisions: its tests (by index) and its sequential decisions.
   std::vector<TestRecord> records;
   std::vector<DecisionRecord> decisions;
+  std::vector<WeightsRecord> weights;  // dynamic Nash weights: each that came into force
 };
 
 // RunDcaSearch of master/search with `config` (its search section picks paper-faithful,

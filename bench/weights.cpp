@@ -178,6 +178,9 @@ struct Run {
   SearchOutcome outcome;
   Measures measures;
   double share_worst = 0.0, share_pool_nash = 0.0, share_points = 0.0;
+  // Dynamic Nash weights: how often they moved, and the last ones (the answer's).
+  int weight_changes = 0;
+  WeightsRecord final_weights;
 };
 
 struct LandscapeResult {
@@ -204,14 +207,20 @@ Config WeightedConfig(const Landscape& landscape, const json& search, Weighting 
                       const Pool& pool) {
   json document = landscape.document;
   document["search"].merge_patch(search);
-  // Dynamic Nash starts from the pool's own Nash weights too: they are its static weights.
+  if (weighting == Weighting::kDynamic) {
+    // The weights are solved from the tournament file: the opponents carry none of their own.
+    for (json& opponent : document["opponents"]) {
+      opponent.erase("weight");
+    }
+    document["fitness"] = {{"weights", "dynamic-nash"}, {"tournament", pool.file}};
+    Config config = ParseConfig(document, ".");
+    config.fitness.tournament_payoff = LoadTournamentPayoff(config);  // as `dca-master run` does
+    return config;
+  }
   const std::vector<double>& weights =
       weighting == Weighting::kPoints ? pool.played.points_weights : pool.played.nash.weights;
   for (size_t o = 0; o < weights.size(); ++o) {
     document["opponents"][o]["weight"] = weights[o];
-  }
-  if (weighting == Weighting::kDynamic) {
-    document["fitness"] = {{"weights", "dynamic-nash"}, {"tournament", pool.file}};
   }
   return ParseConfig(document, ".");
 }
@@ -243,6 +252,10 @@ LandscapeResult RunLandscape(const Plan& plan, int index) {
     run.share_pool_nash =
         Share(run.measures.pool_nash, result.initial.pool_nash, result.optima.pool_nash);
     run.share_points = Share(run.measures.points, result.initial.points, result.optima.points);
+    if (!run.outcome.weights.empty()) {
+      run.weight_changes = static_cast<int>(run.outcome.weights.size()) - 1;
+      run.final_weights = run.outcome.weights.back();
+    }
     result.runs.push_back(std::move(run));
   }
   result.seconds = Seconds(Clock::now() - start);
@@ -413,7 +426,10 @@ Table RowsTable(const std::vector<LandscapeResult>& results) {
                "optimum_points",
                "points_weights",
                "nash_weights",
-               "exact_nash_weights"});
+               "exact_nash_weights",
+               "weight_changes",
+               "final_weights",
+               "final_team_share"});
   auto list = [](const std::vector<double>& values) {
     std::string text;
     for (double v : values) {
@@ -448,7 +464,10 @@ Table RowsTable(const std::vector<LandscapeResult>& results) {
                  Exact(r.optima.points),
                  list(r.points_weights),
                  list(r.nash_weights),
-                 list(r.exact_nash)});
+                 list(r.exact_nash),
+                 std::to_string(run.weight_changes),
+                 list(run.final_weights.weights),
+                 Exact(run.final_weights.team_share)});
     }
   }
   return table;
@@ -559,6 +578,19 @@ int Main(int argc, char** argv) {
             << SummaryTable(plan, results).Text()
             << "\nLandscape by landscape (better: a higher value for the first weighting):\n"
             << PairedTable(plan, results).Text();
+  std::vector<double> changes, team_shares;
+  for (const LandscapeResult& r : results) {
+    if (const Run* run = RunOf(r, Weighting::kDynamic)) {
+      changes.push_back(run->weight_changes);
+      team_shares.push_back(run->final_weights.team_share);
+    }
+  }
+  if (!changes.empty()) {
+    std::cout << "\nDynamic Nash weights moved " << Quartiles(changes, 0)
+              << " times a run; the answer's own weight in the last meta-game (its measured "
+                 "row): "
+              << Quartiles(team_shares, 3) << "\n";
+  }
   return 0;
 }
 

@@ -217,7 +217,7 @@ Landscape::Landscape(Family family, uint64_t seed, int index, int elements)
   } else {
     // The lines share the best ranks: what one line gets, the others do not.
     lines_ = FormationLines(n_);
-    whole_team_share_ = Uniform(rng, 0.0, 0.15);
+    whole_team_share_ = Uniform(rng, 0.0, 0.05);
   }
 
   lo_ = {1e300, 1e300, 1e300};
@@ -266,7 +266,7 @@ void Landscape::DrawOpponents(Rng& rng) {
 
 // Three opponents in a cycle of duels, each beaten by another line of the team, and half the
 // time a fourth whose duels and needs are mixed. Against each the team's goal difference is
-// linear in its strength there, and zero at most 0.06 above the largest strength the team can
+// linear in its strength there, and zero at most 0.02 above the largest strength the team can
 // have against all of them at once: no design point beats every opponent, and one strong
 // against some is weak against another, so the opponents' weights decide which is best.
 void Landscape::DrawCycle(Rng& rng) {
@@ -278,7 +278,7 @@ void Landscape::DrawCycle(Rng& rng) {
   for (int o = 0; o < count; ++o) {
     std::array<double, 3> needs{};  // defence, midfield, attack
     if (o < 3) {
-      const double main = Uniform(rng, 0.75, 0.95);
+      const double main = Uniform(rng, 0.9, 1.0);
       const double split = rng.NextDouble();
       needs[key[o]] = main;
       needs[(key[o] + 1) % 3] = (1.0 - main) * split;
@@ -309,8 +309,8 @@ void Landscape::DrawCycle(Rng& rng) {
     maximin = std::max(maximin, weakest);
   });
   for (Opponent& o : opponents_) {
-    const double zero = maximin + Uniform(rng, 0.0, 0.06);  // where the games are even
-    const double slope = Uniform(rng, 2.5, 5.0);            // goal difference per unit of strength
+    const double zero = maximin + Uniform(rng, 0.0, 0.02);  // where the games are even
+    const double slope = Uniform(rng, 3.0, 6.0);            // goal difference per unit of strength
     const double attack_share = Uniform(rng, 0.3, 0.7);     // of the slope, from goals scored
     const double against_range = (1.0 - attack_share) * slope;
     // Goals conceded from `against_best` (strength 1) up; the goals scored at strength 0 are
