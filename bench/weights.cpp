@@ -150,11 +150,14 @@ Measures Measure(const std::vector<double>& row, const Pool& pool) {
     meta[i][k] = -row[i];
   }
   const std::vector<double> p = MaxEntropyNash(meta).weights;
+  // The solver's noise is about 1e-9 (docs/evaluation.md): rounded off as `tournament` does, so
+  // that a design point in the equilibrium's support gets its exact payoff of 0.
+  const auto round = [](double x) { return std::round(x * 1e7) / 1e7 + 0.0; };
   Measures m;
   m.worst = *std::min_element(row.begin(), row.end());
-  m.meta_weight = p[k];
+  m.meta_weight = round(p[k]);
   const std::vector<double> opponents(p.begin(), p.begin() + static_cast<std::ptrdiff_t>(k));
-  m.meta_nash = 1.0 - p[k] > 1e-6 ? Dot(opponents, row) : m.worst;
+  m.meta_nash = round(1.0 - p[k] > 1e-6 ? Dot(opponents, row) : m.worst);
   m.pool_nash = Dot(pool.exact_nash, row);
   m.points = Dot(pool.played.points_weights, row);
   return m;
