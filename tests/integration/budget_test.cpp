@@ -8,7 +8,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -41,13 +40,6 @@ std::string WriteBudgetedConfig(const TempDir& dir, bool model) {
   }
   testing::WriteFile(path, config.dump(2));
   return path;
-}
-
-nlohmann::json StatusJson(const std::string& db) {
-  const CommandResult status =
-      RunCommand(integration::kMaster + " status --db " + db + " --format json");
-  EXPECT_EQ(status.exit_code, 0) << status.err;
-  return nlohmann::json::parse(status.out);
 }
 
 class Budget : public ::testing::TestWithParam<bool> {};
@@ -84,7 +76,7 @@ TEST_P(Budget, WorkersWithSpeculationStayWithinItAndPlayTheInProcessRun) {
   const int64_t own = integration::CountOwnGamesDone(db);
   EXPECT_LE(own, kBudget);
   EXPECT_GE(own, kBudget * 8 / 10) << "a budget is there to be used";
-  const nlohmann::json status = StatusJson(db);
+  const nlohmann::json status = integration::StatusJson(db);
   EXPECT_GT(status["broker"]["speculative"].get<int64_t>(), 0) << status.dump();
   ASSERT_TRUE(status["budget"].is_object()) << status.dump();
   EXPECT_EQ(status["budget"]["games"].get<int64_t>(), kBudget);
@@ -121,7 +113,6 @@ TEST_P(Budget, AKillMinus9AndAResumeStayWithinIt) {
   const std::string config = WriteBudgetedConfig(dir, GetParam());
   const std::string reference = integration::ReferenceCsv(dir, config);
   const std::string db = dir.File("run.db");
-  int kills = 0;
   // The model-guided search races its proposals in its last tenth of the budget but the
   // confirmation's twentieth: killed there too.
   std::vector<std::string> kill_points = {"test   4 phase 1", "test  15 phase 1"};
@@ -129,21 +120,9 @@ TEST_P(Budget, AKillMinus9AndAResumeStayWithinIt) {
     kill_points.push_back(" games of " + std::to_string(kBudget) + " (8");
     kill_points.push_back(" games of " + std::to_string(kBudget) + " (9");
   }
-  for (const std::string& after : kill_points) {
-    const std::string log = dir.File("master-" + std::to_string(kills) + ".log");
-    ChildProcess master({integration::kMaster, "run", "--config", config, "--db", db,
-                         "--local-workers", "1", "--worker-slots", "8"},
-                        log);
-    if (!WaitFor([&] { return ReadFile(log).find(after) != std::string::npos; }, 60s)) {
-      EXPECT_EQ(master.Wait(60s), 0) << ReadFile(log);
-      continue;
-    }
-    std::this_thread::sleep_for(100ms);
-    master.Signal(SIGKILL);
-    master.Wait(10s);
-    ++kills;
+  const int kills = integration::KillMasterAt(dir, config, db, kill_points, [&] {
     EXPECT_LE(integration::CountOwnGamesDone(db), kBudget);
-  }
+  });
   EXPECT_GE(kills, GetParam() ? 3 : 1) << "the run was too short to be killed";
   const CommandResult last = RunCommand(integration::kMaster + " run --config " + config +
                                         " --db " + db + " --local-workers 1");

@@ -7,7 +7,6 @@
 #include <fstream>
 #include <map>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
 
@@ -54,13 +53,6 @@ std::string WriteDynamicConfig(const TempDir& dir, const std::string& tournament
   return path;
 }
 
-nlohmann::json StatusJson(const std::string& db) {
-  const CommandResult status =
-      RunCommand(integration::kMaster + " status --db " + db + " --format json");
-  EXPECT_EQ(status.exit_code, 0) << status.err;
-  return nlohmann::json::parse(status.out);
-}
-
 // Each stored test's fitness recomputed from its own stored games (the first games/3 of each
 // opponent) with `weights`, and compared with the stored one.
 void ExpectTestsScoredFromTheirGames(const std::string& db, const std::vector<double>& weights) {
@@ -100,21 +92,8 @@ TEST(DynamicWeights, WorkersReScoreTheStoredTestsAndAKillMinus9ResumesTheSameRun
   ASSERT_NE(reference.find(",weights\n"), std::string::npos) << reference;
 
   const std::string db = dir.File("run.db");
-  int kills = 0;
-  for (const char* after : {"weights 2 from test", "test  20 phase 1"}) {
-    const std::string log = dir.File("master-" + std::to_string(kills) + ".log");
-    ChildProcess master({integration::kMaster, "run", "--config", config, "--db", db,
-                         "--local-workers", "1", "--worker-slots", "8"},
-                        log);
-    if (!WaitFor([&] { return ReadFile(log).find(after) != std::string::npos; }, 60s)) {
-      EXPECT_EQ(master.Wait(60s), 0) << ReadFile(log);
-      continue;
-    }
-    std::this_thread::sleep_for(100ms);
-    master.Signal(SIGKILL);
-    master.Wait(10s);
-    ++kills;
-  }
+  const int kills =
+      integration::KillMasterAt(dir, config, db, {"weights 2 from test", "test  20 phase 1"});
   EXPECT_GE(kills, 1) << "the run was too short to be killed";
   const CommandResult last = RunCommand(integration::kMaster + " run --config " + config +
                                         " --db " + db + " --local-workers 1");
@@ -124,7 +103,7 @@ TEST(DynamicWeights, WorkersReScoreTheStoredTestsAndAKillMinus9ResumesTheSameRun
   EXPECT_LE(integration::CountOwnGamesDone(db), 8000);
 
   // The history: the round robin's weights, then those of each new best's row.
-  const nlohmann::json status = StatusJson(db);
+  const nlohmann::json status = integration::StatusJson(db);
   const nlohmann::json& history = status["weights"];
   ASSERT_GE(history.size(), 3u) << "the weights moved with the best: " << status.dump();
   EXPECT_TRUE(history[0]["best"].is_null());
@@ -246,7 +225,7 @@ TEST(DynamicWeights, ATournamentDatabaseWeighsTheRunOnceItIsFinished) {
       RunCommand(integration::kMaster + " table --db " + round_robin + " --format json");
   ASSERT_EQ(table.exit_code, 0) << table.err;
   const nlohmann::json records = nlohmann::json::parse(table.out)["records"];
-  const nlohmann::json history = StatusJson(db)["weights"];
+  const nlohmann::json history = integration::StatusJson(db)["weights"];
   ASSERT_FALSE(history.empty());
   for (size_t o = 0; o < 3; ++o) {
     EXPECT_NEAR(history[0]["weights"][o].get<double>(), records[o]["nash_weight"].get<double>(),

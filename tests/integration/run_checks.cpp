@@ -1,9 +1,12 @@
 #include "tests/integration/run_checks.h"
 
+#include <signal.h>
 #include <sqlite3.h>
 
+#include <chrono>
 #include <fstream>
 #include <map>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -46,6 +49,39 @@ std::string TestsCsv(const std::string& db) {
       testing::RunCommand(kMaster + " tests --db " + db + " --format csv");
   EXPECT_EQ(r.exit_code, 0) << r.err;
   return r.out;
+}
+
+nlohmann::json StatusJson(const std::string& db) {
+  const testing::CommandResult status =
+      testing::RunCommand(kMaster + " status --db " + db + " --format json");
+  EXPECT_EQ(status.exit_code, 0) << status.err;
+  return nlohmann::json::parse(status.out);
+}
+
+int KillMasterAt(const testing::TempDir& dir, const std::string& config, const std::string& db,
+                 const std::vector<std::string>& kill_points,
+                 const std::function<void()>& after_kill) {
+  using namespace std::chrono_literals;
+  int kills = 0;
+  for (const std::string& after : kill_points) {
+    const std::string log = dir.File("master-" + std::to_string(kills) + ".log");
+    testing::ChildProcess master({kMaster, "run", "--config", config, "--db", db, "--local-workers",
+                                  "1", "--worker-slots", "8"},
+                                 log);
+    if (!testing::WaitFor([&] { return testing::ReadFile(log).find(after) != std::string::npos; },
+                          60s)) {
+      EXPECT_EQ(master.Wait(60s), 0) << testing::ReadFile(log);
+      continue;
+    }
+    std::this_thread::sleep_for(100ms);
+    master.Signal(SIGKILL);
+    master.Wait(10s);
+    ++kills;
+    if (after_kill) {
+      after_kill();
+    }
+  }
+  return kills;
 }
 
 std::string ReferenceCsv(const testing::TempDir& dir, const std::string& config) {

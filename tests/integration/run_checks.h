@@ -2,7 +2,11 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "tests/support/process.h"
 
@@ -21,6 +25,15 @@ std::string WriteSmallSequentialConfig(const testing::TempDir& dir, double game_
 
 // `dca-master tests --format csv` of a database.
 std::string TestsCsv(const std::string& db);
+// `dca-master status --format json` of a database.
+nlohmann::json StatusJson(const std::string& db);
+
+// Runs the search of `config` into `db` on a local worker of 8 slots once per entry of
+// `kill_points`, killing the master with SIGKILL soon after its log shows that text (a run that
+// ends first must end well), and calls `after_kill` after each kill. Returns the kills.
+int KillMasterAt(const testing::TempDir& dir, const std::string& config, const std::string& db,
+                 const std::vector<std::string>& kill_points,
+                 const std::function<void()>& after_kill = {});
 
 // The in-process run of the config (into dir/reference.db): every distributed run must
 // equal it, since the outcome of a game depends only on its job.
