@@ -24,7 +24,6 @@
 #include <map>
 #include <mutex>
 #include <sstream>
-#include <thread>
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -215,14 +214,7 @@ std::vector<LandscapeResult> RunAll(const Plan& plan, int landscapes, int thread
                 << " s, all in " << Fixed(r.seconds, 1) << " s\n";
     }
   };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) {
-    pool.emplace_back(work);
-  }
-  work();
-  for (std::thread& t : pool) {
-    t.join();
-  }
+  OnThreads(threads, work);
   if (failure) {
     std::rethrow_exception(failure);
   }

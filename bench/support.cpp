@@ -199,4 +199,15 @@ int GuardedMain(int (*run)(int, char**), int argc, char** argv) {
   }
 }
 
+void OnThreads(int threads, const std::function<void()>& work) {
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) {
+    pool.emplace_back(work);
+  }
+  work();
+  for (std::thread& t : pool) {
+    t.join();
+  }
+}
+
 }  // namespace dca::bench

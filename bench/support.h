@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -65,5 +66,8 @@ void WriteJsonIfAsked(const std::string& path, const nlohmann::json& json);
 
 // A benchmark's main: runs `run` and turns an exception into "error: ..." and exit code 1.
 int GuardedMain(int (*run)(int, char**), int argc, char** argv);
+
+// Runs `work` on `threads` threads at once, this one among them, and returns when all are done.
+void OnThreads(int threads, const std::function<void()>& work);
 
 }  // namespace dca::bench

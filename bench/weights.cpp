@@ -24,7 +24,6 @@
 #include <mutex>
 #include <optional>
 #include <sstream>
-#include <thread>
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -298,14 +297,7 @@ std::vector<LandscapeResult> RunAll(const Plan& plan, int landscapes, int thread
                 << " s, ETA " << Fixed(elapsed / done * (landscapes - done), 0) << " s\n";
     }
   };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) {
-    pool.emplace_back(work);
-  }
-  work();
-  for (std::thread& t : pool) {
-    t.join();
-  }
+  OnThreads(threads, work);
   if (failure) {
     std::rethrow_exception(failure);
   }
