@@ -102,8 +102,8 @@ json EffectiveJson(const Config& config, const std::string& table_as_written) {
                 {"quarantine_after", config.transport.quarantine_after}}},
               {"store", {{"synchronous", config.store.synchronous}}},
               {"logging", {{"level", config.log_level}}}};
-  if (config.fitness
-          .dynamic_nash()) {  // likewise: runs weighed by the opponents' weights have none
+  // Likewise: runs weighed by the opponents' own weights have none.
+  if (config.fitness.dynamic_nash()) {
     out["fitness"] = {{"weights", config.fitness.weights},
                       {"tournament", config.fitness.tournament_as_written}};
   }

@@ -107,9 +107,8 @@ class StoringObserver : public SearchObserver {
   }
 
   void OnWeights(const WeightsRecord& weights, const std::vector<TestRecord>& rescored) override {
-    store_.SaveWeights(weights);
+    store_.SaveWeights(weights, rescored);  // at once: a kill leaves them as they were
     for (const TestRecord& test : rescored) {
-      store_.SaveTest(test);
       tests_.at(static_cast<size_t>(test.index)) = test;
     }
     if (!tests_.empty()) {

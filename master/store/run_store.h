@@ -337,10 +337,11 @@ class RunStore {
   void SaveTest(const TestRecord& test);
   // Appends an induced constraint; its id is the order of saving.
   void SaveConstraint(const InducedConstraint& constraint);
-  // Dynamic Nash weights as they came into force (info weights, by number): saving a number
-  // again replaces it (a resumed search solves them again), the next one is appended, and any
-  // later one throws std::logic_error.
-  void SaveWeights(const WeightsRecord& weights);
+  // Dynamic Nash weights as they came into force (info weights, by number), with the tests
+  // re-scored under them (as SaveTest saves them), in one transaction: saving a number again
+  // replaces it (a resumed search solves them again), the next one is appended, and any later
+  // one throws std::logic_error.
+  void SaveWeights(const WeightsRecord& weights, const std::vector<TestRecord>& rescored);
   std::vector<WeightsRecord> LoadWeights() const;  // by number; empty for other runs
 
   // "running" (from the start, and again when a master resumes the run), "stopped" (the master
@@ -451,6 +452,8 @@ class RunStore {
 
   // Throws StoreError unless in kReadWrite mode, naming what was attempted.
   void RequireWritable(const char* what) const;
+  // SaveTest's checks and write, inside the caller's transaction.
+  void WriteTest(const TestRecord& test);
 
   std::filesystem::path path_;
   Mode mode_ = Mode::kReadOnly;

@@ -77,14 +77,18 @@ std::string DifferingFields(const TestRecord& a, const TestRecord& b) {
 
 void RunStore::SaveTest(const TestRecord& test) {
   RequireWritable("save a test");
+  Transaction transaction(*db_);
+  WriteTest(test);
+  transaction.Commit();
+}
+
+void RunStore::WriteTest(const TestRecord& test) {
   const std::string name = "test " + std::to_string(test.index);
   RejectNaN(path_, name + " goal_diff", test.fitness.goal_diff);
   RejectNaN(path_, name + " std_error", test.fitness.std_error);
   RejectNaN(path_, name + " points", test.fitness.points);
   RejectNaN(path_, name + " temperature", test.temperature.value_or(0.0));
   RejectNaN(path_, name + " acceptance", test.acceptance.value_or(0.0));
-
-  Transaction transaction(*db_);
   {
     Statement select(*db_, (SelectTests(schema_version_) + " WHERE test = ?1").c_str());
     select.Bind(1, test.index);
@@ -126,7 +130,6 @@ void RunStore::SaveTest(const TestRecord& test) {
       .Bind(13, test.stopped)
       .Run();
   PutMeta(*db_, "updated_at", now);
-  transaction.Commit();
 }
 
 void RunStore::SaveConstraint(const InducedConstraint& constraint) {
@@ -208,7 +211,9 @@ nlohmann::json WeightsJson(const WeightsRecord& w) {
 
 }  // namespace
 
-void RunStore::SaveWeights(const WeightsRecord& weights) {
+void RunStore::SaveWeights(const WeightsRecord& weights, const std::vector<TestRecord>& rescored) {
+  RequireWritable("save weights");
+  Transaction transaction(*db_);
   nlohmann::json history = Info("weights").value_or(nlohmann::json::array());
   const size_t number = static_cast<size_t>(weights.number);
   if (!history.is_array() || number > history.size()) {
@@ -220,7 +225,12 @@ void RunStore::SaveWeights(const WeightsRecord& weights) {
   } else {
     history[number] = WeightsJson(weights);
   }
-  PutInfo("weights", history);
+  PutMeta(*db_, "info.weights", history.dump());
+  for (const TestRecord& test : rescored) {
+    WriteTest(test);
+  }
+  Touch(*db_);
+  transaction.Commit();
 }
 
 std::vector<WeightsRecord> RunStore::LoadWeights() const {
