@@ -18,7 +18,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <mutex>
@@ -35,6 +34,7 @@
 #include "common/process/program_runner.h"
 #include "master/batch/plan.h"
 #include "master/query/formats.h"
+#include "master/query/text.h"
 #include "master/tournament/format.h"
 #include "master/tournament/nash.h"
 #include "master/tournament/results.h"
@@ -63,12 +63,6 @@ const WeightingInfo& InfoOf(Weighting weighting) {
     }
   }
   throw std::logic_error("a weighting without a name");
-}
-
-std::string Exact(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", value);
-  return buffer;
 }
 
 struct Plan {
@@ -428,7 +422,7 @@ Table RowsTable(const std::vector<LandscapeResult>& results) {
   auto list = [](const std::vector<double>& values) {
     std::string text;
     for (double v : values) {
-      text += (text.empty() ? "" : " ") + Exact(v);
+      text += (text.empty() ? "" : " ") + Shortest(v);
     }
     return text;
   };
@@ -443,26 +437,26 @@ Table RowsTable(const std::vector<LandscapeResult>& results) {
                  std::to_string(run.outcome.tests),
                  run.outcome.exhausted ? "1" : "0",
                  run.outcome.found.ToString(),
-                 Exact(m.worst),
-                 Exact(m.meta_nash),
-                 Exact(m.meta_weight),
-                 Exact(m.pool_nash),
-                 Exact(m.points),
-                 Exact(run.share_worst),
-                 Exact(run.share_pool_nash),
-                 Exact(run.share_points),
-                 Exact(r.initial.worst),
-                 Exact(r.initial.pool_nash),
-                 Exact(r.initial.points),
-                 Exact(r.optima.worst),
-                 Exact(r.optima.pool_nash),
-                 Exact(r.optima.points),
+                 Shortest(m.worst),
+                 Shortest(m.meta_nash),
+                 Shortest(m.meta_weight),
+                 Shortest(m.pool_nash),
+                 Shortest(m.points),
+                 Shortest(run.share_worst),
+                 Shortest(run.share_pool_nash),
+                 Shortest(run.share_points),
+                 Shortest(r.initial.worst),
+                 Shortest(r.initial.pool_nash),
+                 Shortest(r.initial.points),
+                 Shortest(r.optima.worst),
+                 Shortest(r.optima.pool_nash),
+                 Shortest(r.optima.points),
                  list(r.points_weights),
                  list(r.nash_weights),
                  list(r.exact_nash),
                  std::to_string(run.weight_changes),
                  list(run.final_weights.weights),
-                 Exact(run.final_weights.team_share)});
+                 Shortest(run.final_weights.team_share)});
     }
   }
   return table;
