@@ -46,9 +46,7 @@ class TestCollector : public SearchObserver {
   void OnDecision(const DecisionRecord& decision) override { decisions_.push_back(decision); }
   void OnWeights(const WeightsRecord& weights, const std::vector<TestRecord>& rescored) override {
     weights_.push_back(weights);
-    for (const TestRecord& test : rescored) {
-      OnTest(test);
-    }
+    SearchObserver::OnWeights(weights, rescored);  // the re-scored tests, as OnTest takes them
   }
   void OnFinished(const TestRecord&) override {}
   const std::vector<DecisionRecord>& decisions() const { return decisions_; }

@@ -402,20 +402,14 @@ std::vector<std::string> WeightsLines(const std::vector<WeightsRecord>& weights,
 std::vector<std::string> WeightsByPhase(const std::vector<WeightsRecord>& weights,
                                         const std::vector<std::string>& opponents) {
   std::vector<std::string> phases;
-  for (size_t i = 0; i < weights.size(); ++i) {
-    const bool last_of_phase = i + 1 == weights.size() || weights[i + 1].phase != weights[i].phase;
-    if (!last_of_phase) {
-      continue;
+  for (size_t first = 0, last = 0; first < weights.size(); first = ++last) {
+    while (last + 1 < weights.size() && weights[last + 1].phase == weights[first].phase) {
+      ++last;
     }
-    size_t first = i;
-    while (first > 0 && weights[first - 1].phase == weights[i].phase) {
-      --first;
-    }
-    const std::string numbers = first == i ? "weights " + std::to_string(weights[i].number)
-                                           : "weights " + std::to_string(weights[first].number) +
-                                                 "-" + std::to_string(weights[i].number);
-    phases.push_back("phase " + std::to_string(weights[i].phase) + ": " + numbers + ", the last " +
-                     WeightsText(opponents, weights[i].weights));
+    const std::string numbers = std::to_string(weights[first].number) +
+                                (last == first ? "" : "-" + std::to_string(weights[last].number));
+    phases.push_back("phase " + std::to_string(weights[first].phase) + ": weights " + numbers +
+                     ", the last " + WeightsText(opponents, weights[last].weights));
   }
   return phases;
 }

@@ -100,7 +100,9 @@ TestRecord RunDcaSearch(const Config& config, Evaluator& evaluator, SearchObserv
   TestLedger ledger(evaluator, observer, config.OpponentWeights(), staging);
   if (config.fitness.dynamic_nash()) {
     if (config.fitness.tournament_payoff.empty()) {
-      throw std::logic_error("RunDcaSearch: dynamic Nash weights without the tournament's payoff");
+      throw std::logic_error(
+          "RunDcaSearch: dynamic Nash weights without the tournament's payoff; set "
+          "config.fitness.tournament_payoff = LoadTournamentPayoff(config) first");
     }
     ledger.WeighByDynamicNash(config.fitness.tournament_payoff);
   }

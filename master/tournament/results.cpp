@@ -7,6 +7,8 @@
 #include <fstream>
 #include <stdexcept>
 
+#include <spdlog/fmt/ranges.h>
+
 #include "common/config.h"
 
 namespace dca {
@@ -180,14 +182,6 @@ RoundRobin FromJson(const nlohmann::json& document) {
   return out;
 }
 
-std::string Joined(const std::vector<std::string>& names) {
-  std::string out;
-  for (const std::string& name : names) {
-    out += (out.empty() ? "" : ", ") + name;
-  }
-  return out;
-}
-
 }  // namespace
 
 std::vector<std::vector<double>> LoadTournamentPayoff(const Config& config) {
@@ -225,8 +219,9 @@ std::vector<std::vector<double>> LoadTournamentPayoff(const Config& config) {
   for (const std::string& name : opponents) {
     auto it = std::find(round_robin.teams.begin(), round_robin.teams.end(), name);
     if (it == round_robin.teams.end() || round_robin.teams.size() != opponents.size()) {
-      throw ConfigError(path, file.string() + " is a round robin of " + Joined(round_robin.teams) +
-                                  ", not of the opponents " + Joined(opponents));
+      throw ConfigError(
+          path, fmt::format("{} is a round robin of {}, not of the opponents {}", file.string(),
+                            fmt::join(round_robin.teams, ", "), fmt::join(opponents, ", ")));
     }
     column.push_back(static_cast<size_t>(it - round_robin.teams.begin()));
   }

@@ -6,6 +6,7 @@
 
 #include <fstream>
 #include <map>
+#include <numeric>
 #include <string>
 #include <utility>
 #include <vector>
@@ -14,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/statistics.h"
+#include "master/query/model.h"
 #include "master/store/run_store.h"
 #include "tests/integration/run_checks.h"
 #include "tests/support/process.h"
@@ -114,6 +116,17 @@ TEST(DynamicWeights, WorkersReScoreTheStoredTestsAndAKillMinus9ResumesTheSameRun
                 1.0, 1e-9);
   }
   ExpectTestsScoredFromTheirGames(db, history.back()["weights"].get<std::vector<double>>());
+  // `model` fits the stored games under the latest weights, as the tests' fitness is.
+  const RunModel model = ReadRunModel(RunStore::Open(db, RunStore::Mode::kReadOnly), false);
+  ASSERT_EQ(model.games.size(), model.tests.size());
+  for (size_t t = 0; t < model.tests.size(); ++t) {
+    const std::vector<double>& scores = model.games[t].scores;
+    ASSERT_EQ(static_cast<int64_t>(scores.size()) * 3, model.tests[t].fitness.games) << t;
+    EXPECT_NEAR(
+        std::accumulate(scores.begin(), scores.end(), 0.0) / static_cast<double>(scores.size()),
+        model.tests[t].fitness.goal_diff, 1e-9)
+        << "test " << t;
+  }
 
   const CommandResult tests = RunCommand(integration::kMaster + " tests --db " + db);
   EXPECT_NE(tests.out.find("weights 0  the round robin alone: A 0.3333, B 0.3333, C 0.3333"),
