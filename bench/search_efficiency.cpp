@@ -23,6 +23,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 
 #include <spdlog/spdlog.h>
@@ -72,6 +73,9 @@ struct Row {
   double truth = 0.0;
   double share = 0.0;
   double share_phase1 = 0.0;
+  // The best design point it played, in truth: what an exact choice among its tests would
+  // have returned (its own answer when it keeps no tests).
+  double share_best_played = 0.0;
   bool optimal = false;
 };
 
@@ -162,6 +166,13 @@ LandscapeResult RunLandscape(const Plan& plan, int index) {
     row.truth = landscape.Truth(row.outcome.found);
     row.share = landscape.ShareOf(row.outcome.found);
     row.share_phase1 = landscape.ShareOf(row.outcome.phase1_found);
+    row.share_best_played = row.share;
+    std::set<DesignPoint> seen = {row.outcome.found};
+    for (const TestRecord& test : row.outcome.records) {
+      if (seen.insert(test.design).second) {
+        row.share_best_played = std::max(row.share_best_played, landscape.ShareOf(test.design));
+      }
+    }
     row.optimal = row.outcome.found == landscape.optimum;
     result.rows.push_back(std::move(row));
   };
@@ -222,7 +233,7 @@ std::vector<LandscapeResult> RunAll(const Plan& plan, int landscapes, int thread
 }
 
 struct Cell {
-  std::vector<double> games, shares;
+  std::vector<double> games, shares, best_played;
   int optimal = 0;
 };
 
@@ -235,6 +246,7 @@ Cells Collect(const std::vector<LandscapeResult>& results) {
       Cell& cell = cells[{row.algorithm, row.fraction}];
       cell.games.push_back(static_cast<double>(row.outcome.games));
       cell.shares.push_back(row.share);
+      cell.best_played.push_back(row.share_best_played);
       cell.optimal += row.optimal;
     }
   }
@@ -394,6 +406,15 @@ std::vector<std::string> BudgetTargets(const Cells& cells,
   return lines;
 }
 
+// Why a median share missed `floor`: the choice among the tests played, if their best would have
+// met it, or the proposals as well.
+std::string WhyMissed(const Cell& cell, double floor) {
+  const double best_played = Quantile(cell.best_played, 0.5);
+  return "; the best tests played have a median share of " + Fixed(best_played, 3) +
+         (best_played >= floor ? ": the choice among them missed it"
+                               : ": the proposals fell short as well as the choice");
+}
+
 // Issue 27's targets for the model-guided DCA (docs/benchmarks.md "The model-guided search"):
 // at 0.2 B at least paper DCA at B, and 0.90 where that reaches 0.80; at B a median of 0.97 and
 // a lower quartile of 0.90 where exact DCA reaches 0.97; below the start in at most 1% of runs,
@@ -403,13 +424,14 @@ std::vector<std::string> ModelTargets(const Cells& cells,
                                       double paper_median) {
   std::vector<std::string> lines;
   if (cells.contains({"model", 0.2})) {
-    const double median = Quantile(cells.at({"model", 0.2}).shares, 0.5);
+    const Cell& cell = cells.at({"model", 0.2});
+    const double median = Quantile(cell.shares, 0.5);
     const double floor = paper_median >= 0.80 ? std::max(paper_median, 0.90) : paper_median;
     lines.push_back("target " + Verdict(median >= floor) +
                     ": model-guided DCA at 0.2 B has a median share of at least " +
                     Fixed(floor, 3) + " (paper DCA's at B" +
                     (paper_median >= 0.80 ? ", and 0.90 as that reaches 0.80" : "") +
-                    "): " + Fixed(median, 3));
+                    "): " + Fixed(median, 3) + (median >= floor ? "" : WhyMissed(cell, floor)));
   }
   if (cells.contains({"model", 1.0}) && cells.contains({"exact", 1.0})) {
     const double exact = Quantile(cells.at({"exact", 1.0}).shares, 0.5);
@@ -419,7 +441,8 @@ std::vector<std::string> ModelTargets(const Cells& cells,
       lines.push_back("target " + Verdict(median >= 0.97 && q1 >= 0.90) +
                       ": model-guided DCA at B has a median share of at least 0.97 (" +
                       Fixed(median, 3) + ") and a lower quartile of at least 0.90 (" +
-                      Fixed(q1, 3) + ")");
+                      Fixed(q1, 3) + ")" +
+                      (median >= 0.97 && q1 >= 0.90 ? "" : WhyMissed(cell, 0.97)));
     } else {
       lines.push_back("target not applicable: exact DCA's median " + Fixed(exact, 3) +
                       " is below 0.97, so model-guided DCA at B has none (" + Fixed(median, 3) +
@@ -536,7 +559,7 @@ int Main(int argc, char** argv) {
   const double exact_median =
       cells.contains({"exact", 1.0}) ? Quantile(cells.at({"exact", 1.0}).shares, 0.5) : 0.0;
   Table summary({"algorithm", "budget", "games_median", "share_q1", "share_median", "share_q3",
-                 "of_exact", "optimum_found"});
+                 "of_exact", "optimum_found", "best_played_median"});
   for (const std::string& key : plan.algorithms) {
     for (double fraction : plan.fractions) {
       const Cell& cell = cells.at({key, fraction});
@@ -545,7 +568,8 @@ int Main(int argc, char** argv) {
                    Fixed(Quantile(cell.shares, 0.25), 3), Fixed(median, 3),
                    Fixed(Quantile(cell.shares, 0.75), 3),
                    exact_median > 0.0 ? Fixed(median / exact_median, 3) : "",
-                   std::to_string(cell.optimal) + "/" + std::to_string(landscapes)});
+                   std::to_string(cell.optimal) + "/" + std::to_string(landscapes),
+                   Fixed(Quantile(cell.best_played, 0.5), 3)});
     }
   }
 
@@ -607,20 +631,48 @@ int Main(int argc, char** argv) {
   }
   std::cout << target << "\n";
 
-  Table rows({"landscape", "algorithm", "budget_fraction", "budget_games", "games", "tests",
-              "exhausted", "found", "truth_found", "truth_initial", "truth_optimum", "share",
-              "optimal", "paper_games", "opponents", "interactions", "max_coupling_ratio",
-              "additive_share", "share_phase1"});
+  Table rows({"landscape",
+              "algorithm",
+              "budget_fraction",
+              "budget_games",
+              "games",
+              "tests",
+              "exhausted",
+              "found",
+              "truth_found",
+              "truth_initial",
+              "truth_optimum",
+              "share",
+              "optimal",
+              "paper_games",
+              "opponents",
+              "interactions",
+              "max_coupling_ratio",
+              "additive_share",
+              "share_phase1",
+              "share_best_played"});
   for (const LandscapeResult& r : results) {
     for (const Row& row : r.rows) {
-      rows.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction),
-                std::to_string(row.budget), std::to_string(row.outcome.games),
-                std::to_string(row.outcome.tests), row.outcome.exhausted ? "1" : "0",
-                row.outcome.found.ToString(), Exact(row.truth), Exact(r.truth_initial),
-                Exact(r.truth_optimum), Exact(row.share), row.optimal ? "1" : "0",
-                std::to_string(r.paper_games), std::to_string(r.opponents),
-                std::to_string(r.interactions), Exact(r.max_coupling_ratio),
-                Exact(r.additive_share), Exact(row.share_phase1)});
+      rows.Add({std::to_string(r.index),
+                row.algorithm,
+                Exact(row.fraction),
+                std::to_string(row.budget),
+                std::to_string(row.outcome.games),
+                std::to_string(row.outcome.tests),
+                row.outcome.exhausted ? "1" : "0",
+                row.outcome.found.ToString(),
+                Exact(row.truth),
+                Exact(r.truth_initial),
+                Exact(r.truth_optimum),
+                Exact(row.share),
+                row.optimal ? "1" : "0",
+                std::to_string(r.paper_games),
+                std::to_string(r.opponents),
+                std::to_string(r.interactions),
+                Exact(r.max_coupling_ratio),
+                Exact(r.additive_share),
+                Exact(row.share_phase1),
+                Exact(row.share_best_played)});
     }
   }
   WriteIfAsked(csv, rows.Csv());
