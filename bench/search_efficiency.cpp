@@ -19,7 +19,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <cstdio>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -33,6 +32,7 @@
 #include "bench/landscape.h"
 #include "bench/searches.h"
 #include "bench/support.h"
+#include "master/query/text.h"
 
 namespace dca::bench {
 namespace {
@@ -56,13 +56,6 @@ const std::vector<Algorithm> kAlgorithms = {
 json EfficientSearch(int tests) {
   return {{"sequential", {{"enabled", true}}},
           {"phase2", {{"tests", tests}, {"t_step", 0.1 / tests}}}};
-}
-
-// Doubles in the CSV and JSON: every digit, so the files hold exactly what was computed.
-std::string Exact(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", value);
-  return buffer;
 }
 
 struct Row {
@@ -319,11 +312,11 @@ Table DecisionRows(const Plan& plan, const std::vector<LandscapeResult>& results
         const TestRecord& b = row.outcome.records.at(d.b);
         const double excess = landscape.Truth(a.design) - landscape.Truth(b.design) - d.threshold;
         const bool right = (excess > 0) == d.above || excess == 0.0;
-        table.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction), d.kind,
+        table.Add({std::to_string(r.index), row.algorithm, Shortest(row.fraction), d.kind,
                    std::to_string(d.a), std::to_string(d.b), std::to_string(a.phase),
-                   Exact(d.threshold), d.above ? "1" : "0", d.settled ? "1" : "0",
-                   std::to_string(d.pairs), Exact(d.mean), std::to_string(d.games), Exact(excess),
-                   right ? "1" : "0", Exact(right ? 0.0 : std::abs(excess))});
+                   Shortest(d.threshold), d.above ? "1" : "0", d.settled ? "1" : "0",
+                   std::to_string(d.pairs), Shortest(d.mean), std::to_string(d.games),
+                   Shortest(excess), right ? "1" : "0", Shortest(right ? 0.0 : std::abs(excess))});
       }
     }
   }
@@ -338,9 +331,9 @@ Table TestRows(const Plan& plan, const std::vector<LandscapeResult>& results) {
     const Landscape landscape = DrawLandscape(plan.seed, r.index, plan.landscape);
     for (const Row& row : r.rows) {
       for (const TestRecord& t : row.outcome.records) {
-        table.Add({std::to_string(r.index), row.algorithm, Exact(row.fraction),
+        table.Add({std::to_string(r.index), row.algorithm, Shortest(row.fraction),
                    std::to_string(t.index), std::to_string(t.phase), t.design.ToString(),
-                   Exact(landscape.Truth(t.design)), Exact(t.fitness.goal_diff),
+                   Shortest(landscape.Truth(t.design)), Shortest(t.fitness.goal_diff),
                    std::to_string(t.fitness.games), t.mark, t.stopped, t.note});
       }
     }
@@ -655,24 +648,24 @@ int Main(int argc, char** argv) {
     for (const Row& row : r.rows) {
       rows.Add({std::to_string(r.index),
                 row.algorithm,
-                Exact(row.fraction),
+                Shortest(row.fraction),
                 std::to_string(row.budget),
                 std::to_string(row.outcome.games),
                 std::to_string(row.outcome.tests),
                 row.outcome.exhausted ? "1" : "0",
                 row.outcome.found.ToString(),
-                Exact(row.truth),
-                Exact(r.truth_initial),
-                Exact(r.truth_optimum),
-                Exact(row.share),
+                Shortest(row.truth),
+                Shortest(r.truth_initial),
+                Shortest(r.truth_optimum),
+                Shortest(row.share),
                 row.optimal ? "1" : "0",
                 std::to_string(r.paper_games),
                 std::to_string(r.opponents),
                 std::to_string(r.interactions),
-                Exact(r.max_coupling_ratio),
-                Exact(r.additive_share),
-                Exact(row.share_phase1),
-                Exact(row.share_best_played)});
+                Shortest(r.max_coupling_ratio),
+                Shortest(r.additive_share),
+                Shortest(row.share_phase1),
+                Shortest(row.share_best_played)});
     }
   }
   WriteIfAsked(csv, rows.Csv());

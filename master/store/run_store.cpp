@@ -198,11 +198,15 @@ void RunStore::SetState(const std::string& state) {
 
 void RunStore::PutInfo(const std::string& key, const nlohmann::json& value) {
   RequireWritable("save run information");
-  const std::string name = "info." + key;
   Transaction transaction(*db_);
+  WriteInfo(key, value);
+  transaction.Commit();
+}
+
+void RunStore::WriteInfo(const std::string& key, const nlohmann::json& value) {
+  const std::string name = "info." + key;
   PutMeta(*db_, name.c_str(), value.dump());
   Touch(*db_);
-  transaction.Commit();
 }
 
 std::optional<nlohmann::json> RunStore::Info(const std::string& key) const {

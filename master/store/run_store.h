@@ -454,6 +454,8 @@ class RunStore {
   void RequireWritable(const char* what) const;
   // SaveTest's checks and write, inside the caller's transaction.
   void WriteTest(const TestRecord& test);
+  // PutInfo's write, inside the caller's transaction.
+  void WriteInfo(const std::string& key, const nlohmann::json& value);
 
   std::filesystem::path path_;
   Mode mode_ = Mode::kReadOnly;

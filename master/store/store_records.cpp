@@ -225,11 +225,10 @@ void RunStore::SaveWeights(const WeightsRecord& weights, const std::vector<TestR
   } else {
     history[number] = WeightsJson(weights);
   }
-  PutMeta(*db_, "info.weights", history.dump());
+  WriteInfo("weights", history);
   for (const TestRecord& test : rescored) {
     WriteTest(test);
   }
-  Touch(*db_);
   transaction.Commit();
 }
 
