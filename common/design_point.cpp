@@ -5,6 +5,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 namespace dca {
 
@@ -67,6 +68,12 @@ DesignPoint DesignPoint::WithMoved(Element element, int rank) const {
   std::vector<Element> order = order_;
   order.erase(order.begin() + (rank_of(element) - 1));
   order.insert(order.begin() + (rank - 1), element);
+  return DesignPoint(std::move(order));
+}
+
+DesignPoint DesignPoint::WithSwapped(Element a, Element b) const {
+  std::vector<Element> order = order_;
+  std::swap(order[rank_of(a) - 1], order[rank_of(b) - 1]);
   return DesignPoint(std::move(order));
 }
 

@@ -31,6 +31,8 @@ class DesignPoint {
 
   // The design point with `element` taken out and re-inserted at `rank` (1-based).
   DesignPoint WithMoved(Element element, int rank) const;
+  // The design point with the ranks of elements `a` and `b` exchanged.
+  DesignPoint WithSwapped(Element a, Element b) const;
 
   // Space-separated, as the paper prints it: "11 2 3 10 9 6 4 5 7 8".
   std::string ToString() const;

@@ -6,16 +6,15 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include "master/model/fitness_model.h"
-
 namespace dca {
 
 namespace {
 
 // Proposals raced at most: each costs a decision's games.
 constexpr int kMostProposals = 3;
-// Rounds of proposals at most: later rounds refit with the earlier rounds' games.
-constexpr int kMostRounds = 5;
+// Rounds of proposals at most: later rounds refit with the earlier rounds' games. Ten rather
+// than five: the search benchmark's answers gained from the rounds that five left unplayed.
+constexpr int kMostRounds = 10;
 // A model whose form does not hold leaves far more than 5% of the tests outside two standard
 // errors of its predictions; below this share it proposes nothing.
 constexpr double kFewestWithinTwoErrors = 0.8;
@@ -32,40 +31,46 @@ std::vector<ModelTest> TestsOf(const TestLedger& ledger) {
   return tests;
 }
 
-struct Proposal {
-  DesignPoint design;
-  Estimate over_answer;  // the model's f(design) - f(answer)
-};
-
-// The model's best design point, then the single insertion moves of it and of the answer that
-// it predicts best by a lower bound, mean - one standard error: design points never played,
-// predicted better than the answer.
-std::vector<Proposal> Proposals(const FitnessModel& model, const TestRecord& answer,
-                                const TestLedger& ledger) {
-  const DesignPoint best = model.Best();
-  std::vector<DesignPoint> designs = {best};
-  for (const DesignPoint& from : {best, answer.design}) {
-    for (Element e : from.order()) {
-      for (int r = 1; r <= static_cast<int>(from.size()); ++r) {
-        designs.push_back(from.WithMoved(e, r));
-      }
+// The single insertion moves of `from`, then its swaps of two elements: a swap of distant
+// ranks is two insertions away, which the phases' moves rarely reach.
+void AppendMoves(const DesignPoint& from, std::vector<DesignPoint>& designs) {
+  const std::vector<Element>& order = from.order();
+  for (Element e : order) {
+    for (int r = 1; r <= static_cast<int>(order.size()); ++r) {
+      designs.push_back(from.WithMoved(e, r));
     }
   }
-  std::vector<Proposal> proposals;
+  for (size_t i = 0; i < order.size(); ++i) {
+    for (size_t j = i + 1; j < order.size(); ++j) {
+      designs.push_back(from.WithSwapped(order[i], order[j]));
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<ModelProposal> ProposeFromModel(
+    const FitnessModel& model, const DesignPoint& answer,
+    const std::function<bool(const DesignPoint&)>& was_evaluated) {
+  const DesignPoint best = model.Best();
+  std::vector<DesignPoint> designs = {best};
+  AppendMoves(best, designs);
+  AppendMoves(answer, designs);
+  std::vector<ModelProposal> proposals;
   for (const DesignPoint& design : designs) {
     const bool seen = std::any_of(proposals.begin(), proposals.end(),
-                                  [&](const Proposal& p) { return p.design == design; });
-    if (seen || ledger.WasEvaluated(design)) {
+                                  [&](const ModelProposal& p) { return p.design == design; });
+    if (seen || was_evaluated(design)) {
       continue;
     }
-    const Estimate d = model.Difference(design, answer.design);
+    const Estimate d = model.Difference(design, answer);
     if (d.mean > 0.0) {
       proposals.push_back({design, d});
     }
   }
   const bool best_first = !proposals.empty() && proposals.front().design == best;
   std::stable_sort(proposals.begin() + (best_first ? 1 : 0), proposals.end(),
-                   [](const Proposal& a, const Proposal& b) {
+                   [](const ModelProposal& a, const ModelProposal& b) {
                      return a.over_answer.mean - a.over_answer.std_error >
                             b.over_answer.mean - b.over_answer.std_error;
                    });
@@ -74,8 +79,6 @@ std::vector<Proposal> Proposals(const FitnessModel& model, const TestRecord& ans
   }
   return proposals;
 }
-
-}  // namespace
 
 TestRecord RaceModelProposals(const TestRecord& answer, int phase,
                               const std::vector<Element>& elements, const BudgetPlan& plan,
@@ -99,14 +102,15 @@ TestRecord RaceModelProposals(const TestRecord& answer, int phase,
           100.0 * within);
       break;
     }
-    const std::vector<Proposal> proposals = Proposals(model, best, ledger);
+    const std::vector<ModelProposal> proposals = ProposeFromModel(
+        model, best.design, [&](const DesignPoint& d) { return ledger.WasEvaluated(d); });
     if (proposals.empty()) {
       spdlog::info("the fitness model predicts nothing new better than test {}", best.index);
       break;
     }
     judge.SetPrecision(
         plan.Race(ledger.IndicesLeft() * plan.opponents(), static_cast<int>(proposals.size())));
-    for (const Proposal& proposal : proposals) {
+    for (const ModelProposal& proposal : proposals) {
       const std::string note =
           fmt::format("model proposal: {:+.4f} (se {:.4f}) over test {}", proposal.over_answer.mean,
                       proposal.over_answer.std_error, best.index);

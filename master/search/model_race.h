@@ -5,11 +5,28 @@
 // badly, it proposes nothing and the answer stands on the games alone.
 #pragma once
 
+#include <functional>
+#include <vector>
+
+#include "master/model/fitness_model.h"
 #include "master/search/budget.h"
 #include "master/search/judge.h"
 #include "master/search/ledger.h"
 
 namespace dca {
+
+struct ModelProposal {
+  DesignPoint design;
+  Estimate over_answer;  // the model's f(design) - f(answer)
+};
+
+// What a round of the race plays: the model's best design point, then the moves of it and of
+// `answer` (single insertions and swaps of two elements) that it predicts best by mean - one
+// standard error; only design points not `was_evaluated` and predicted better than `answer`,
+// at most three, the model's best first.
+std::vector<ModelProposal> ProposeFromModel(
+    const FitnessModel& model, const DesignPoint& answer,
+    const std::function<bool(const DesignPoint&)>& was_evaluated);
 
 // Races the model's proposals against `answer` until the tests have played `limit` games (all
 // together); the proposals are tests of phase `phase`. Returns the winner (answer if none

@@ -46,5 +46,13 @@ TEST(DesignPoint, MovesAnElementToARank) {
   EXPECT_EQ(x.WithMoved(11, 1), x);
 }
 
+TEST(DesignPoint, SwapsTheRanksOfTwoElements) {
+  const DesignPoint x = DesignPoint::Parse("11 2 3 10 9 6 4 5 7 8", kElements);
+  EXPECT_EQ(x.WithSwapped(11, 8).ToString(), "8 2 3 10 9 6 4 5 7 11");
+  EXPECT_EQ(x.WithSwapped(3, 9), x.WithSwapped(9, 3));
+  EXPECT_EQ(x.WithSwapped(6, 6), x);
+  EXPECT_THROW(x.WithSwapped(11, 12), std::out_of_range);
+}
+
 }  // namespace
 }  // namespace dca

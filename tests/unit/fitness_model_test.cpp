@@ -1,16 +1,19 @@
 // The fitness model (master/model/fitness_model.h) on the surrogate's games: on a landscape
 // without couplings, whose fitness is exactly of the model's form, the fitted element x rank
 // effects match the exact ones within their standard errors, its best design point is the
-// optimum, and its differences are calibrated; the linear algebra under it is exact.
+// optimum, and its differences are calibrated; the linear algebra under it is exact; the race
+// proposes from it what games have not played, swaps included.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
 #include "common/random.h"
 #include "common/surrogate.h"
 #include "master/evaluation/local_evaluator.h"
 #include "master/model/fitness_model.h"
 #include "master/search/dca_search.h"
+#include "master/search/model_race.h"
 #include "tests/support/recording.h"
 
 namespace dca {
@@ -232,6 +235,51 @@ TEST(FitnessModel, SaysItFitsBadlyWhereTheFitnessIsNotOfItsForm) {
     EXPECT_EQ(test.note.find("model proposal"), std::string::npos) << test.note;
   }
   EXPECT_FALSE(observer.LatestTests().empty());
+}
+
+// Whether a and b differ at exactly two ranks: one is a swap of two elements of the other.
+bool IsSwapOf(const DesignPoint& a, const DesignPoint& b) {
+  int differ = 0;
+  for (int r = 1; r <= static_cast<int>(a.size()); ++r) {
+    differ += a.at_rank(r) != b.at_rank(r);
+  }
+  return differ == 2;
+}
+
+// The race proposes swaps as well as insertions: an answer whose best move is two insertions
+// away (the model's best with its first and last ranks exchanged) still gets proposals when
+// every design point one insertion from it or from the model's best has been played.
+TEST(ModelRace, ProposesSwapsThatNoSingleInsertionReaches) {
+  const Landscape landscape = Demo(1);
+  const FitnessModel model =
+      FitnessModel::Fit(PlayTests(landscape, 60, 1), landscape.config.elements);
+  ASSERT_TRUE(model.identified());
+  const DesignPoint best = model.Best();
+  const DesignPoint answer =
+      best.WithSwapped(best.at_rank(1), best.at_rank(static_cast<int>(best.size())));
+  std::set<DesignPoint> played = {best};
+  for (const DesignPoint& from : {best, answer}) {
+    for (Element e : from.order()) {
+      for (int r = 1; r <= static_cast<int>(from.size()); ++r) {
+        played.insert(from.WithMoved(e, r));
+      }
+    }
+  }
+  const std::vector<ModelProposal> proposals =
+      ProposeFromModel(model, answer, [&](const DesignPoint& d) { return played.contains(d); });
+  ASSERT_FALSE(proposals.empty());
+  EXPECT_LE(proposals.size(), 3u);
+  for (const ModelProposal& proposal : proposals) {
+    EXPECT_FALSE(played.contains(proposal.design)) << proposal.design.ToString();
+    EXPECT_GT(proposal.over_answer.mean, 0.0) << proposal.design.ToString();
+    EXPECT_TRUE(IsSwapOf(proposal.design, answer) || IsSwapOf(proposal.design, best))
+        << proposal.design.ToString();
+  }
+  // With nothing played, the model's best comes first.
+  const std::vector<ModelProposal> fresh =
+      ProposeFromModel(model, answer, [](const DesignPoint&) { return false; });
+  ASSERT_FALSE(fresh.empty());
+  EXPECT_EQ(fresh.front().design, best);
 }
 
 }  // namespace
