@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -57,10 +58,10 @@ std::vector<ModelProposal> ProposeFromModel(
   AppendMoves(best, designs);
   AppendMoves(answer, designs);
   std::vector<ModelProposal> proposals;
+  std::set<DesignPoint> seen;
   for (const DesignPoint& design : designs) {
-    const bool seen = std::any_of(proposals.begin(), proposals.end(),
-                                  [&](const ModelProposal& p) { return p.design == design; });
-    if (seen || was_evaluated(design)) {
+    // An adjacent swap is also two insertions, and each move set holds its own start.
+    if (!seen.insert(design).second || was_evaluated(design)) {
       continue;
     }
     const Estimate d = model.Difference(design, answer);
